@@ -1,0 +1,12 @@
+"""The ROS-free core: map I/O, grid model, planners, DWA and the simulator.
+
+Nothing under this package imports rclpy or any ROS message package.
+"""
+from .errors import (ConfigError, FusionNavError, InvalidEndpointError, MapError,
+                     NoPathError, PlanningError)
+from .grid import FREE, OCCUPIED, UNKNOWN, GridMap
+
+__all__ = [
+    'ConfigError', 'FusionNavError', 'InvalidEndpointError', 'MapError', 'NoPathError',
+    'PlanningError', 'FREE', 'OCCUPIED', 'UNKNOWN', 'GridMap',
+]
