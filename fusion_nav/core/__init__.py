@@ -5,8 +5,10 @@ Nothing under this package imports rclpy or any ROS message package.
 from .errors import (ConfigError, FusionNavError, InvalidEndpointError, MapError,
                      NoPathError, PlanningError)
 from .grid import FREE, OCCUPIED, UNKNOWN, GridMap
+from .map_io import load_map, save_map
 
 __all__ = [
     'ConfigError', 'FusionNavError', 'InvalidEndpointError', 'MapError', 'NoPathError',
     'PlanningError', 'FREE', 'OCCUPIED', 'UNKNOWN', 'GridMap',
+    'load_map', 'save_map',
 ]
