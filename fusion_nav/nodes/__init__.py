@@ -1,0 +1,69 @@
+"""The rclpy nodes: thin wrappers around ``fusion_nav.core``.
+
+They convert messages to core types and back, declare parameters, pick QoS and timing and
+report errors; they contain no algorithm. Importing this package needs rclpy and the message
+packages (``fusion_nav.core`` never does).
+"""
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Callable
+
+NODE_EXIT_ERROR = 1
+
+
+def _raise_interrupt(signum, frame):  # noqa: ARG001 - signal handler signature
+    raise KeyboardInterrupt
+
+
+def run_node(factory: Callable[[], object], name: str, args: list[str] | None = None,
+             threads: int = 1) -> int:
+    """The Jazzy main pattern for one node; returns the process exit status.
+
+    init / try spin / except (KeyboardInterrupt, ExternalShutdownException) / finally
+    ``node.on_exit()`` (if defined; the context is still valid, so a node can still publish,
+    e.g. a zero velocity) + destroy_node + try_shutdown. SIGINT and SIGTERM end the spin as a
+    KeyboardInterrupt (rclpy's own handlers would shut the context down first). A
+    ``FusionNavError`` (a bad map, a bad configuration) or a ROS parameter error (``-p x:=4``
+    for a double) is reported as one error line and exit status 1, not a traceback.
+    """
+    import rclpy
+    from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
+                                 SingleThreadedExecutor)
+    from rclpy.exceptions import ParameterException
+    from rclpy.signals import SignalHandlerOptions
+
+    from fusion_nav.core.errors import FusionNavError
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _raise_interrupt)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    node = None
+    executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else SingleThreadedExecutor()
+    status = 0
+    try:
+        node = factory()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.2)  # wakes up so that signals are handled promptly
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (FusionNavError, ParameterException) as exc:
+        rclpy.logging.get_logger(name).error(str(exc))
+        status = NODE_EXIT_ERROR
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if node is not None:
+            on_exit = getattr(node, 'on_exit', None)
+            if on_exit is not None and rclpy.ok():
+                try:
+                    on_exit()
+                except Exception as exc:  # never lose the shutdown to a failing farewell
+                    print(f'{name}: on_exit failed: {exc}', file=sys.stderr)
+        executor.shutdown(timeout_sec=1.0)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

@@ -1,0 +1,66 @@
+"""Fixtures for tests that start rclpy nodes or the stack.
+
+Every test that asks for ``ros_env`` gets its own ``ROS_DOMAIN_ID`` in 1..100 (from the pytest
+worker's pid and a per-process counter, so parallel workers and successive tests do not hear
+each other) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, set in ``os.environ`` for the test
+(in-process nodes) and returned as a full environment for child processes. ``children`` starts
+processes in their own process group and kills every group in its finaliser, whatever happens.
+"""
+from __future__ import annotations
+
+import itertools
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+_COUNTER = itertools.count()
+
+
+def next_domain_id() -> int:
+    """A ROS_DOMAIN_ID in 1..100 (Fast DDS allows up to 101 with the default ports)."""
+    return 1 + (os.getpid() * 37 + next(_COUNTER) * 11) % 100
+
+
+@pytest.fixture
+def ros_domain(monkeypatch) -> int:
+    """This test's ROS_DOMAIN_ID, also exported (with LOCALHOST discovery) in os.environ."""
+    domain = next_domain_id()
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    return domain
+
+
+@pytest.fixture
+def ros_env(ros_domain) -> dict:
+    """The whole environment for a child process of this test (LD_LIBRARY_PATH etc. kept)."""
+    return os.environ.copy()
+
+
+@pytest.fixture
+def rclpy_context(ros_domain):
+    """An initialised rclpy context for in-process nodes, shut down afterwards."""
+    rclpy = pytest.importorskip('rclpy')
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture
+def children(ros_env, tmp_path):
+    """A ``fusion_nav.launcher.ChildProcesses`` bound to this test's environment; every child
+    (and its process group) is ended in the finaliser."""
+    from fusion_nav.launcher import ChildProcesses
+    procs = ChildProcesses(env=ros_env, log_dir=tmp_path / 'logs')
+    try:
+        yield procs
+    finally:
+        procs.stop_all(int_timeout=3.0, term_timeout=2.0)
+
+
+PYTHON = sys.executable
