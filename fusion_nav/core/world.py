@@ -1,0 +1,350 @@
+"""The simulated world: the static map plus obstacles the planner's map does not know.
+
+``World`` holds the ground-truth static ``GridMap`` (occupied = 100; unknown cells count as
+free here), unknown static obstacles (circles and axis-aligned boxes, in the world frame) and
+moving circles with constant velocity that bounce off the map bounds and every static
+obstacle. It answers the exact distance from points to everything (collision, clearance) and
+rasterises everything to a grid. ``random_obstacles_on_path`` draws Table 4's unknown obstacles.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from .errors import ConfigError
+from .grid import OCCUPIED, GridMap
+
+
+def _finite(name: str, **values: float) -> None:
+    for field_name, value in values.items():
+        if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value):
+            raise ConfigError(f'{name}.{field_name} must be a finite number, got {value!r}')
+
+
+@dataclass(frozen=True)
+class CircleObstacle:
+    """A static disc: centre (x, y) [m], radius r [m] > 0."""
+
+    x: float
+    y: float
+    r: float
+
+    def __post_init__(self) -> None:
+        _finite('CircleObstacle', x=self.x, y=self.y, r=self.r)
+        if self.r <= 0.0:
+            raise ConfigError(f'CircleObstacle.r must be > 0, got {self.r!r}')
+
+
+@dataclass(frozen=True)
+class BoxObstacle:
+    """A static axis-aligned box [xmin, xmax] x [ymin, ymax] [m] with positive extent."""
+
+    xmin: float
+    ymin: float
+    xmax: float
+    ymax: float
+
+    def __post_init__(self) -> None:
+        _finite('BoxObstacle', xmin=self.xmin, ymin=self.ymin, xmax=self.xmax, ymax=self.ymax)
+        if not self.xmax > self.xmin:
+            raise ConfigError(f'BoxObstacle.xmax must exceed xmin, got xmin={self.xmin!r} xmax={self.xmax!r}')
+        if not self.ymax > self.ymin:
+            raise ConfigError(f'BoxObstacle.ymax must exceed ymin, got ymin={self.ymin!r} ymax={self.ymax!r}')
+
+    @classmethod
+    def square(cls, cx: float, cy: float, side: float) -> 'BoxObstacle':
+        """A square of ``side`` [m] centred at (cx, cy) [m]."""
+        if not (isinstance(side, (int, float)) and math.isfinite(side) and side > 0.0):
+            raise ConfigError(f'BoxObstacle side must be a finite number > 0, got {side!r}')
+        h = 0.5 * side
+        return cls(cx - h, cy - h, cx + h, cy + h)
+
+
+@dataclass(frozen=True)
+class MovingObstacle:
+    """A disc of radius r [m] starting at (x, y) [m] with constant velocity (vx, vy) [m/s]."""
+
+    x: float
+    y: float
+    r: float
+    vx: float
+    vy: float
+
+    def __post_init__(self) -> None:
+        _finite('MovingObstacle', x=self.x, y=self.y, r=self.r, vx=self.vx, vy=self.vy)
+        if self.r <= 0.0:
+            raise ConfigError(f'MovingObstacle.r must be > 0, got {self.r!r}')
+
+
+def circle_distance(points: np.ndarray, circles: np.ndarray) -> np.ndarray:
+    """Distance [m] from points (N, 2) to the nearest of discs (C, 3) = (x, y, r); 0 inside."""
+    if len(circles) == 0:
+        return np.full(len(points), np.inf)
+    d = np.hypot(points[:, None, 0] - circles[None, :, 0], points[:, None, 1] - circles[None, :, 1])
+    return np.maximum(d - circles[None, :, 2], 0.0).min(axis=1)
+
+
+def box_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Distance [m] from points (N, 2) to the nearest of boxes (B, 4) = (xmin, ymin, xmax, ymax)."""
+    if len(boxes) == 0:
+        return np.full(len(points), np.inf)
+    px, py = points[:, None, 0], points[:, None, 1]
+    dx = np.maximum(np.maximum(boxes[None, :, 0] - px, px - boxes[None, :, 2]), 0.0)
+    dy = np.maximum(np.maximum(boxes[None, :, 1] - py, py - boxes[None, :, 3]), 0.0)
+    return np.hypot(dx, dy).min(axis=1)
+
+
+class World:
+    """Ground truth for the simulator: static grid + unknown circles/boxes + moving circles.
+
+    ``bounds_are_walls``: the map's outer edge is an obstacle (the lidar sees it, the robot
+    collides with it). Moving obstacles keep their current state; ``reset()`` restores it.
+    """
+
+    def __init__(self, grid: GridMap, circles: Iterable[CircleObstacle] = (),
+                 boxes: Iterable[BoxObstacle] = (), moving: Iterable[MovingObstacle] = (),
+                 bounds_are_walls: bool = True) -> None:
+        if not isinstance(grid, GridMap):
+            raise ConfigError(f'World.grid must be a GridMap, got {type(grid).__name__}')
+        self.grid = grid
+        self.circles = tuple(self._check(circles, CircleObstacle, 'circles'))
+        self.boxes = tuple(self._check(boxes, BoxObstacle, 'boxes'))
+        self.moving_specs = tuple(self._check(moving, MovingObstacle, 'moving'))
+        self.bounds_are_walls = bool(bounds_are_walls)
+        self.circle_array = np.array([(c.x, c.y, c.r) for c in self.circles], float).reshape(-1, 3)
+        self.box_array = np.array([(b.xmin, b.ymin, b.xmax, b.ymax) for b in self.boxes], float).reshape(-1, 4)
+        res = grid.resolution
+        occ = np.argwhere(grid.occupied_mask())[:, ::-1]           # (col i, row j)
+        self._cell_centres = (occ + 0.5) * res                      # map frame
+        self._tree = cKDTree(self._cell_centres) if len(occ) else None
+        self.reset()
+
+    @staticmethod
+    def _check(items, cls, name):
+        out = list(items)
+        for k, item in enumerate(out):
+            if not isinstance(item, cls):
+                raise ConfigError(f'World.{name}[{k}] must be a {cls.__name__}, got {item!r}')
+        return out
+
+    # ----------------------------------------------------------------- moving obstacles
+    def reset(self) -> None:
+        """Put the moving obstacles back to their initial state and the clock to 0."""
+        self.time = 0.0
+        self.moving = np.array([(m.x, m.y, m.r, m.vx, m.vy) for m in self.moving_specs],
+                               float).reshape(-1, 5)
+
+    def moving_circles(self) -> np.ndarray:
+        """Current moving discs (M, 3) = (x, y, r) [m]."""
+        return self.moving[:, :3].copy()
+
+    def advance(self, dt: float) -> None:
+        """Move the moving obstacles by ``dt`` [s]; a move that would touch a static obstacle
+        or leave the map is undone on that axis and the axis velocity is reversed (a bounce)."""
+        if not (math.isfinite(dt) and dt >= 0.0):
+            raise ConfigError(f'dt must be a finite number >= 0, got {dt!r}')
+        self.time += dt
+        if len(self.moving) == 0 or dt == 0.0:
+            return
+        m = self.moving
+        for axis in (0, 1):
+            trial = m[:, :2].copy()
+            trial[:, axis] += m[:, 3 + axis] * dt
+            hit = self.static_distance(trial) < m[:, 2]
+            before = self.static_distance(m[:, :2]) < m[:, 2]
+            hit &= ~before                                           # let stuck ones escape
+            m[~hit, axis] = trial[~hit, axis]
+            m[hit, 3 + axis] *= -1.0
+
+    # ----------------------------------------------------------------- distances
+    def _to_map(self, points: np.ndarray) -> np.ndarray:
+        ox, oy, yaw = self.grid.origin
+        d = points - (ox, oy)
+        if yaw == 0.0:
+            return d
+        c, s = math.cos(yaw), math.sin(yaw)
+        return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+
+    def grid_distance(self, points: np.ndarray) -> np.ndarray:
+        """Exact distance [m] from points (N, 2) to the nearest occupied cell square (and to the
+        map edge when ``bounds_are_walls``; 0 off the map)."""
+        p = self._to_map(np.asarray(points, float).reshape(-1, 2))
+        out = np.full(len(p), np.inf)
+        if self._tree is not None and len(p):
+            h = 0.5 * self.grid.resolution
+            dc, _ = self._tree.query(p)
+            cand = self._tree.query_ball_point(p, dc + h * math.sqrt(2.0) + 1e-9)
+            lens = np.fromiter((len(c) for c in cand), int, len(p))
+            idx = np.concatenate([np.asarray(c, int) for c in cand]) if lens.sum() else np.zeros(0, int)
+            owner = np.repeat(np.arange(len(p)), lens)
+            cc = self._cell_centres[idx]
+            dx = np.maximum(np.abs(p[owner, 0] - cc[:, 0]) - h, 0.0)
+            dy = np.maximum(np.abs(p[owner, 1] - cc[:, 1]) - h, 0.0)
+            np.minimum.at(out, owner, np.hypot(dx, dy))
+        if self.bounds_are_walls:
+            w, hgt = self.grid.size_m
+            edge = np.minimum.reduce([p[:, 0], w - p[:, 0], p[:, 1], hgt - p[:, 1]])
+            out = np.minimum(out, np.maximum(edge, 0.0))
+        return out
+
+    def static_distance(self, points: np.ndarray) -> np.ndarray:
+        """Distance [m] from points (N, 2) to the static grid, unknown circles and boxes."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        return np.minimum.reduce([self.grid_distance(p), circle_distance(p, self.circle_array),
+                                  box_distance(p, self.box_array)])
+
+    def distance(self, points, include_moving: bool = True) -> np.ndarray:
+        """Distance [m] from points (N, 2) to the nearest obstacle of any kind (0 inside one)."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        d = self.static_distance(p)
+        if include_moving and len(self.moving):
+            d = np.minimum(d, circle_distance(p, self.moving[:, :3]))
+        return d
+
+    # ----------------------------------------------------------------- rasterising
+    def occupancy_at(self, grid: GridMap | None = None, include_moving: bool = True) -> GridMap:
+        """Everything rasterised onto ``grid``'s geometry (default: the static map): a cell is
+        occupied (100) when it is occupied in the static map or overlaps any obstacle shape."""
+        g = self.grid if grid is None else grid
+        jj, ii = np.mgrid[0:g.height, 0:g.width]
+        centres = g.cell_to_world(np.stack([ii, jj], axis=-1).reshape(-1, 2))
+        h = 0.5 * g.resolution
+        hit = np.zeros(len(centres), bool)
+        if g is self.grid:
+            hit |= self.grid.occupied_mask().ravel()
+        else:
+            hit |= self.grid_distance(centres) < h
+        circles = self.circle_array
+        if include_moving and len(self.moving):
+            circles = np.vstack([circles, self.moving[:, :3]])
+        for cx, cy, r in circles:       # few shapes; each test is vectorised over all cells
+            dx = np.maximum(np.abs(centres[:, 0] - cx) - h, 0.0)
+            dy = np.maximum(np.abs(centres[:, 1] - cy) - h, 0.0)
+            hit |= np.hypot(dx, dy) < r
+        for x0, y0, x1, y1 in self.box_array:
+            hit |= ((centres[:, 0] + h > x0) & (centres[:, 0] - h < x1)
+                    & (centres[:, 1] + h > y0) & (centres[:, 1] - h < y1))
+        data = np.where(hit.reshape(g.height, g.width), OCCUPIED, np.asarray(g.data)).astype(np.int8)
+        return g.with_data(data)
+
+    def describe(self) -> dict:
+        """The obstacles as plain lists (JSON-able)."""
+        return {'circles': self.circle_array.tolist(), 'boxes': self.box_array.tolist(),
+                'moving': [[m.x, m.y, m.r, m.vx, m.vy] for m in self.moving_specs]}
+
+
+def start_goal_connected(world: World, start_xy, goal_xy, robot_radius: float = 0.0) -> bool:
+    """True when a robot of ``robot_radius`` [m] can get from start to goal in ``world``
+    (static obstacles only, 8-connected free cells of the rasterised map)."""
+    occ = world.occupancy_at(include_moving=False)
+    free = ~occ.blocked_mask(robot_radius, allow_unknown=True)
+    labels, _ = ndimage.label(free, structure=np.ones((3, 3), int))
+    cells = world.grid.world_to_cell(np.array([start_xy, goal_xy], float))
+    if not world.grid.in_bounds(cells).all():
+        return False
+    a, b = (labels[j, i] for i, j in cells)
+    return bool(a and a == b)
+
+
+def random_obstacles_on_path(path: np.ndarray, n: int, rng: np.random.Generator,
+                             size: float = 1.0, world: World | None = None,
+                             clear_radius: float = 2.0, lateral: float = 0.3,
+                             robot_radius: float = 0.0, snap: bool = False,
+                             max_tries: int = 200) -> list[BoxObstacle]:
+    """``n`` square obstacles of side ``size`` [m] on or near ``path`` (M, 2) [m] (Table 4).
+
+    The path (minus ``clear_radius`` [m] plus half the size at each end, so start and goal stay
+    free) is split into ``n`` equal stretches and one square is dropped at a random arc length
+    in each, shifted sideways by up to ``lateral`` [m]. ``snap`` centres it on the map cell it
+    falls in. With ``world`` given, a draw that touches start or goal (within ``robot_radius``)
+    or disconnects them is redrawn (at most ``max_tries`` times, then ConfigError).
+    """
+    path = np.asarray(path, float)
+    if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2 or not np.isfinite(path).all():
+        raise ConfigError(f'path must be a finite (M>=2, 2) array, got shape {path.shape}')
+    if not (isinstance(n, (int, np.integer)) and n >= 0):
+        raise ConfigError(f'n must be an integer >= 0, got {n!r}')
+    for name, val in (('size', size), ('clear_radius', clear_radius), ('lateral', lateral),
+                      ('robot_radius', robot_radius)):
+        if not math.isfinite(val) or val < 0.0 or (name == 'size' and val == 0.0):
+            raise ConfigError(f'{name} must be a finite number >= 0 (size > 0), got {val!r}')
+    if n == 0:
+        return []
+    seg = np.diff(path, axis=0)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
+    margin = clear_radius + 0.5 * size * math.sqrt(2.0)
+    lo, hi = margin, s[-1] - margin
+    if hi <= lo:
+        raise ConfigError(f'path of {s[-1]:.2f} m is too short for obstacles clear of start and goal')
+    start, goal = path[0], path[-1]
+    for _ in range(max_tries):
+        edges = np.linspace(lo, hi, n + 1)
+        at = rng.uniform(edges[:-1], edges[1:])
+        pts = np.stack([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])], axis=1)
+        k = np.clip(np.searchsorted(s, at) - 1, 0, len(seg) - 1)
+        tangent = seg[k] / np.maximum(np.hypot(seg[k, 0], seg[k, 1]), 1e-12)[:, None]
+        normal = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+        pts = pts + normal * rng.uniform(-lateral, lateral, size=(n, 1))
+        if snap and world is not None:
+            pts = world.grid.cell_to_world(world.grid.world_to_cell(pts))
+        boxes = [BoxObstacle.square(float(x), float(y), size) for x, y in pts]
+        if world is None:
+            return boxes
+        trial = World(world.grid, world.circles, tuple(world.boxes) + tuple(boxes), (),
+                      world.bounds_are_walls)
+        ends = box_distance(np.array([start, goal]), trial.box_array[len(world.boxes):])
+        if (ends > robot_radius + 0.05).all() and start_goal_connected(trial, start, goal, robot_radius):
+            return boxes
+    raise ConfigError(f'could not place {n} obstacles on the path without blocking it '
+                      f'in {max_tries} tries')
+
+
+def random_moving_obstacles(path: np.ndarray, n: int, rng: np.random.Generator,
+                            radius: float = 0.3, speed: float = 0.3,
+                            clear_radius: float = 2.5) -> list[MovingObstacle]:
+    """``n`` moving discs that start beside ``path`` (M, 2) [m] and head across it at ``speed``
+    [m/s], starting at least ``clear_radius`` [m] from the path's start."""
+    path = np.asarray(path, float)
+    if n == 0:
+        return []
+    seg = np.diff(path, axis=0)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
+    if s[-1] <= 2 * clear_radius:
+        raise ConfigError(f'path of {s[-1]:.2f} m is too short for moving obstacles')
+    at = rng.uniform(clear_radius, s[-1] - clear_radius, n)
+    k = np.clip(np.searchsorted(s, at) - 1, 0, len(seg) - 1)
+    base = np.stack([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])], axis=1)
+    tangent = seg[k] / np.maximum(np.hypot(seg[k, 0], seg[k, 1]), 1e-12)[:, None]
+    normal = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+    side = rng.choice([-1.0, 1.0], n)[:, None]
+    offset = rng.uniform(1.0, 2.0, (n, 1))
+    p0 = base + side * offset * normal
+    vel = -side * normal * speed
+    return [MovingObstacle(float(x), float(y), radius, float(vx), float(vy))
+            for (x, y), (vx, vy) in zip(p0, vel)]
+
+
+def as_specs(items: Sequence | None, kind: str) -> list:
+    """Obstacle specs from dataclasses or plain sequences: circles (x, y, r), boxes
+    (xmin, ymin, xmax, ymax), moving (x, y, r, vx, vy)."""
+    cls = {'circle': CircleObstacle, 'box': BoxObstacle, 'moving': MovingObstacle}[kind]
+    out = []
+    for item in items or ():
+        if isinstance(item, cls):
+            out.append(item)
+            continue
+        try:
+            values = [float(v) for v in item]
+        except (TypeError, ValueError):
+            raise ConfigError(f'{kind} obstacle must be a {cls.__name__} or a list of numbers, '
+                              f'got {item!r}') from None
+        nfields = len(cls.__dataclass_fields__)
+        if len(values) != nfields:
+            raise ConfigError(f'{kind} obstacle needs {nfields} numbers, got {item!r}')
+        out.append(cls(*values))
+    return out

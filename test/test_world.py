@@ -1,0 +1,119 @@
+"""The simulated world: obstacle specs, exact distances, moving obstacles, rasterising."""
+import math
+
+import numpy as np
+import pytest
+
+from fusion_nav.core.errors import ConfigError
+from fusion_nav.core.grid import GridMap
+from fusion_nav.core.world import (BoxObstacle, CircleObstacle, MovingObstacle, World, as_specs,
+                                   random_moving_obstacles, random_obstacles_on_path,
+                                   start_goal_connected)
+
+
+def open_grid(w=100, h=60, res=0.1, origin=(-1.0, -3.0, 0.0)):
+    return GridMap(np.zeros((h, w), np.int8), res, origin)
+
+
+def test_specs_are_validated():
+    with pytest.raises(ConfigError, match='CircleObstacle.r'):
+        CircleObstacle(0.0, 0.0, 0.0)
+    with pytest.raises(ConfigError, match='xmax'):
+        BoxObstacle(1.0, 0.0, 0.5, 1.0)
+    with pytest.raises(ConfigError, match='MovingObstacle.vx'):
+        MovingObstacle(0.0, 0.0, 0.2, float('nan'), 0.0)
+    with pytest.raises(ConfigError, match='3 numbers'):
+        as_specs([(1.0, 2.0)], 'circle')
+    assert as_specs([(1, 2, 3, 4)], 'box') == [BoxObstacle(1.0, 2.0, 3.0, 4.0)]
+    with pytest.raises(ConfigError):
+        World(open_grid(), circles=[(1.0, 1.0, 0.5)])      # tuples must go through as_specs
+
+
+def test_distance_to_cells_is_exact():
+    data = np.zeros((60, 100), np.int8)
+    data[30, 50] = 100                       # the square [4.0, 4.1] x [0.0, 0.1]
+    w = World(GridMap(data, 0.1, (-1.0, -3.0, 0.0)), bounds_are_walls=False)
+    pts = np.array([[3.5, 0.05], [4.05, 0.6], [4.4, 0.5], [4.05, 0.05]])
+    np.testing.assert_allclose(w.distance(pts), [0.5, 0.5, 0.5, 0.0], atol=1e-12)
+
+
+def test_distance_to_shapes_and_bounds():
+    w = World(open_grid(), circles=[CircleObstacle(2.0, 0.0, 0.5)],
+              boxes=[BoxObstacle(0.0, 1.0, 1.0, 2.0)])
+    pts = np.array([[1.0, 0.0], [0.5, 0.5], [2.0, 0.2], [8.9, -2.0]])
+    # (8.9, -2): map spans x in [-1, 9], y in [-3, 3]; nearest is the right edge at 0.1
+    np.testing.assert_allclose(w.distance(pts), [0.5, 0.5, 0.0, 0.1], atol=1e-12)
+    no_walls = World(open_grid(), bounds_are_walls=False)
+    assert np.isinf(no_walls.distance([[0.0, 0.0]])).all()
+
+
+def test_moving_obstacle_moves_and_bounces_off_a_wall():
+    data = np.zeros((60, 100), np.int8)
+    data[:, 60] = 100                        # wall x in [5.0, 5.1]
+    w = World(GridMap(data, 0.1, (-1.0, -3.0, 0.0)),
+              moving=[MovingObstacle(4.0, 0.0, 0.3, 1.0, 0.5)])
+    w.advance(0.5)
+    np.testing.assert_allclose(w.moving_circles()[0], [4.5, 0.25, 0.3])
+    for _ in range(40):
+        w.advance(0.05)
+        assert w.grid_distance(w.moving[:, :2])[0] >= 0.3
+    assert w.moving[0, 3] < 0.0 and w.moving[0, 0] < 4.8     # came back in x
+    assert w.moving[0, 4] > 0.0                              # y velocity unchanged
+    w.reset()
+    np.testing.assert_allclose(w.moving[0], [4.0, 0.0, 0.3, 1.0, 0.5])
+    assert w.time == 0.0
+
+
+def test_occupancy_rasterises_every_shape():
+    w = World(open_grid(), circles=[CircleObstacle(2.0, 0.0, 0.25)],
+              boxes=[BoxObstacle(0.0, 1.0, 1.0, 2.0)], moving=[MovingObstacle(-0.5, -2.0, 0.2, 0, 0)])
+    occ = w.occupancy_at()
+    g = w.grid
+    def at(x, y):
+        i, j = g.world_to_cell([x, y])
+        return occ.data[j, i]
+    assert at(2.0, 0.0) == 100 and at(0.5, 1.5) == 100 and at(-0.5, -2.0) == 100
+    assert at(2.5, 0.5) == 0 and at(1.2, 1.5) == 0
+    assert (occ.data[:20, 45:55] == 100).sum() == 0            # far from the shapes
+    assert w.occupancy_at(include_moving=False).data[10, 5] == 0
+    # the box covers exactly 10 x 10 cells
+    assert (occ.data[40:50, 10:20] == 100).all() and occ.data[40:50, 20].max() == 0
+
+
+def test_random_obstacles_on_path_are_on_the_path_and_leave_it_open():
+    grid = open_grid(140, 60, 0.1, (-1.0, -3.0, 0.0))
+    path = np.stack([np.linspace(0.0, 12.0, 50), np.zeros(50)], axis=1)
+    w = World(grid)
+    for seed in range(5):
+        boxes = random_obstacles_on_path(path, 3, np.random.default_rng(seed), size=0.8, world=w,
+                                         robot_radius=0.25)
+        assert len(boxes) == 3
+        cx = np.array([(b.xmin + b.xmax) / 2 for b in boxes])
+        cy = np.array([(b.ymin + b.ymax) / 2 for b in boxes])
+        assert (np.abs(cy) <= 0.3 + 1e-9).all()
+        assert (cx > 2.0).all() and (cx < 10.0).all()
+        assert np.all(np.diff(cx) > 0)                   # one per stretch of the path
+        trial = World(grid, boxes=boxes)
+        assert start_goal_connected(trial, path[0], path[-1], 0.25)
+    a = random_obstacles_on_path(path, 2, np.random.default_rng(7), world=w)
+    b = random_obstacles_on_path(path, 2, np.random.default_rng(7), world=w)
+    assert a == b
+
+
+def test_random_obstacles_never_close_a_corridor():
+    data = np.full((30, 140), 100, np.int8)
+    data[12:18, :] = 0                               # a 0.6 m corridor along y = 0
+    grid = GridMap(data, 0.1, (-1.0, -1.5, 0.0))
+    w = World(grid)
+    path = np.stack([np.linspace(0.0, 12.0, 50), np.zeros(50)], axis=1)
+    assert start_goal_connected(w, path[0], path[-1], 0.2)
+    with pytest.raises(ConfigError, match='without blocking'):
+        random_obstacles_on_path(path, 1, np.random.default_rng(0), size=0.5, world=w,
+                                 robot_radius=0.2, max_tries=20)
+
+
+def test_random_moving_obstacles_head_across_the_path():
+    path = np.stack([np.linspace(0.0, 12.0, 50), np.zeros(50)], axis=1)
+    mov = random_moving_obstacles(path, 4, np.random.default_rng(1), speed=0.4)
+    for m in mov:
+        assert abs(m.y) >= 1.0 and m.vy * m.y < 0 and math.isclose(math.hypot(m.vx, m.vy), 0.4)
