@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from typing import Iterable, Sequence
 
 import numpy as np
+import numba
 from scipy import ndimage
-from scipy.spatial import cKDTree
 
 from .errors import ConfigError
 from .grid import OCCUPIED, GridMap
@@ -81,6 +81,43 @@ class MovingObstacle:
             raise ConfigError(f'MovingObstacle.r must be > 0, got {self.r!r}')
 
 
+@numba.njit(cache=True)
+def _grid_distance(occ, res, pts):  # pragma: no cover - compiled
+    """Exact distance [m] from map-frame points (N, 2) to the nearest occupied cell square:
+    rings of cells around each point's cell, outward, until no nearer square can remain."""
+    h, w = occ.shape
+    out = np.full(pts.shape[0], np.inf)
+    if not occ.any():
+        return out
+    half = 0.5 * res
+    for n in range(pts.shape[0]):
+        px, py = pts[n, 0], pts[n, 1]
+        ci, cj = int(math.floor(px / res)), int(math.floor(py / res))
+        best = np.inf
+        k = 0
+        while (k - 1) * res < best:          # a ring-k square is >= (k - 1) * res away
+            for dj in range(-k, k + 1):
+                j = cj + dj
+                if j < 0 or j >= h:
+                    continue
+                edge_row = dj == -k or dj == k
+                di = -k
+                while di <= k:
+                    i = ci + di
+                    if 0 <= i < w and occ[j, i]:
+                        dx = max(abs(px - (i + 0.5) * res) - half, 0.0)
+                        dy = max(abs(py - (j + 0.5) * res) - half, 0.0)
+                        d = math.sqrt(dx * dx + dy * dy)
+                        if d < best:
+                            best = d
+                    di += 1 if (edge_row or k == 0) else 2 * k
+            if ci - k < 0 and ci + k >= w and cj - k < 0 and cj + k >= h:
+                break                        # this ring already enclosed the whole map
+            k += 1
+        out[n] = best
+    return out
+
+
 def circle_distance(points: np.ndarray, circles: np.ndarray) -> np.ndarray:
     """Distance [m] from points (N, 2) to the nearest of discs (C, 3) = (x, y, r); 0 inside."""
     if len(circles) == 0:
@@ -118,10 +155,7 @@ class World:
         self.bounds_are_walls = bool(bounds_are_walls)
         self.circle_array = np.array([(c.x, c.y, c.r) for c in self.circles], float).reshape(-1, 3)
         self.box_array = np.array([(b.xmin, b.ymin, b.xmax, b.ymax) for b in self.boxes], float).reshape(-1, 4)
-        res = grid.resolution
-        occ = np.argwhere(grid.occupied_mask())[:, ::-1]           # (col i, row j)
-        self._cell_centres = (occ + 0.5) * res                      # map frame
-        self._tree = cKDTree(self._cell_centres) if len(occ) else None
+        self._occ = np.ascontiguousarray(grid.occupied_mask())
         self.reset()
 
     @staticmethod
@@ -152,12 +186,14 @@ class World:
         if len(self.moving) == 0 or dt == 0.0:
             return
         m = self.moving
-        for axis in (0, 1):
-            trial = m[:, :2].copy()
-            trial[:, axis] += m[:, 3 + axis] * dt
-            hit = self.static_distance(trial) < m[:, 2]
-            before = self.static_distance(m[:, :2]) < m[:, 2]
-            hit &= ~before                                           # let stuck ones escape
+        k = len(m)
+        trial_x, trial_y = m[:, :2].copy(), m[:, :2].copy()
+        trial_x[:, 0] += m[:, 3] * dt
+        trial_y[:, 1] += m[:, 4] * dt
+        d = self.static_distance(np.concatenate([m[:, :2], trial_x, trial_y]))
+        stuck = d[:k] < m[:, 2]                                       # let stuck ones escape
+        for axis, trial in ((0, trial_x), (1, trial_y)):
+            hit = (d[(axis + 1) * k:(axis + 2) * k] < m[:, 2]) & ~stuck
             m[~hit, axis] = trial[~hit, axis]
             m[hit, 3 + axis] *= -1.0
 
@@ -174,21 +210,10 @@ class World:
         """Exact distance [m] from points (N, 2) to the nearest occupied cell square (and to the
         map edge when ``bounds_are_walls``; 0 off the map)."""
         p = self._to_map(np.asarray(points, float).reshape(-1, 2))
-        out = np.full(len(p), np.inf)
-        if self._tree is not None and len(p):
-            h = 0.5 * self.grid.resolution
-            dc, _ = self._tree.query(p)
-            cand = self._tree.query_ball_point(p, dc + h * math.sqrt(2.0) + 1e-9)
-            lens = np.fromiter((len(c) for c in cand), int, len(p))
-            idx = np.concatenate([np.asarray(c, int) for c in cand]) if lens.sum() else np.zeros(0, int)
-            owner = np.repeat(np.arange(len(p)), lens)
-            cc = self._cell_centres[idx]
-            dx = np.maximum(np.abs(p[owner, 0] - cc[:, 0]) - h, 0.0)
-            dy = np.maximum(np.abs(p[owner, 1] - cc[:, 1]) - h, 0.0)
-            np.minimum.at(out, owner, np.hypot(dx, dy))
+        out = _grid_distance(self._occ, self.grid.resolution, np.ascontiguousarray(p))
         if self.bounds_are_walls:
             w, hgt = self.grid.size_m
-            edge = np.minimum.reduce([p[:, 0], w - p[:, 0], p[:, 1], hgt - p[:, 1]])
+            edge = np.minimum(np.minimum(p[:, 0], w - p[:, 0]), np.minimum(p[:, 1], hgt - p[:, 1]))
             out = np.minimum(out, np.maximum(edge, 0.0))
         return out
 
