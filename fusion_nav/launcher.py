@@ -171,3 +171,266 @@ def install_signal_handlers() -> None:
         raise KeyboardInterrupt
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, handler)
+
+
+# ============================================================================= the run
+@dataclass
+class LaunchOptions:
+    """What ``scripts/launch.py`` takes (see ``build_parser``)."""
+
+    map: str = 'maps/paper_30x30.yaml'
+    params: str | None = None                 # None: config/fusion_nav.yaml of this package
+    start: tuple[float, float, float] = (5.0, 2.0, 1.57)
+    goal: tuple[float, ...] | None = None     # (x, y) or (x, y, yaw)
+    world: str | None = None                  # world map of the simulator (default: map)
+    obstacles: int = 0
+    moving: int = 0
+    seed: int = 0
+    rtf: float | None = None                  # None: 4 with a goal (headless), 1 without
+    timeout: float = 300.0                    # simulated seconds from goal to giving up
+    metrics: str | None = None
+    plot: str | None = None
+    log_dir: str | None = None
+    verbose: bool = False
+    extra: dict = field(default_factory=dict)  # {node: {param: value}} overrides
+
+    @property
+    def real_time_factor(self) -> float:
+        return float(self.rtf if self.rtf is not None else (4.0 if self.goal else 1.0))
+
+
+def default_params_file() -> Path:
+    """config/fusion_nav.yaml of the source tree, else of the installed share directory."""
+    here = Path(__file__).resolve().parents[1] / 'config' / 'fusion_nav.yaml'
+    if here.is_file():
+        return here
+    return Path(sys.prefix) / 'share' / 'fusion_nav' / 'config' / 'fusion_nav.yaml'
+
+
+def node_overrides(opts: LaunchOptions) -> dict[str, dict]:
+    """The ``-p`` parameters of every node for one run."""
+    goal = list(opts.goal[:2]) if opts.goal else list(opts.start[:2])
+    out = {
+        'map_loader': {'yaml_filename': str(Path(opts.map).resolve())},
+        'sim_base': {'map_yaml': str(Path(opts.world or opts.map).resolve()),
+                     'initial_pose': [float(v) for v in opts.start],
+                     'random_obstacles': int(opts.obstacles), 'random_moving': int(opts.moving),
+                     'obstacle_goal': [float(v) for v in goal], 'seed': int(opts.seed),
+                     'real_time_factor': opts.real_time_factor, 'publish_clock': True},
+        'global_planner': {'use_sim_time': True},
+        'local_planner': {'use_sim_time': True},
+    }
+    for node, params in opts.extra.items():
+        out.setdefault(node, {}).update(params)
+    return out
+
+
+class LaunchError(Exception):
+    """The stack could not be started (bad input, a node died, nothing came up)."""
+
+    def __init__(self, message: str, code: int = EXIT_CRASH) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+class Stack:
+    """The four nodes as children plus an in-process monitor node (sim time).
+
+    ``start()`` launches and waits until the stack answers; ``send_goal``; ``wait_outcome``
+    spins until reached / failed / timeout; ``metrics()``; ``close()`` (also on ``with``)
+    ends the monitor and every child.
+    """
+
+    def __init__(self, opts: LaunchOptions, env: dict | None = None) -> None:
+        self.opts = opts
+        log_dir = opts.log_dir
+        if log_dir is None and not opts.verbose:
+            import tempfile
+            log_dir = tempfile.mkdtemp(prefix='fusion_nav_logs_')
+        self.children = ChildProcesses(env=env, log_dir=log_dir if not opts.verbose else None)
+        self.context = None
+        self.monitor = None
+        self.executor = None
+
+    # ------------------------------------------------------------------ lifecycle
+    def start(self, ready_timeout: float = 90.0) -> None:
+        from fusion_nav.core.errors import FusionNavError
+        from fusion_nav.core.map_io import load_map
+        try:
+            self.grid = load_map(self.opts.map)
+            if self.opts.world:
+                load_map(self.opts.world)
+        except FusionNavError as exc:
+            raise LaunchError(str(exc), EXIT_BAD_INPUT) from None
+        params = Path(self.opts.params) if self.opts.params else default_params_file()
+        if not params.is_file():
+            raise LaunchError(f'params file {params} not found', EXIT_BAD_INPUT)
+        for name, over in node_overrides(self.opts).items():
+            self.children.start(name, node_command(name, params, over))
+        self._start_monitor()
+        self._wait_ready(ready_timeout)
+
+    def _start_monitor(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        from fusion_nav.nodes.monitor import Monitor
+        os.environ.update({k: v for k, v in self.children.env.items()
+                           if k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.monitor = Monitor(context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.monitor)
+
+    def check_children(self) -> None:
+        dead = self.children.crashed()
+        if dead is not None:
+            tail = self.children.log_tail(dead, 8)
+            raise LaunchError(f'{dead.name} exited with status {dead.proc.returncode}'
+                              + (f':\n{tail}' if tail else ''))
+
+    def spin(self, wall_seconds: float, until=None) -> bool:
+        """Spin the monitor up to ``wall_seconds``; True as soon as ``until()`` holds."""
+        deadline = time.monotonic() + wall_seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+            self.check_children()
+            if until is not None and until():
+                return True
+        return until is None
+
+    def _wait_ready(self, timeout: float) -> None:
+        m = self.monitor
+        ok = self.spin(timeout, m.stack_ready)
+        if not ok:
+            raise LaunchError(f'the stack did not come up within {timeout:g} s: {m.missing()}')
+
+    def close(self) -> None:
+        import rclpy
+        if self.monitor is not None:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.monitor.destroy_node()
+            self.monitor = None
+        if self.context is not None:
+            rclpy.try_shutdown(context=self.context)
+            self.context = None
+        self.children.stop_all()
+
+    def __enter__(self) -> 'Stack':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ the run
+    def send_goal(self, x: float, y: float, yaw: float | None = None) -> None:
+        self.monitor.send_goal(x, y, yaw)
+
+    def wait_outcome(self, sim_timeout: float, wall_timeout: float | None = None) -> str:
+        """'reached', 'failed' or 'timeout' for the latest goal."""
+        m = self.monitor
+        if wall_timeout is None:
+            wall_timeout = 60.0 + 4.0 * sim_timeout / max(self.opts.real_time_factor, 0.1)
+        t_goal = m.goal_sim_time
+
+        def done() -> bool:
+            return m.outcome() is not None or m.sim_time() - t_goal > sim_timeout
+        self.spin(wall_timeout, done)
+        return m.outcome() or 'timeout'
+
+    def metrics(self, outcome: str) -> dict:
+        return self.monitor.metrics(outcome, self.opts)
+
+
+def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
+    """Start the stack, drive to ``opts.goal`` (or wait for Ctrl-C), report; the exit status."""
+    stack = Stack(opts, env)
+    try:
+        print(f'starting {", ".join(NODES)} (ROS_DOMAIN_ID={stack.children.env.get("ROS_DOMAIN_ID", "0")}, '
+              f'discovery {stack.children.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, '
+              f'{opts.real_time_factor:g}x real time)', file=out, flush=True)
+        stack.start()
+        if not opts.goal:
+            print('stack up: send goals on /goal_pose (RViz "2D Goal Pose"); Ctrl-C stops it',
+                  file=out, flush=True)
+            while True:
+                stack.spin(3600.0)
+        yaw = opts.goal[2] if len(opts.goal) > 2 else None
+        stack.send_goal(opts.goal[0], opts.goal[1], yaw)
+        outcome = stack.wait_outcome(opts.timeout)
+        metrics = stack.metrics(outcome)
+    except LaunchError as exc:
+        print(f'launch: {exc}', file=sys.stderr, flush=True)
+        return exc.code
+    except KeyboardInterrupt:
+        print('launch: interrupted, stopping the nodes', file=sys.stderr, flush=True)
+        return 130
+    finally:
+        stack.close()
+    print(format_summary(metrics), file=out, flush=True)
+    if opts.metrics:
+        import json
+        Path(opts.metrics).parent.mkdir(parents=True, exist_ok=True)
+        Path(opts.metrics).write_text(json.dumps(metrics, indent=2) + '\n')
+    if opts.plot:
+        from fusion_nav.nodes.run_plot import plot_run
+        plot_run(stack.grid, metrics, opts.plot)
+        print(f'plot written to {opts.plot}', file=out, flush=True)
+    return EXIT_REACHED if metrics['reached'] and metrics['collisions'] == 0 else EXIT_NOT_REACHED
+
+
+def format_summary(m: dict) -> str:
+    lines = [f"outcome        {m['outcome']}" + (f" ({m['reason']})" if m.get('reason') else ''),
+             f"travel time    {m['travel_time_s']:.1f} s (simulated)",
+             f"driven length  {m['length_m']:.2f} m",
+             f"turning angle  {m['turning_angle_deg']:.1f} deg",
+             f"collisions     {m['collisions']}",
+             f"planning       {1e3 * (m['plan_time_s'] or 0.0):.1f} ms search, "
+             f"{m['plan_expanded']} nodes, {m['plans']} plan(s), first plan after "
+             f"{1e3 * (m['plan_latency_s'] or 0.0):.1f} ms"]
+    return '\n'.join(lines)
+
+
+def build_parser():
+    import argparse
+    p = argparse.ArgumentParser(prog='launch.py', description=(
+        'Start the fusion_nav nodes (map_loader, sim_base, global_planner, local_planner) and '
+        'drive the simulated XQ-5 to a goal. Without --goal the stack runs until Ctrl-C.'))
+    p.add_argument('--map', default='maps/paper_30x30.yaml', help='Nav2 map YAML of the planner')
+    p.add_argument('--world', default=None, help='world map of the simulator (default: --map)')
+    p.add_argument('--params', default=None, help='ROS params file (default: config/fusion_nav.yaml)')
+    p.add_argument('--start', nargs=3, type=float, default=(5.0, 2.0, 1.57), metavar=('X', 'Y', 'YAW'))
+    p.add_argument('--goal', nargs='+', type=float, default=None, metavar='X Y [YAW]')
+    p.add_argument('--obstacles', type=int, default=0, help='random unknown obstacles on the path')
+    p.add_argument('--moving', type=int, default=0, help='random moving obstacles')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--rtf', type=float, default=None,
+                   help='real-time factor of the simulation (default 4 with --goal, 1 without)')
+    p.add_argument('--timeout', type=float, default=300.0, help='simulated seconds to reach the goal')
+    p.add_argument('--metrics', default=None, help='write the metrics JSON here')
+    p.add_argument('--plot', default=None, help='write a PNG of the run here')
+    p.add_argument('--log-dir', default=None, help='node logs (default: a temporary directory)')
+    p.add_argument('--verbose', action='store_true', help='node logs on this terminal')
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.goal is not None and len(args.goal) not in (2, 3):
+        print('launch: --goal takes X Y [YAW]', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.rtf is not None and not args.rtf > 0.0:
+        print(f'launch: --rtf must be > 0, got {args.rtf}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.obstacles < 0 or args.moving < 0 or not args.timeout > 0.0:
+        print('launch: --obstacles and --moving must be >= 0, --timeout > 0', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    install_signal_handlers()
+    opts = LaunchOptions(map=args.map, params=args.params, start=tuple(args.start),
+                         goal=tuple(args.goal) if args.goal else None, world=args.world,
+                         obstacles=args.obstacles, moving=args.moving, seed=args.seed,
+                         rtf=args.rtf, timeout=args.timeout, metrics=args.metrics,
+                         plot=args.plot, log_dir=args.log_dir, verbose=args.verbose)
+    return run(opts)

@@ -115,3 +115,20 @@ def test_launcher_parameters_keep_float_types():
     argv = node_command('map_loader', 'p.yaml', {'yaml_filename': 'm.yaml'}, python='py')
     assert argv == ['py', '-m', 'fusion_nav.nodes.map_loader', '--ros-args', '--params-file',
                     'p.yaml', '-p', 'yaml_filename:=m.yaml']
+
+
+def test_obstacle_layer_marks_hits_and_clears_along_beams():
+    from fusion_nav.nodes.obstacle_layer import ObstacleLayer
+    data = np.zeros((20, 20), np.int8)
+    data[:, 19] = 100                                  # a static wall at x = 19
+    layer = ObstacleLayer(GridMap(data, 1.0, (-0.5, -0.5, 0.0)), mark_range=15.0, clear_range=15.0)
+    pose = (2.0, 10.0, 0.0)
+    angles = np.array([0.0, np.pi / 2])
+    new = layer.update(pose, [5.5, np.inf], angles, 0.1, 15.0)   # a return at x = 7.5 ahead
+    np.testing.assert_allclose(new, [[8.0, 10.0]])                # nudged into the cell behind the edge
+    assert layer.combined().data[10, 8] == 100
+    assert layer.update(pose, [5.5, np.inf], angles, 0.1, 15.0).shape == (0, 2)  # not new again
+    # the obstacle went away: a longer beam clears it; static walls are never marked nor cleared
+    assert layer.update(pose, [16.5, np.inf], angles, 0.1, 17.0).shape == (0, 2)
+    assert not layer.marked.any()
+    assert layer.combined().data[10, 19] == 100

@@ -1,0 +1,192 @@
+"""The launcher's in-process node: sends goals and records what the stack does (sim time).
+
+Follows ``/navigation_status``, ``/plan_info``, ``/odom``, ``/plan``, ``/sim/collisions`` and
+``/sim/world``; publishes ``/goal_pose``. An outcome counts only for the latest goal: a
+'failed' plan_info for it, or 'reached'/'failed' status after its plan and a 'following'.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, Quaternion
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import String, UInt32
+
+from fusion_nav.nodes.convert import path_to_array, time_to_sec, yaw_to_quaternion
+from fusion_nav.nodes.qos import DEFAULT_QOS, STATUS_QOS
+
+
+class Monitor(Node):
+    """Goal sender and run recorder."""
+
+    def __init__(self, name: str = 'fusion_nav_launcher', **kwargs) -> None:
+        super().__init__(name, parameter_overrides=[Parameter('use_sim_time', value=True)], **kwargs)
+        self.goal_pub = self.create_publisher(PoseStamped, '/goal_pose', DEFAULT_QOS)
+        self.create_subscription(String, '/navigation_status', self._on_status, STATUS_QOS)
+        self.create_subscription(String, '/plan_info', self._on_info, STATUS_QOS)
+        self.create_subscription(Odometry, '/odom', self._on_odom, DEFAULT_QOS)
+        self.create_subscription(Path, '/plan', self._on_plan, STATUS_QOS)
+        self.create_subscription(UInt32, '/sim/collisions', self._on_collisions, STATUS_QOS)
+        self.create_subscription(String, '/sim/world', self._on_world, STATUS_QOS)
+        self.status: dict | None = None
+        self.statuses: list[dict] = []
+        self.infos: list[dict] = []
+        self.plans: list[np.ndarray] = []
+        self.world: dict | None = None
+        self.collisions = 0
+        self.collisions_at_goal = 0
+        self.last_odom = None
+        self.track: list[tuple[float, float, float, float]] = []
+        self.goal = None
+        self.goal_sim_time = 0.0
+        self.goals: list[list[float]] = []
+        self._planned = self._following = False
+        self._outcome: str | None = None
+        self._reason = ''
+        self._goal_plan_info: dict | None = None
+
+    # ------------------------------------------------------------------ readiness
+    def sim_time(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _has(self, topic: str, node: str, subscriber: bool) -> bool:
+        infos = (self.get_subscriptions_info_by_topic(topic) if subscriber
+                 else self.get_publishers_info_by_topic(topic))
+        return any(i.node_name == node for i in infos)
+
+    def missing(self) -> list[str]:
+        """What the stack does not show yet (empty when it is up)."""
+        out = []
+        if not self._has('/map', 'map_loader', False):
+            out.append('map_loader on /map')
+        if self.last_odom is None or self.world is None:
+            out.append('sim_base /odom and /sim/world')
+        if self.sim_time() <= 0.0:
+            out.append('/clock')
+        if self.goal_pub.get_subscription_count() < 1 or not self._has('/scan', 'global_planner', True):
+            out.append('global_planner on /goal_pose')
+        if self.status is None or not self._has('/plan', 'local_planner', True):
+            out.append('local_planner on /plan and /navigation_status')
+        return out
+
+    def stack_ready(self) -> bool:
+        return not self.missing()
+
+    # ------------------------------------------------------------------ goals
+    def send_goal(self, x: float, y: float, yaw: float | None = None) -> None:
+        msg = PoseStamped()
+        msg.header.frame_id = 'map'
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+        msg.pose.orientation = Quaternion(x=0.0, y=0.0, z=0.0, w=0.0) if yaw is None \
+            else yaw_to_quaternion(yaw)
+        self.goal = (float(x), float(y))
+        self.goals.append([float(x), float(y)] + ([] if yaw is None else [float(yaw)]))
+        if len(self.goals) == 1:
+            self.goal_sim_time = self.sim_time()
+            self.collisions_at_goal = self.collisions
+            self.track.clear()
+        self._planned = self._following = False
+        self._outcome, self._reason, self._goal_plan_info = None, '', None
+        self.goal_pub.publish(msg)
+        self.get_logger().info(f'goal sent: ({x:.2f}, {y:.2f})')
+
+    def outcome(self) -> str | None:
+        return self._outcome
+
+    def _for_goal(self, info: dict) -> bool:
+        g = info.get('goal')
+        return (self.goal is not None and g is not None
+                and math.hypot(g[0] - self.goal[0], g[1] - self.goal[1]) < 1e-6)
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_status(self, msg: String) -> None:
+        try:
+            status = json.loads(msg.data)
+        except ValueError:
+            return
+        self.status = status
+        self.statuses.append(dict(status, t=self.sim_time()))
+        s = status.get('status')
+        if self._planned and s == 'following':
+            self._following = True
+        elif self._following and s in ('reached', 'failed') and self._outcome is None:
+            self._outcome, self._reason = s, status.get('reason', '')
+
+    def _on_info(self, msg: String) -> None:
+        try:
+            info = json.loads(msg.data)
+        except ValueError:
+            return
+        self.infos.append(info)
+        if not self._for_goal(info):
+            return
+        if info.get('status') == 'failed' and not self._planned:
+            self._outcome, self._reason = 'failed', info.get('reason', '')
+        elif info.get('status') == 'planned':
+            self._planned = True
+            if self._goal_plan_info is None:
+                self._goal_plan_info = info
+
+    def _on_plan(self, msg: Path) -> None:
+        if msg.poses:
+            self.plans.append(path_to_array(msg)[:, :2])
+
+    def _on_odom(self, msg: Odometry) -> None:
+        p = msg.pose.pose
+        q = p.orientation
+        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        self.last_odom = (time_to_sec(msg.header.stamp), p.position.x, p.position.y, yaw)
+        if self.goal is not None:
+            self.track.append(self.last_odom)
+
+    def _on_collisions(self, msg: UInt32) -> None:
+        self.collisions = int(msg.data)
+
+    def _on_world(self, msg: String) -> None:
+        try:
+            self.world = json.loads(msg.data)
+        except ValueError:
+            pass
+
+    # ------------------------------------------------------------------ metrics
+    def metrics(self, outcome: str, opts=None) -> dict:
+        """The run's figures; keys as ``python -m fusion_nav sim --json`` plus ROS extras."""
+        track = np.array(self.track, float).reshape(-1, 4)
+        if len(track) > 1:
+            step = np.hypot(np.diff(track[:, 1]), np.diff(track[:, 2]))
+            dyaw = np.diff(np.unwrap(track[:, 3]))
+            length, turning = float(step.sum()), float(np.degrees(np.abs(dyaw).sum()))
+            end_t = track[-1, 0]
+        else:
+            length, turning, end_t = 0.0, 0.0, self.goal_sim_time
+        first = next((i for i in self.infos if i.get('status') == 'planned'), None)
+        planned = [i for i in self.infos if i.get('status') == 'planned']
+        goal_info = self._goal_plan_info or first or {}
+        return {
+            'reached': outcome == 'reached',
+            'outcome': outcome,
+            'reason': self._reason,
+            'collisions': int(self.collisions - self.collisions_at_goal),
+            'travel_time_s': float(end_t - self.goal_sim_time),
+            'length_m': length,
+            'turning_angle_deg': turning,
+            'plan_time_s': goal_info.get('search_time_s'),
+            'plan_latency_s': goal_info.get('latency_s'),
+            'plan_expanded': goal_info.get('expanded'),
+            'plan_length_m': goal_info.get('length_m'),
+            'plans': len(planned),
+            'replans': sum(1 for i in planned if i.get('trigger') != 'goal'),
+            'goals': self.goals,
+            'final_pose': list(track[-1, 1:]) if len(track) else None,
+            'rtf': None if opts is None else opts.real_time_factor,
+            'seed': None if opts is None else opts.seed,
+            'world': self.world,
+            'track': track[:, 1:3].tolist(),
+            'plan_first': self.plans[0].tolist() if self.plans else [],
+            'plan_last': self.plans[-1].tolist() if self.plans else [],
+        }

@@ -1,0 +1,77 @@
+"""The global planner's obstacle layer: laser hits marked on a copy of the static map.
+
+ROS-free (numpy only) so that it is tested without DDS. Like Nav2's obstacle layer: each scan
+marks the cells its returns fall in and clears the cells its beams pass through (up to the
+hit, or up to ``clear_range`` for a beam without return). Static obstacles are never cleared.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from fusion_nav.core.grid import OCCUPIED, GridMap
+
+
+class ObstacleLayer:
+    """Marked cells (H, W) bool over ``grid``; ``combined()`` is the map the planner uses."""
+
+    def __init__(self, grid: GridMap, mark_range: float = 8.0, clear_range: float = 8.0) -> None:
+        self.grid = grid
+        self.mark_range = float(mark_range)      # [m] returns farther than this are not marked
+        self.clear_range = float(clear_range)    # [m] beams clear at most this far
+        self.static = grid.occupied_mask()
+        self.marked = np.zeros_like(self.static)
+
+    def reset(self) -> None:
+        self.marked[:] = False
+
+    def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Flat indices of the in-bounds cells of world points (N, 2) and the in-bounds mask."""
+        ij = self.grid.world_to_cell(xy)
+        ok = self.grid.in_bounds(ij)
+        return ij[ok, 1] * self.grid.width + ij[ok, 0], ok
+
+    def update(self, pose, ranges, angles, range_min: float, range_max: float) -> np.ndarray:
+        """Apply one scan taken at ``pose`` (x, y, yaw); ``angles`` (B,) in the sensor frame [rad].
+
+        Returns the world centres (K, 2) of cells that became marked (empty if none).
+        """
+        x, y, yaw = (float(v) for v in pose[:3])
+        r = np.asarray(ranges, dtype=float)
+        a = np.asarray(angles, dtype=float) + yaw
+        c, s = np.cos(a), np.sin(a)
+        res = self.grid.resolution
+        hit = np.isfinite(r) & (r >= range_min) & (r <= range_max)
+        # clearing: sample every beam at res/2 up to half a cell before its hit
+        reach = np.where(hit, r - 0.5 * res, np.where(np.isposinf(r), min(range_max, self.clear_range), 0.0))
+        reach = np.minimum(reach, self.clear_range)
+        steps = np.arange(0.0, max(float(reach.max(initial=0.0)), 0.0), 0.5 * res)
+        if steps.size:
+            along = steps[None, :] <= reach[:, None]
+            px = x + c[:, None] * steps[None, :]
+            py = y + s[:, None] * steps[None, :]
+            flat, _ = self._cells(np.stack([px[along], py[along]], axis=-1))
+            self.marked.ravel()[flat] = False
+        # marking: the return, nudged a fifth of a cell into the obstacle (a hit on a cell edge
+        # must land in the obstacle's cell, not in the free cell in front of it)
+        keep = hit & (r <= self.mark_range)
+        d = r[keep] + 0.2 * res
+        pts = np.stack([x + c[keep] * d, y + s[keep] * d], axis=-1)
+        flat, _ = self._cells(pts)
+        flat = np.unique(flat)
+        flat = flat[~self.static.ravel()[flat] & ~self.marked.ravel()[flat]]
+        self.marked.ravel()[flat] = True
+        j, i = np.divmod(flat, self.grid.width)
+        return self.grid.cell_to_world(np.stack([i, j], axis=-1)).reshape(-1, 2)
+
+    def marked_points(self) -> np.ndarray:
+        """World centres (K, 2) of every marked cell."""
+        j, i = np.nonzero(self.marked)
+        return self.grid.cell_to_world(np.stack([i, j], axis=-1)).reshape(-1, 2)
+
+    def combined(self) -> GridMap:
+        """The static map with the marked cells occupied."""
+        if not self.marked.any():
+            return self.grid
+        data = self.grid.data.copy()
+        data[self.marked] = OCCUPIED
+        return self.grid.with_data(data)

@@ -1,0 +1,90 @@
+"""`colcon build` of the package into a temporary workspace, and one installed node answering.
+
+The build, install and log trees go to tmp_path; the repository is not written to.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ros_fixtures import REPO
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+EXECUTABLES = ('map_loader', 'global_planner', 'local_planner', 'sim_base')
+
+
+def _colcon() -> str:
+    exe = Path(sys.executable).with_name('colcon')
+    if exe.exists():
+        return str(exe)
+    found = shutil.which('colcon')
+    if not found:
+        pytest.skip('colcon is not installed (pip install colcon-common-extensions)')
+    return found
+
+
+@pytest.fixture(scope='module')
+def install_base(tmp_path_factory) -> Path:
+    ws = tmp_path_factory.mktemp('colcon_ws')
+    env = os.environ.copy()
+    # keep the venv (rclpy's packages) in the ament index next to the new install
+    env['AMENT_PREFIX_PATH'] = os.pathsep.join(
+        p for p in (env.get('AMENT_PREFIX_PATH'), sys.prefix) if p)
+    env['COLCON_LOG_PATH'] = str(ws / 'log')
+    env['COLCON_HOME'] = str(ws / 'colcon_home')
+    before = sorted(p.name for p in REPO.iterdir())
+    proc = subprocess.run(
+        [_colcon(), 'build', '--base-paths', str(REPO), '--build-base', str(ws / 'build'),
+         '--install-base', str(ws / 'install'), '--event-handlers', 'console_direct+'],
+        cwd=ws, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert sorted(p.name for p in REPO.iterdir()) == before, 'colcon wrote into the repository'
+    return ws / 'install'
+
+
+def test_install_layout(install_base):
+    lib = install_base / 'fusion_nav' / 'lib' / 'fusion_nav'
+    for exe in EXECUTABLES:
+        assert (lib / exe).is_file() and os.access(lib / exe, os.X_OK), exe
+    share = install_base / 'fusion_nav' / 'share'
+    assert (share / 'ament_index' / 'resource_index' / 'packages' / 'fusion_nav').is_file()
+    assert (share / 'fusion_nav' / 'package.xml').is_file()
+    assert (share / 'fusion_nav' / 'maps' / 'paper_30x30.yaml').is_file()
+    assert any((share / 'fusion_nav' / 'config').glob('*.yaml'))
+
+
+def test_installed_map_loader_publishes_latched_map(install_base, children, rclpy_context):
+    import rclpy
+    from nav_msgs.msg import OccupancyGrid
+    from rclpy.executors import SingleThreadedExecutor
+
+    from fusion_nav.nodes.qos import MAP_QOS
+
+    prefix = install_base / 'fusion_nav'
+    site = next(prefix.glob('lib/python3*/site-packages'))
+    children.env['PYTHONPATH'] = os.pathsep.join(
+        p for p in (str(site), children.env.get('PYTHONPATH')) if p)
+    map_yaml = prefix / 'share' / 'fusion_nav' / 'maps' / 'paper_30x30.yaml'
+    child = children.start('map_loader', [str(prefix / 'lib' / 'fusion_nav' / 'map_loader'),
+                                          '--ros-args', '-p', f'yaml_filename:={map_yaml}'])
+    node = rclpy.create_node('colcon_probe', context=rclpy_context)
+    got = []
+    node.create_subscription(OccupancyGrid, '/map', got.append, MAP_QOS)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(node)
+    try:
+        deadline = time.monotonic() + 60.0
+        while not got and time.monotonic() < deadline and child.proc.poll() is None:
+            executor.spin_once(timeout_sec=0.2)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+    assert child.proc.poll() is None, children.log_tail(child, 20)
+    assert got, 'no /map from the installed map_loader: ' + children.log_tail(child, 20)
+    assert (got[0].info.width, got[0].info.height) == (30, 30)
