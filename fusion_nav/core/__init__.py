@@ -6,9 +6,10 @@ from .errors import (ConfigError, FusionNavError, InvalidEndpointError, MapError
                      NoPathError, PlanningError)
 from .grid import FREE, OCCUPIED, UNKNOWN, GridMap
 from .map_io import load_map, save_map
+from .planner import PlanResult, plan_path
 
 __all__ = [
     'ConfigError', 'FusionNavError', 'InvalidEndpointError', 'MapError', 'NoPathError',
     'PlanningError', 'FREE', 'OCCUPIED', 'UNKNOWN', 'GridMap',
-    'load_map', 'save_map',
+    'load_map', 'save_map', 'PlanResult', 'plan_path',
 ]

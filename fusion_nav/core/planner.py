@@ -1,0 +1,189 @@
+"""The global planner: endpoint checks, (adaptive) A*, Douglas-Peucker, B-spline, metrics.
+
+``plan_path(grid, start_xy, goal_xy, ...)`` returns a :class:`PlanResult`:
+raw_path (A* cell centres [m]) -> key_points (collision-safe Douglas-Peucker, Section 2.2.2)
+-> path (cubic B-spline, Section 3.2.2, never in collision). Endpoint rules:
+
+- NaN/inf or off-map coordinates: InvalidEndpointError.
+- Goal cell blocked: the nearest free cell whose centre lies within ``goal_tolerance`` [m] of
+  the goal (preferring cells reachable from the start), else InvalidEndpointError.
+- Start cell blocked (the robot drifted into the inflated zone): the search starts from the
+  nearest free cell whose centre lies within ``robot_radius`` [m] of the start, else
+  InvalidEndpointError.
+- No path: NoPathError after one search.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from .astar import ALGORITHMS, HEURISTICS, astar_search
+from .bspline import smooth_path
+from .douglas_peucker import GridCollision, douglas_peucker
+from .errors import ConfigError, InvalidEndpointError, NoPathError
+from .grid import GridMap
+from .metrics import path_length, turning_angle_deg, turning_points
+
+DEFAULT_DP_THRESHOLD_CELLS = 1.5  # d_threshold when not given [cells]: removes the
+# staircase of an 8-connected path (deviations below about one cell), keeps real bends
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """One plan. Paths are (N, 2) world coordinates [m], start to goal."""
+
+    raw_path: np.ndarray
+    key_points: np.ndarray
+    path: np.ndarray
+    expanded: int
+    search_time_s: float
+    raw_length_m: float
+    length_m: float
+    turning_angle_deg: float
+    turning_points: int
+    raw_turning_angle_deg: float
+    raw_turning_points: int
+    algorithm: str
+    heuristic: str
+    start_cell: tuple[int, int]
+    goal_cell: tuple[int, int]
+    smoothed: bool = field(default=False)
+
+    def to_dict(self) -> dict:
+        """A JSON-able dict of every field (paths as lists of [x, y])."""
+        out = {}
+        for name in self.__dataclass_fields__:
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray):
+                value = value.tolist()
+            elif isinstance(value, tuple):
+                value = [int(v) for v in value]
+            out[name] = value
+        return out
+
+
+def _endpoint(name: str, xy, grid: GridMap) -> tuple[np.ndarray, tuple[int, int]]:
+    try:
+        p = np.asarray(xy, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidEndpointError(f'{name} must be two numbers (x, y) [m], got {xy!r}') from None
+    if p.shape != (2,) or not np.isfinite(p).all():
+        raise InvalidEndpointError(f'{name} must be two finite numbers (x, y) [m], got {xy!r}')
+    cell = grid.world_to_cell(p)
+    if not grid.in_bounds(cell):
+        w, h = grid.size_m
+        ox, oy, _ = grid.origin
+        raise InvalidEndpointError(f'{name} ({p[0]:g}, {p[1]:g}) is outside the map '
+                                   f'[{ox:g}, {ox + w:g}] x [{oy:g}, {oy + h:g}] m')
+    return p, (int(cell[0]), int(cell[1]))
+
+
+def _free_cells_within(grid: GridMap, blocked: np.ndarray, xy: np.ndarray, cell: tuple[int, int],
+                       radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Free cells (n, 2) whose centres lie within ``radius`` [m] of ``xy``, nearest first, and
+    their distances [m]."""
+    r = int(np.ceil(radius / grid.resolution)) + 1
+    i0, j0 = max(cell[0] - r, 0), max(cell[1] - r, 0)
+    i1, j1 = min(cell[0] + r, grid.width - 1), min(cell[1] + r, grid.height - 1)
+    jj, ii = np.mgrid[j0:j1 + 1, i0:i1 + 1]
+    cells = np.stack([ii.ravel(), jj.ravel()], axis=-1)
+    dist = np.hypot(*(grid.cell_to_world(cells) - xy).T)
+    ok = (dist <= radius + 1e-9) & ~blocked[cells[:, 1], cells[:, 0]]
+    order = np.lexsort((cells[ok, 0], cells[ok, 1], dist[ok]))
+    return cells[ok][order], dist[ok][order]
+
+
+def _reachable_label(blocked: np.ndarray, corner_cutting: bool) -> np.ndarray:
+    """Connected components of the free cells. Without corner cutting every diagonal step
+    needs both orthogonal neighbours free, so reachability is exactly 4-connectivity."""
+    structure = np.ones((3, 3), bool) if corner_cutting else None
+    return ndimage.label(~blocked, structure=structure)[0]
+
+
+def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
+              heuristic: str = 'euclidean', corner_cutting: bool = False,
+              robot_radius: float = 0.0, goal_tolerance: float = 0.0, postprocess: bool = True,
+              allow_unknown: bool = False, dp_threshold: float | None = None,
+              smoothing: bool = True, blocked: np.ndarray | None = None) -> PlanResult:
+    """Plan from ``start_xy`` to ``goal_xy`` (world [m]) on ``grid``.
+
+    ``algorithm`` 'adaptive' (eq. 5) or 'astar' (eq. 1); ``heuristic`` 'euclidean' (eq. 2) or
+    'octile'. ``robot_radius`` [m] inflates the obstacles (ignored when ``blocked``, a
+    precomputed (H, W) bool mask, is given). ``dp_threshold`` [m] defaults to 1.5 cells.
+    ``postprocess=False``: key_points and path equal raw_path; ``smoothing=False``: path
+    equals key_points.
+    """
+    if algorithm not in ALGORITHMS:
+        raise ConfigError(f'algorithm must be one of {ALGORITHMS}, got {algorithm!r}')
+    if heuristic not in HEURISTICS:
+        raise ConfigError(f'heuristic must be one of {HEURISTICS}, got {heuristic!r}')
+    for name, value in (('robot_radius', robot_radius), ('goal_tolerance', goal_tolerance)):
+        if not isinstance(value, (int, float, np.number)) or not np.isfinite(value) or value < 0:
+            raise ConfigError(f'{name} must be a finite number >= 0 [m], got {value!r}')
+    if dp_threshold is None:
+        dp_threshold = DEFAULT_DP_THRESHOLD_CELLS * grid.resolution
+    elif not isinstance(dp_threshold, (int, float, np.number)) or not np.isfinite(dp_threshold) \
+            or dp_threshold < 0:
+        raise ConfigError(f'dp_threshold must be a finite number >= 0 [m], got {dp_threshold!r}')
+    if blocked is None:
+        blocked = grid.blocked_mask(float(robot_radius), allow_unknown)
+    else:
+        blocked = np.asarray(blocked)
+        if blocked.dtype != bool or blocked.shape != grid.data.shape:
+            raise ConfigError(f'blocked must be a bool mask of shape {grid.data.shape}, '
+                              f'got {blocked.dtype} {blocked.shape}')
+
+    start, start_cell = _endpoint('start', start_xy, grid)
+    goal, goal_cell = _endpoint('goal', goal_xy, grid)
+    if blocked[start_cell[1], start_cell[0]]:
+        cand, _ = _free_cells_within(grid, blocked, start, start_cell, float(robot_radius))
+        if len(cand) == 0:
+            raise InvalidEndpointError(
+                f'start ({start[0]:g}, {start[1]:g}) is blocked and no free cell lies within '
+                f'the robot radius {float(robot_radius):g} m')
+        start_cell = (int(cand[0, 0]), int(cand[0, 1]))
+    if blocked[goal_cell[1], goal_cell[0]]:
+        cand, _ = _free_cells_within(grid, blocked, goal, goal_cell, float(goal_tolerance))
+        if len(cand) == 0:
+            raise InvalidEndpointError(
+                f'goal ({goal[0]:g}, {goal[1]:g}) is blocked and no free cell lies within '
+                f'goal_tolerance {float(goal_tolerance):g} m')
+        if len(cand) > 1:
+            label = _reachable_label(blocked, corner_cutting)
+            same = label[cand[:, 1], cand[:, 0]] == label[start_cell[1], start_cell[0]]
+            cand = cand[same] if same.any() else cand
+        goal_cell = (int(cand[0, 0]), int(cand[0, 1]))
+
+    t0 = time.perf_counter()
+    try:
+        found = astar_search(blocked, start_cell, goal_cell, algorithm=algorithm,
+                             heuristic=heuristic, corner_cutting=corner_cutting,
+                             resolution=grid.resolution)
+    except NoPathError as exc:
+        raise NoPathError(f'no path from ({start[0]:g}, {start[1]:g}) to '
+                          f'({goal[0]:g}, {goal[1]:g}): {exc}') from None
+    search_time = time.perf_counter() - t0
+
+    raw = grid.cell_to_world(found.cells)
+    smoothed = False
+    if postprocess:
+        collision = GridCollision(grid, blocked, corner_cutting)
+        key = douglas_peucker(raw, float(dp_threshold), collision)
+        if smoothing:
+            path, smoothed = smooth_path(key, grid.resolution, collision)
+        else:
+            path = key.copy()
+    else:
+        key, path = raw.copy(), raw.copy()
+    for arr in (raw, key, path):
+        arr.setflags(write=False)
+    return PlanResult(
+        raw_path=raw, key_points=key, path=path, expanded=found.expanded,
+        search_time_s=search_time, raw_length_m=path_length(raw), length_m=path_length(path),
+        turning_angle_deg=turning_angle_deg(path), turning_points=turning_points(path),
+        raw_turning_angle_deg=turning_angle_deg(raw), raw_turning_points=turning_points(raw),
+        algorithm=algorithm, heuristic=heuristic, start_cell=start_cell, goal_cell=goal_cell,
+        smoothed=smoothed)
