@@ -132,3 +132,16 @@ def test_obstacle_layer_marks_hits_and_clears_along_beams():
     assert layer.update(pose, [16.5, np.inf], angles, 0.1, 17.0).shape == (0, 2)
     assert not layer.marked.any()
     assert layer.combined().data[10, 19] == 100
+
+
+def test_obstacle_layer_blocked_matches_full_inflation():
+    from fusion_nav.nodes.obstacle_layer import ObstacleLayer
+    rng = np.random.default_rng(5)
+    data = np.where(rng.random((40, 50)) < 0.05, 100, 0).astype(np.int8)
+    data[3, 4] = -1
+    grid = GridMap(data, 0.1, (0.0, 0.0, 0.0))
+    layer = ObstacleLayer(grid)
+    layer.marked[20, 30] = layer.marked[21, 30] = layer.marked[5, 45] = True
+    for radius, unknown in ((0.0, False), (0.25, False), (0.35, True)):
+        expected = layer.combined().blocked_mask(radius, unknown)
+        np.testing.assert_array_equal(layer.blocked(radius, unknown), expected)

@@ -126,9 +126,11 @@ class GlobalPlanner(Node):
         except MapError as exc:
             self.get_logger().error(f'map ignored: {exc}')
             return
+        layer = ObstacleLayer(grid, self.p['obstacle_mark_range'], self.p['obstacle_clear_range'])
+        layer.blocked(self.p['robot_radius'] + self.p['inflation'], self.p['allow_unknown'])  # cache
         with self._lock:
             self._grid = grid
-            self._layer = ObstacleLayer(grid, self.p['obstacle_mark_range'], self.p['obstacle_clear_range'])
+            self._layer = layer
         self.get_logger().info(f'map {grid.width} x {grid.height} at {grid.resolution:g} m')
 
     def _on_pose(self, msg) -> None:
@@ -239,20 +241,22 @@ class GlobalPlanner(Node):
                 if self._stop:
                     return
                 req, self._request = self._request, None
-                grid = self._layer.combined() if self._layer else self._grid
+                radius = self.p['robot_radius'] + self.p['inflation']
+                grid = self._layer.combined()
+                blocked = self._layer.blocked(radius, self.p['allow_unknown'])
                 pose = self._pose.copy()
             try:
-                self._plan_once(req, grid, pose)
+                self._plan_once(req, grid, blocked, pose)
             except Exception as exc:  # a bug must not kill the worker silently
                 self.get_logger().error(f'planning crashed: {type(exc).__name__}: {exc}')
 
-    def _plan_once(self, req: dict, grid, pose: np.ndarray) -> None:
+    def _plan_once(self, req: dict, grid, blocked: np.ndarray, pose: np.ndarray) -> None:
         goal = req['goal']
         kwargs = dict(algorithm=self.p['algorithm'], heuristic=self.p['heuristic'],
                       corner_cutting=self.p['corner_cutting'],
                       robot_radius=self.p['robot_radius'] + self.p['inflation'],
                       goal_tolerance=self.p['goal_tolerance'], allow_unknown=self.p['allow_unknown'],
-                      smoothing=self.p['smoothing'])
+                      smoothing=self.p['smoothing'], blocked=blocked)
         if self.p['dp_threshold'] >= 0.0:
             kwargs['dp_threshold'] = self.p['dp_threshold']
         try:

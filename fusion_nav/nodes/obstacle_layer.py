@@ -7,6 +7,7 @@ hit, or up to ``clear_range`` for a beam without return). Static obstacles are n
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 
 from fusion_nav.core.grid import OCCUPIED, GridMap
 
@@ -20,6 +21,7 @@ class ObstacleLayer:
         self.clear_range = float(clear_range)    # [m] beams clear at most this far
         self.static = grid.occupied_mask()
         self.marked = np.zeros_like(self.static)
+        self._static_blocked: dict[tuple[float, bool], np.ndarray] = {}
 
     def reset(self) -> None:
         self.marked[:] = False
@@ -67,6 +69,25 @@ class ObstacleLayer:
         """World centres (K, 2) of every marked cell."""
         j, i = np.nonzero(self.marked)
         return self.grid.cell_to_world(np.stack([i, j], axis=-1)).reshape(-1, 2)
+
+    def blocked(self, robot_radius: float, allow_unknown: bool = False) -> np.ndarray:
+        """The planner's blocked mask: the static map inflated once (cached) plus the marked
+        cells inflated in a window around them, as ``GridMap.blocked_mask`` would give for
+        ``combined()`` but without a full-map distance transform per plan."""
+        key = (float(robot_radius), bool(allow_unknown))
+        if key not in self._static_blocked:
+            self._static_blocked[key] = self.grid.blocked_mask(*key)
+        out = self._static_blocked[key].copy()
+        if not self.marked.any():
+            return out
+        pad = int(np.ceil(robot_radius / self.grid.resolution)) + 1
+        rows, cols = np.nonzero(self.marked)
+        r0, r1 = max(rows.min() - pad, 0), min(rows.max() + pad + 1, self.grid.height)
+        c0, c1 = max(cols.min() - pad, 0), min(cols.max() + pad + 1, self.grid.width)
+        window = self.marked[r0:r1, c0:c1]
+        dist = ndimage.distance_transform_edt(~window, sampling=self.grid.resolution)
+        out[r0:r1, c0:c1] |= dist <= robot_radius + 1e-9
+        return out
 
     def combined(self) -> GridMap:
         """The static map with the marked cells occupied."""

@@ -11,7 +11,9 @@ other node then runs with use_sim_time), and the ground truth: ``/sim/obstacles`
 frame coincides with ``map`` (odometry is exact, the robot starts at ``initial_pose`` in map
 coordinates). The robot stops when no command arrived for ``cmd_timeout`` simulated seconds.
 Physics runs in a thread paced by the wall clock; when the machine cannot keep up the
-simulation slows down instead of jumping.
+simulation slows down instead of jumping. With ``lockstep`` it also waits for the controller:
+it never runs more than ``lockstep_horizon`` simulated seconds past the last command, so a
+starved controller slows the simulation down instead of driving blind (used by the tests).
 """
 from __future__ import annotations
 
@@ -64,6 +66,9 @@ PARAMS = {  # name: (default, description)
     'real_time_factor': (1.0, 'simulated seconds per wall second (with publish_clock)'),
     'publish_clock': (True, 'drive /clock (simulated time); false: wall time at factor 1'),
     'cmd_timeout': (0.5, 'stop when no /cmd_vel for this long [s]'),
+    'lockstep': (False, 'never run more than lockstep_horizon past the last /cmd_vel (waits for '
+                        'the controller; falls back to free running after 1 s wall without one)'),
+    'lockstep_horizon': (0.35, 'simulated seconds the physics may run ahead of the last command'),
     'cmd_vel_stamped': (False, 'subscribe geometry_msgs/TwistStamped instead of Twist'),
     'truth_rate': (5.0, 'ground-truth marker rate [Hz]'),
     'odom_frame': ('odom', 'odometry frame (coincides with map in simulation)'),
@@ -113,6 +118,7 @@ class SimBase(Node):
         self._cmd = (0.0, 0.0)
         self._cmd_time = -1e9
         self._stop = threading.Event()
+        self._cmd_event = threading.Event()
 
         self.pub_clock = self.create_publisher(Clock, '/clock', CLOCK_QOS) if p['publish_clock'] else None
         self.pub_odom = self.create_publisher(Odometry, '/odom', DEFAULT_QOS)
@@ -165,6 +171,7 @@ class SimBase(Node):
         with self._lock:
             self._cmd = (float(twist.linear.x), float(twist.angular.z))
             self._cmd_time = self.sim.time
+        self._cmd_event.set()
 
     def _stamp(self):
         return sec_to_time(self.sim.time) if self.pub_clock else self.get_clock().now().to_msg()
@@ -226,6 +233,8 @@ class SimBase(Node):
                 self._stop.wait(-lag)
             elif lag > 0.2:                     # overloaded: slow down, do not jump
                 wall0, sim0 = time.monotonic(), self.sim.time
+            if self.p['lockstep'] and self._cmd_time > -1e8 and self._wait_for_command():
+                wall0, sim0 = time.monotonic(), self.sim.time
             with self._lock:
                 fresh = self.sim.time - self._cmd_time <= self.p['cmd_timeout']
                 v, w = self._cmd if fresh else (0.0, 0.0)
@@ -237,6 +246,24 @@ class SimBase(Node):
                 if not self._stop.is_set():
                     self.get_logger().error(f'simulation stopped: {type(exc).__name__}: {exc}')
                 return
+
+    def _wait_for_command(self, wall_timeout: float = 1.0) -> bool:
+        """Lockstep: block while the physics is ``lockstep_horizon`` past the last command;
+        True if it had to wait."""
+        horizon = self.p['lockstep_horizon']
+        deadline = time.monotonic() + wall_timeout
+        waited = False
+        while not self._stop.is_set() and self.sim.time >= self._cmd_time + horizon:
+            if time.monotonic() > deadline:
+                self.get_logger().warning('lockstep: no /cmd_vel for 1 s wall, running on',
+                                          throttle_duration_sec=10.0)
+                break
+            self._cmd_event.clear()
+            if self.sim.time < self._cmd_time + horizon:
+                break
+            self._cmd_event.wait(0.05)
+            waited = True
+        return waited
 
     def destroy_node(self) -> None:
         self._stop.set()
