@@ -1,0 +1,108 @@
+"""The paper's Table 1 on the project's 30 x 30 map: rows, reductions and a printable table.
+
+Used by ``scripts/bench_planners.py`` and ``scripts/demo.py``. Each row runs
+:func:`fusion_nav.core.plan_path` with one combination of the parts (traditional or adaptive
+A*, Douglas-Peucker, B-spline) and reports the paper's columns for the path that combination
+produces: search time (median of repeated runs after a warm-up) [ms], searched (expanded)
+nodes, length [m], turning angle [deg] and turning points.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_MAP = Path(__file__).resolve().parents[1] / 'maps' / 'paper_30x30.yaml'
+PAPER_START = (5.0, 2.0)
+PAPER_GOAL = (23.0, 25.0)
+
+#: (name, algorithm, postprocess, smoothing, which path the columns describe)
+ROWS = (
+    ('traditional A* (raw)', 'astar', False, False, 'raw'),
+    ('traditional A* + DP', 'astar', True, False, 'final'),
+    ('adaptive A* (raw)', 'adaptive', False, False, 'raw'),
+    ('adaptive A* + DP (paper)', 'adaptive', True, False, 'final'),
+    ('adaptive A* + DP + B-spline', 'adaptive', True, True, 'final'),
+)
+BASELINE, PAPER_ROW = ROWS[0][0], ROWS[3][0]
+COLUMNS = ('search_time_ms', 'nodes', 'length_m', 'turning_angle_deg', 'turning_points')
+
+#: Table 1 of the paper (MATLAB, its own 30 x 30 map) and the reductions it reports [%].
+PAPER_TABLE = {
+    'traditional A*': {'search_time_ms': 2510.0, 'nodes': 369, 'length_m': 41.05,
+                       'turning_angle_deg': 1065.0, 'turning_points': 15},
+    'adaptive A*': {'search_time_ms': 1420.0, 'nodes': 178, 'length_m': 33.70,
+                    'turning_angle_deg': 495.0, 'turning_points': 8},
+}
+PAPER_REDUCTIONS = {'search_time_ms': -43.4, 'nodes': -51.8, 'length_m': -17.9,
+                    'turning_angle_deg': -53.5, 'turning_points': -46.7}
+
+
+def _row(name, result, which, times_s, wall_s, algorithm, postprocess, smoothing) -> dict:
+    raw = which == 'raw'
+    return {
+        'name': name, 'algorithm': algorithm, 'postprocess': postprocess, 'smoothing': smoothing,
+        'search_time_ms': float(np.median(times_s) * 1e3),
+        'plan_time_ms': float(np.median(wall_s) * 1e3),
+        'nodes': int(result.expanded),
+        'length_m': float(result.raw_length_m if raw else result.length_m),
+        'turning_angle_deg': float(result.raw_turning_angle_deg if raw else result.turning_angle_deg),
+        'turning_points': int(result.raw_turning_points if raw else result.turning_points),
+        'path_points': int(len(result.raw_path) if raw else len(result.path)),
+    }
+
+
+def table1(map_path: str | Path = DEFAULT_MAP, repeats: int = 200, start=PAPER_START,
+           goal=PAPER_GOAL, warmup: int = 5) -> list[dict]:
+    """The Table 1 rows (dicts with :data:`COLUMNS` and more) on ``map_path``.
+
+    Every row is planned ``warmup`` times (numba compilation, caches) and then ``repeats``
+    times; times are medians. ``search_time_ms`` is the search alone (res.search_time_s),
+    ``plan_time_ms`` the whole plan_path call including post-processing."""
+    from fusion_nav.core import load_map, plan_path
+    if repeats < 1:
+        raise ValueError(f'repeats must be >= 1, got {repeats}')
+    grid = load_map(map_path)
+    rows = []
+    for name, algorithm, postprocess, smoothing, which in ROWS:
+        def run():
+            return plan_path(grid, start, goal, algorithm=algorithm, postprocess=postprocess,
+                             smoothing=smoothing)
+        for _ in range(warmup):
+            result = run()
+        times, walls = [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            result = run()
+            walls.append(time.perf_counter() - t0)
+            times.append(result.search_time_s)
+        rows.append(_row(name, result, which, times, walls, algorithm, postprocess, smoothing))
+    return rows
+
+
+def reductions(rows: list[dict], base: str = BASELINE, new: str = PAPER_ROW) -> dict:
+    """Change of every column from row ``base`` to row ``new`` [%] (negative = reduction)."""
+    by_name = {r['name']: r for r in rows}
+    a, b = by_name[base], by_name[new]
+    return {c: (100.0 * (b[c] - a[c]) / a[c] if a[c] else float('nan')) for c in COLUMNS}
+
+
+def format_table1(rows: list[dict]) -> str:
+    """Table 1 as text: our rows, the paper's rows, then our reductions next to the paper's."""
+    head = f'{"":30s} {"search [ms]":>11s} {"nodes":>6s} {"length [m]":>10s} ' \
+           f'{"turn [deg]":>10s} {"turn pts":>8s}'
+    lines = ['Table 1 (start (5, 2), goal (23, 25)); times are medians of the search alone', head]
+    for r in rows:
+        lines.append(f'{r["name"]:30s} {r["search_time_ms"]:11.4f} {r["nodes"]:6d} '
+                     f'{r["length_m"]:10.2f} {r["turning_angle_deg"]:10.1f} {r["turning_points"]:8d}')
+    lines.append('paper (MATLAB R2022a, its own map):')
+    for name, r in PAPER_TABLE.items():
+        lines.append(f'  {name:28s} {r["search_time_ms"]:11.1f} {r["nodes"]:6d} '
+                     f'{r["length_m"]:10.2f} {r["turning_angle_deg"]:10.1f} {r["turning_points"]:8d}')
+    ours = reductions(rows)
+    lines.append(f'change {BASELINE} -> {PAPER_ROW}:')
+    lines.append(f'  {"":28s} {"ours":>8s} {"paper":>8s}')
+    for c in COLUMNS:
+        lines.append(f'  {c:28s} {ours[c]:+7.1f}% {PAPER_REDUCTIONS[c]:+7.1f}%')
+    return '\n'.join(lines)
