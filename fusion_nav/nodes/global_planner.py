@@ -32,6 +32,7 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 
 from fusion_nav.core.errors import FusionNavError, MapError, PlanningError
+from fusion_nav.core.grid import GridMap
 from fusion_nav.core.planner import plan_path
 from fusion_nav.nodes import run_node
 from fusion_nav.nodes.convert import (array_to_path, laserscan_to_arrays, occupancy_grid_to_grid,
@@ -233,7 +234,17 @@ class GlobalPlanner(Node):
         return msg.header
 
     # ------------------------------------------------------------------ worker
+    def _warm_up(self) -> None:
+        """Load (or compile) the numba search once, before the first real goal."""
+        grid = GridMap(np.zeros((4, 4), np.int8), 1.0)
+        for algorithm in ('adaptive', 'astar'):
+            try:
+                plan_path(grid, (0.5, 0.5), (3.5, 3.5), algorithm=algorithm)
+            except FusionNavError:
+                pass
+
     def _work(self) -> None:
+        self._warm_up()
         while True:
             with self._lock:
                 while self._request is None and not self._stop:

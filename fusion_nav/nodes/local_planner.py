@@ -125,9 +125,8 @@ class LocalPlanner(Node):
         except ValueError:
             return
         if info.get('status') == 'failed':
-            self._deactivate('failed', info.get('reason', 'global planning failed'))
             self._goal = info.get('goal')
-            self._publish_status(force=True)
+            self._deactivate('failed', info.get('reason', 'global planning failed'))
         elif info.get('status') == 'planned' and 'stamp' in info:
             self._parts.setdefault(float(info['stamp']), {})['info'] = info
             self._try_activate(float(info['stamp']))
@@ -194,14 +193,14 @@ class LocalPlanner(Node):
             self.pub_cmd.publish(twist)
 
     def _set_status(self, status: str, reason: str) -> None:
-        self._status = (status, reason)
+        self._status = (status, reason, None if self._goal is None else tuple(self._goal))
         self._publish_status()
 
-    def _publish_status(self, force: bool = False) -> None:
-        if self._status == self._published and not force:
+    def _publish_status(self) -> None:
+        if self._status == self._published:
             return
         self._published = self._status
-        status, reason = self._status
+        status, reason, _ = self._status
         self.pub_status.publish(String(data=json.dumps(
             {'status': status, 'reason': reason, 'goal': self._goal})))
         log = self.get_logger().warning if status in ('blocked', 'failed') else self.get_logger().info

@@ -1,0 +1,223 @@
+"""Headless launch tests: the four nodes started as a user would (fusion_nav.launcher).
+
+Each test has its own ROS_DOMAIN_ID and LOCALHOST discovery (ros_fixtures) and ends every
+process it started. The simulator runs in lockstep with the controller at a modest real-time
+factor, so a loaded machine slows the run down instead of making it fail; the budgets are in
+simulated seconds, with generous wall-clock guards.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from ros_fixtures import REPO
+
+pytest.importorskip('rclpy')
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+from fusion_nav.launcher import LaunchOptions, Stack, node_command  # noqa: E402
+
+PAPER = str(REPO / 'maps' / 'paper_30x30.yaml')
+START = (5.0, 2.0, 1.57)
+GOAL = (23.0, 25.0)
+RTF = 4.0
+SIM_BUDGET = 260.0          # [s] simulated; the XQ-5 (0.4 m/s) needs about 100 s for ~36 m
+
+
+def _options(tmp_path, **kw) -> LaunchOptions:
+    extra = kw.pop('extra', {})
+    extra.setdefault('sim_base', {})['lockstep'] = True
+    return LaunchOptions(map=PAPER, start=START, rtf=RTF, log_dir=str(tmp_path / 'logs'),
+                         extra=extra, **kw)
+
+
+@pytest.fixture
+def stack_factory(ros_env, tmp_path):
+    stacks = []
+
+    def make(**kw) -> Stack:
+        stack = Stack(_options(tmp_path, **kw), env=ros_env)
+        stacks.append(stack)
+        stack.start()
+        return stack
+    try:
+        yield make
+    finally:
+        for stack in stacks:
+            stack.close()
+
+
+def _dist(a, b) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+def _logs(stack) -> str:
+    return '\n'.join(f'--- {c.name}\n{stack.children.log_tail(c, 15)}' for c in stack.children.children)
+
+
+def test_paper_map_goal_reached_without_collision(stack_factory):
+    stack = stack_factory(goal=GOAL)
+    stack.send_goal(*GOAL)
+    outcome = stack.wait_outcome(SIM_BUDGET)
+    m = stack.metrics(outcome)
+    assert outcome == 'reached', _logs(stack)
+    assert m['collisions'] == 0
+    assert 0.0 < m['travel_time_s'] < SIM_BUDGET
+    assert _dist(m['final_pose'], GOAL) < 0.5
+    assert m['length_m'] > _dist(START, GOAL)              # it really drove
+    assert m['plan_expanded'] > 0 and m['plan_time_s'] > 0.0
+
+
+def test_unknown_obstacle_on_the_path_is_avoided(stack_factory):
+    stack = stack_factory(goal=GOAL, obstacles=1, seed=1)
+    world = stack.monitor.world
+    assert world is not None and len(world['boxes']) == 1
+    x0, y0, x1, y1 = world['boxes'][0]
+    stack.send_goal(*GOAL)
+    assert stack.spin(30.0, lambda: stack.monitor.plans)
+    first = np.asarray(stack.monitor.plans[0])
+    # the map does not know the box, so the first plan runs through (or right beside) it
+    dx = np.maximum(np.maximum(x0 - first[:, 0], first[:, 0] - x1), 0.0)
+    dy = np.maximum(np.maximum(y0 - first[:, 1], first[:, 1] - y1), 0.0)
+    assert np.hypot(dx, dy).min() < 0.5
+    outcome = stack.wait_outcome(SIM_BUDGET)
+    m = stack.metrics(outcome)
+    assert outcome == 'reached', _logs(stack)
+    assert m['collisions'] == 0
+    track = np.asarray(m['track'])
+    dx = np.maximum(np.maximum(x0 - track[:, 0], track[:, 0] - x1), 0.0)
+    dy = np.maximum(np.maximum(y0 - track[:, 1], track[:, 1] - y1), 0.0)
+    assert np.hypot(dx, dy).min() > 0.2                    # the disc (0.25 m) never touched it
+    assert m['replans'] >= 1                               # the obstacle layer made it replan
+
+
+def test_new_goal_while_driving_replaces_the_old_one(stack_factory):
+    second = (20.0, 9.0)
+    stack = stack_factory(goal=GOAL)
+    stack.send_goal(*GOAL)
+    mon = stack.monitor
+    moved = stack.spin(120.0, lambda: mon.last_odom is not None
+                       and _dist(mon.last_odom[1:3], START) > 1.5)
+    assert moved, _logs(stack)
+    assert mon.outcome() is None                           # still on the way to the first goal
+    stack.send_goal(*second)
+    outcome = stack.wait_outcome(SIM_BUDGET)
+    m = stack.metrics(outcome)
+    assert outcome == 'reached', _logs(stack)
+    assert _dist(m['final_pose'], second) < 0.5
+    assert _dist(m['final_pose'], GOAL) > 5.0
+    assert m['collisions'] == 0
+
+
+@pytest.mark.parametrize('goal, words', [((25.0, 21.0), ('occupied', 'obstacle', 'blocked', 'free')),
+                                         ((100.0, 100.0), ('outside', 'map', 'bounds'))])
+def test_bad_goal_fails_with_a_reason_and_the_robot_stays(stack_factory, goal, words):
+    stack = stack_factory(goal=goal)
+    mon = stack.monitor
+    before = mon.last_odom
+    stack.send_goal(*goal)
+    outcome = stack.wait_outcome(30.0, wall_timeout=60.0)
+    assert outcome == 'failed', _logs(stack)
+    assert any(w in mon.metrics(outcome)['reason'].lower() for w in words), mon.metrics(outcome)['reason']
+    status = stack.spin(20.0, lambda: mon.status and mon.status.get('status') == 'failed')
+    assert status and mon.status['reason']                 # /navigation_status says why
+    stack.spin(3.0)                                        # a few more control periods
+    assert _dist(mon.last_odom[1:3], before[1:3]) < 0.05
+    assert abs(mon.last_odom[3] - before[3]) < 0.05
+
+
+def test_latched_map_reaches_late_node_and_malformed_map_fails(children, rclpy_context, tmp_path):
+    import rclpy
+    from nav_msgs.msg import OccupancyGrid
+    from rclpy.executors import SingleThreadedExecutor
+
+    from fusion_nav.nodes.qos import MAP_QOS
+
+    loader = children.start('map_loader', node_command('map_loader', None, {'yaml_filename': PAPER}))
+    time.sleep(3.0)                                        # the map is published before we listen
+    node = rclpy.create_node('late_listener', context=rclpy_context)
+    got = []
+    node.create_subscription(OccupancyGrid, '/map', got.append, MAP_QOS)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(node)
+    try:
+        deadline = time.monotonic() + 60.0
+        while not got and time.monotonic() < deadline and loader.proc.poll() is None:
+            executor.spin_once(timeout_sec=0.2)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+    assert got, children.log_tail(loader, 20)
+    assert (got[0].info.width, got[0].info.height) == (30, 30)
+    assert sum(1 for v in got[0].data if v == 100) > 100
+
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('image: paper.pgm\nresolution: -1\norigin: [0, 0, 0]\nnegate: 0\n'
+                   'occupied_thresh: 0.65\nfree_thresh: 0.2\n')
+    proc = subprocess.run(node_command('map_loader', None, {'yaml_filename': str(bad)}),
+                          env=children.env, capture_output=True, text=True, timeout=60)
+    text = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert 'Traceback' not in text
+    errors = [line for line in text.splitlines() if 'ERROR' in line]
+    assert len(errors) == 1 and 'bad.yaml' in errors[0] and 'resolution' in errors[0], text
+
+
+def _descendants(pid: int) -> set[int]:
+    out = set()
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            try:
+                with open(f'/proc/{entry}/stat') as f:
+                    fields = f.read().rsplit(')', 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.add(int(entry))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except OSError:
+        return False
+
+
+def test_launcher_sigterm_ends_every_node(ros_env, tmp_path):
+    proc = subprocess.Popen([sys.executable, str(REPO / 'scripts' / 'launch.py'), '--map', PAPER,
+                             '--log-dir', str(tmp_path / 'logs')], env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    try:
+        lines = []
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            if 'stack up' in line:
+                break
+        assert any('stack up' in line for line in lines), ''.join(lines)
+        kids = _descendants(proc.pid)
+        assert len(kids) == 4
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=30)
+        time.sleep(0.5)
+        assert not [k for k in kids if _alive(k)]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        for kid in _descendants(proc.pid) | locals().get('kids', set()):
+            if _alive(kid):
+                os.killpg(kid, signal.SIGKILL)
