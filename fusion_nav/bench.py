@@ -64,20 +64,22 @@ def table1(map_path: str | Path = DEFAULT_MAP, repeats: int = 200, start=PAPER_S
     if repeats < 1:
         raise ValueError(f'repeats must be >= 1, got {repeats}')
     grid = load_map(map_path)
-    rows = []
-    for name, algorithm, postprocess, smoothing, which in ROWS:
-        def run():
-            return plan_path(grid, start, goal, algorithm=algorithm, postprocess=postprocess,
-                             smoothing=smoothing)
-        for _ in range(warmup):
-            result = run()
-        times, walls = [], []
-        for _ in range(repeats):
+    runs = [(lambda a=algorithm, p=postprocess, s=smoothing:
+             plan_path(grid, start, goal, algorithm=a, postprocess=p, smoothing=s))
+            for _, algorithm, postprocess, smoothing, _ in ROWS]
+    results = [None] * len(ROWS)
+    for _ in range(warmup):
+        results = [run() for run in runs]
+    times = [[] for _ in ROWS]
+    walls = [[] for _ in ROWS]
+    for _ in range(repeats):              # interleaved, so that load drifts hit every row alike
+        for k, run in enumerate(runs):
             t0 = time.perf_counter()
-            result = run()
-            walls.append(time.perf_counter() - t0)
-            times.append(result.search_time_s)
-        rows.append(_row(name, result, which, times, walls, algorithm, postprocess, smoothing))
+            results[k] = run()
+            walls[k].append(time.perf_counter() - t0)
+            times[k].append(results[k].search_time_s)
+    rows = [_row(name, results[k], which, times[k], walls[k], algorithm, postprocess, smoothing)
+            for k, (name, algorithm, postprocess, smoothing, which) in enumerate(ROWS)]
     return rows
 
 
