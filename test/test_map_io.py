@@ -160,6 +160,15 @@ def test_png_and_pgm_give_the_same_map(tmp_path):
     np.testing.assert_array_equal(a.data, b.data)
 
 
+def test_16_bit_png_scales_like_8_bit(tmp_path):
+    write_pgm(tmp_path / 'a.pgm', ALL_GREYS)
+    Image.fromarray(ALL_GREYS.astype(np.uint16) * 257).save(tmp_path / 'b.png')
+    assert Image.open(tmp_path / 'b.png').mode.startswith('I')
+    a = load_map(write_yaml(tmp_path / 'a.yaml', image='a.pgm'))
+    b = load_map(write_yaml(tmp_path / 'b.yaml', image='b.png'))
+    np.testing.assert_array_equal(a.data, b.data)
+
+
 def test_image_path_relative_to_yaml_and_absolute(tmp_path, monkeypatch):
     sub = tmp_path / 'maps'
     sub.mkdir()

@@ -129,6 +129,8 @@ def run(args: argparse.Namespace) -> int:
         return _fail(exc, EXIT_NO_PATH)
     except FusionNavError as exc:
         return _fail(exc)
+    except KeyboardInterrupt:
+        return _fail('interrupted', 130)
 
     if args.plot:
         from fusion_nav.plotting import plot_plan
