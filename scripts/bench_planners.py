@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -93,6 +94,8 @@ def compare_with_tcod(name: str, grid: GridMap, start_xy, goal_xy, robot_radius:
         'goal_cell': [int(gi), int(gj)], 'repeats': repeats,
         'ours_search_ms': ours_ms, 'ours_plan_path_ms': call_ms, 'tcod_ms': tcod_ms,
         'ratio_search': ours_ms / tcod_ms, 'ratio_plan_path': call_ms / tcod_ms,
+        'ours_search_min_ms': float(np.min(search) * 1e3), 'tcod_min_ms': float(np.min(tc) * 1e3),
+        'ratio_search_min': float(np.min(search) / np.min(tc)),
         'ours_expanded': int(res.expanded), 'ours_length_cells': ours_len,
         'tcod_length_cells': tcod_len, 'tcod_path_cells': len(tcod_cells),
         'lengths_agree': bool(abs(ours_len - tcod_len) <= 1e-6 * max(1.0, tcod_len) + 1e-3),
@@ -104,15 +107,54 @@ def format_tcod(rows: list[dict]) -> str:
     lines = ['Traditional A* vs tcod.path.AStar (libtcod C), corner cutting allowed, '
              'medians [ms]:',
              f'{"map":34s} {"ours search":>11s} {"ours call":>10s} {"tcod":>8s} '
-             f'{"ratio":>6s} {"ratio call":>10s} {"len ours":>9s} {"len tcod":>9s}']
+             f'{"ratio":>6s} {"ratio call":>10s} {"ratio min":>9s} {"len ours":>9s} {"len tcod":>9s}']
     for r in rows:
         lines.append(f'{r["map"]:34s} {r["ours_search_ms"]:11.3f} {r["ours_plan_path_ms"]:10.3f} '
                      f'{r["tcod_ms"]:8.3f} {r["ratio_search"]:6.2f} {r["ratio_plan_path"]:10.2f} '
+                     f'{r["ratio_search_min"]:9.2f} '
                      f'{r["ours_length_cells"]:9.3f} {r["tcod_length_cells"]:9.3f}'
                      + ('' if r['lengths_agree'] else '  (lengths differ)'))
-    lines.append('ratio = our search time / tcod get_path time; ratio call = our whole '
-                 'plan_path call (no post-processing) / tcod')
+    lines.append('ratio = median search time ours / median tcod get_path time;')
+    lines.append('ratio call = our whole plan_path call (no post-processing) / tcod; '
+                 'ratio min = fastest / fastest')
     return '\n'.join(lines)
+
+
+FIRST_CALL_CODE = """
+import json, time
+t0 = time.perf_counter()
+from fusion_nav.core import load_map, plan_path
+t1 = time.perf_counter()
+grid = load_map({map!r})
+t2 = time.perf_counter()
+first = plan_path(grid, (5.0, 2.0), (23.0, 25.0))
+t3 = time.perf_counter()
+second = plan_path(grid, (5.0, 2.0), (23.0, 25.0))
+t4 = time.perf_counter()
+print(json.dumps({{'import_s': t1 - t0, 'first_call_ms': (t3 - t2) * 1e3,
+                  'first_search_time_ms': first.search_time_s * 1e3,
+                  'second_call_ms': (t4 - t3) * 1e3}}))
+"""
+
+
+def first_call_cost(map_path: str) -> dict:
+    """Cost of the first plan_path call in a fresh process (numba cache already on disk)."""
+    import subprocess
+    out = subprocess.run([sys.executable, '-c', FIRST_CALL_CODE.format(map=map_path)],
+                         capture_output=True, text=True, timeout=300, env=os.environ.copy(),
+                         cwd=ROOT)
+    if out.returncode != 0:
+        return {'error': out.stderr.strip().splitlines()[-1] if out.stderr.strip() else 'failed'}
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def versions() -> dict:
+    import platform
+    import numba
+    import tcod
+    return {'python': platform.python_version(), 'numpy': np.__version__,
+            'numba': numba.__version__, 'tcod': tcod.__version__, 'machine': platform.machine(),
+            'cpus': os.cpu_count()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -138,10 +180,16 @@ def main(argv: list[str] | None = None) -> int:
                           max(3, args.repeats // 5)),
     ]
     print(format_tcod(tcod_rows))
+    first = first_call_cost(args.map)
+    if 'error' not in first:
+        print(f'\nfresh process: import fusion_nav.core {first["import_s"]:.2f} s, first plan_path '
+              f'call {first["first_call_ms"]:.0f} ms (of which "search" {first["first_search_time_ms"]:.0f} '
+              f'ms: loading the numba cache), second call {first["second_call_ms"]:.1f} ms')
     if args.json:
         out = {'table1': {'map': args.map, 'rows': rows, 'reductions_pct': reductions(rows),
                           'paper_reductions_pct': PAPER_REDUCTIONS},
-               'tcod': tcod_rows,
+               'tcod': tcod_rows, 'first_call': first,
+               'versions': versions(),
                'random_grid': {'size': RANDOM_SIZE, 'density': RANDOM_DENSITY, 'seed': RANDOM_SEED}}
         Path(args.json).write_text(json.dumps(out, indent=2) + '\n')
         print(f'\nwrote {args.json}')
