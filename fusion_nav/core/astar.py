@@ -72,41 +72,45 @@ def adaptive_cost(g: float, h: float, g_min: float = 1.0) -> float:
 
 
 @njit(cache=True)
-def _heap_push(hf, hi, size, f, idx):
-    """Insert (f, idx) at position ``size`` of the binary min-heap hf/hi (capacity > size)."""
+def _heap_push(heap, size, f, idx):
+    """Insert (f, idx) at slot ``size`` of the binary min-heap ``heap`` (capacity > size).
+
+    The heap is one float64 array of pairs: heap[2k] = f, heap[2k + 1] = cell index (exact as
+    a float below 2**53), so that a sift step touches one cache line.
+    """
     pos = size
     while pos > 0:
         parent = (pos - 1) >> 1
-        if hf[parent] <= f:
+        if heap[2 * parent] <= f:
             break
-        hf[pos] = hf[parent]
-        hi[pos] = hi[parent]
+        heap[2 * pos] = heap[2 * parent]
+        heap[2 * pos + 1] = heap[2 * parent + 1]
         pos = parent
-    hf[pos] = f
-    hi[pos] = idx
+    heap[2 * pos] = f
+    heap[2 * pos + 1] = idx
 
 
 @njit(cache=True)
-def _heap_pop(hf, hi, size):
-    """Remove and return the index with the smallest f from the heap hf/hi[:size] (size > 0)."""
-    top = hi[0]
+def _heap_pop(heap, size):
+    """Remove and return the cell index with the smallest f from ``heap[:2 * size]`` (size > 0)."""
+    top = np.int64(heap[1])
     size -= 1
-    f = hf[size]
-    idx = hi[size]
+    f = heap[2 * size]
+    idx = heap[2 * size + 1]
     pos = 0
     while True:
         child = 2 * pos + 1
         if child >= size:
             break
-        if child + 1 < size and hf[child + 1] < hf[child]:
+        if child + 1 < size and heap[2 * child + 2] < heap[2 * child]:
             child += 1
-        if hf[child] >= f:
+        if heap[2 * child] >= f:
             break
-        hf[pos] = hf[child]
-        hi[pos] = hi[child]
+        heap[2 * pos] = heap[2 * child]
+        heap[2 * pos + 1] = heap[2 * child + 1]
         pos = child
-    hf[pos] = f
-    hi[pos] = idx
+    heap[2 * pos] = f
+    heap[2 * pos + 1] = idx
     return top
 
 
@@ -128,15 +132,14 @@ def _search(blocked_pad, width_pad, start, goal, adaptive, octile, corner_cuttin
     gx = goal % width_pad
     gy = goal // width_pad
     cap = 4096
-    hf = np.empty(cap, dtype=np.float64)
-    hi = np.empty(cap, dtype=np.int32)
+    heap = np.empty(2 * cap, dtype=np.float64)
     g[start] = 0.0
     parent[start] = start
-    _heap_push(hf, hi, 0, 0.0, start)
+    _heap_push(heap, 0, 0.0, start)
     size = 1
     expanded = 0
     while size > 0:
-        cur = _heap_pop(hf, hi, size)
+        cur = _heap_pop(heap, size)
         size -= 1
         if done[cur]:
             continue  # stale entry (lazy deletion)
@@ -165,15 +168,12 @@ def _search(blocked_pad, width_pad, start, goal, adaptive, octile, corner_cuttin
                 dy = float(cy - off_y[k])
                 h = octile_heuristic(dx, dy) if octile else euclidean_heuristic(dx, dy)
                 f = adaptive_cost(ng, h, 1.0) if adaptive else traditional_cost(ng, h)
-                if size == cap:  # grow the heap arrays
-                    nf = np.empty(2 * cap, dtype=np.float64)
-                    ni = np.empty(2 * cap, dtype=np.int32)
-                    nf[:cap] = hf
-                    ni[:cap] = hi
-                    hf = nf
-                    hi = ni
+                if size == cap:  # grow the heap
+                    bigger = np.empty(4 * cap, dtype=np.float64)
+                    bigger[:2 * cap] = heap
+                    heap = bigger
                     cap *= 2
-                _heap_push(hf, hi, size, f, nb)
+                _heap_push(heap, size, f, nb)
                 size += 1
     return parent, expanded, -1.0
 

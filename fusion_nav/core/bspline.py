@@ -105,8 +105,11 @@ def _smooth_once(ctrl: np.ndarray, spacing: float, oversample: int) -> np.ndarra
     knots = np.unique(clamped_uniform_knots(len(ctrl), deg))[1:-1]
     s_knot = np.interp(knots, u, s)
     target = np.linspace(0.0, s[-1], max(int(math.ceil(s[-1] / spacing)), 1) + 1)
-    if len(knots):
-        near = np.abs(target[:, None] - s_knot[None, :]).min(axis=1) < 0.3 * spacing
+    if len(knots):  # drop regular samples that would nearly coincide with a knot sample
+        idx = np.searchsorted(s_knot, target)
+        lower = s_knot[np.clip(idx - 1, 0, len(s_knot) - 1)]
+        upper = s_knot[np.clip(idx, 0, len(s_knot) - 1)]
+        near = np.minimum(np.abs(target - lower), np.abs(upper - target)) < 0.3 * spacing
         near[[0, -1]] = False
         target = target[~near]
     u_out = np.unique(np.concatenate([np.interp(target, s, u), knots]))
