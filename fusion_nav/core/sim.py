@@ -3,19 +3,24 @@
 ``Simulator`` is the whole physical side (the ROS sim node of issue 4 wraps it): it takes
 (v, w) commands, applies the base's velocity and acceleration limits, integrates eq. 6 in
 sub-steps, moves the world's moving obstacles, detects the robot disc's contacts with the
-world and casts the lidar. ``run_navigation`` (in ``navigation.py``, re-exported here) drives
-a full plan -> fusion controller -> simulator loop.
+world and casts the lidar. ``run_navigation`` drives a full plan -> fusion controller ->
+simulator loop and returns a ``NavResult``.
 """
 from __future__ import annotations
 
 import math
+import time
+from collections import deque
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import ConfigError, FusionNavError
+from .grid import OCCUPIED, GridMap
 from .lidar import Lidar, LidarConfig
 from .robot import RobotConfig, step, wrap_angle
-from .world import World
+from .world import (BoxObstacle, CircleObstacle, MovingObstacle, World, as_specs,
+                    random_moving_obstacles, random_obstacles_on_path)
 
 CONTACT_EPS = 1e-6       # [m] a disc this close to an obstacle touches it
 CONTACT_RELEASE = 0.02   # [m] a contact ends once the disc is this far from the obstacle
@@ -125,3 +130,245 @@ class Simulator:
     def scan(self) -> np.ndarray:
         """A lidar scan (B,) [m] from the current pose (+inf no return, -inf too close)."""
         return self.lidar.scan(self.world, self._pose)
+
+
+# --------------------------------------------------------------------------- navigation
+
+def track_metrics(track: np.ndarray, velocities: np.ndarray, dt: float) -> dict[str, float]:
+    """Length [m] and smoothness of a driven track (T, 3) with velocities (T, 2) at period dt [s].
+
+    length_m and turning_angle_deg are those of the track's (x, y) polyline (core/metrics.py,
+    the planner's Table 1 metrics: sum of the absolute heading changes between successive
+    moving steps); rotation_deg is the robot's total absolute yaw change, turning in place
+    included; mean_abs_w [rad/s] and rms_angular_acc [rad/s^2] are of the applied w.
+    """
+    from .metrics import path_length, turning_angle_deg
+    track = np.asarray(track, float).reshape(-1, 3)
+    if len(track) < 2:
+        return {'length_m': 0.0, 'turning_angle_deg': 0.0, 'rotation_deg': 0.0,
+                'mean_abs_w': 0.0, 'rms_angular_acc': 0.0}
+    w = np.asarray(velocities, float).reshape(-1, 2)[1:, 1]     # row 0 is the start (no command)
+    acc = np.diff(w) / dt if len(w) > 1 else np.zeros(1)
+    return {'length_m': path_length(track[:, :2]),
+            'turning_angle_deg': turning_angle_deg(track[:, :2]),
+            'rotation_deg': float(np.degrees(np.abs(wrap_angle(np.diff(track[:, 2]))).sum())),
+            'mean_abs_w': float(np.abs(w).mean()),
+            'rms_angular_acc': float(np.sqrt((acc ** 2).mean()))}
+
+
+@dataclass(frozen=True, eq=False)
+class NavResult:
+    """One simulated navigation run (times [s], lengths [m], angles [deg])."""
+
+    reached: bool
+    status: str                     # final controller status or 'timeout'
+    reason: str
+    collisions: int
+    travel_time_s: float            # simulated
+    length_m: float
+    turning_angle_deg: float
+    rotation_deg: float
+    mean_abs_w: float
+    rms_angular_acc: float
+    min_clearance_m: float          # disc edge to the nearest obstacle
+    plan_time_s: float              # wall time of the first global plan
+    planned_length_m: float
+    planned_turning_angle_deg: float
+    replans: int
+    steps: int
+    wall_time_s: float
+    real_time_factor: float
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    planner: str
+    theta: float
+    seed: int
+    track: np.ndarray               # (T, 3) poses, start included
+    velocities: np.ndarray          # (T, 2) applied (v, w)
+    plans: tuple                    # global paths (M, 2): the first plan, then each replan
+    key_points: tuple               # their key points (K, 2)
+    obstacles: dict                 # circles, boxes, moving (initial state) as lists
+    moving_track: np.ndarray        # (T, M, 2) moving obstacle centres
+
+    @property
+    def success(self) -> bool:
+        """Reached without any collision."""
+        return self.reached and self.collisions == 0
+
+    def to_dict(self, arrays: bool = False) -> dict:
+        """JSON-able summary; ``arrays`` adds the track and the plans."""
+        out = {k: getattr(self, k) for k in (
+            'reached', 'status', 'reason', 'collisions', 'travel_time_s', 'length_m',
+            'turning_angle_deg', 'rotation_deg', 'mean_abs_w', 'rms_angular_acc', 'min_clearance_m',
+            'plan_time_s', 'planned_length_m', 'planned_turning_angle_deg', 'replans', 'steps',
+            'wall_time_s', 'real_time_factor', 'planner', 'theta', 'seed')}
+        out['start'] = list(self.start)
+        out['goal'] = list(self.goal)
+        out['success'] = self.success
+        out['obstacles'] = self.obstacles
+        if arrays:
+            out['track'] = self.track.tolist()
+            out['plans'] = [np.asarray(p).tolist() for p in self.plans]
+        for key, val in out.items():                  # strict JSON has no inf/NaN
+            if isinstance(val, float) and not math.isfinite(val):
+                out[key] = None
+        return out
+
+
+def _resolve_preset(preset, theta):
+    from .dwa import DWAConfig
+    from .robot import load_preset
+    if isinstance(preset, RobotConfig):
+        robot, dwa_cfg = preset, DWAConfig()
+    elif isinstance(preset, tuple) and len(preset) == 2:
+        robot, dwa_cfg = preset
+    else:
+        robot, dwa_cfg = load_preset(preset)
+    if theta is not None:
+        if not (isinstance(theta, (int, float)) and math.isfinite(theta) and theta >= 0.0):
+            raise ConfigError(f'theta must be a finite number >= 0, got {theta!r}')
+        dwa_cfg = replace(dwa_cfg, theta=float(theta))
+    return robot, dwa_cfg
+
+
+def _sensed_grid(grid: GridMap, points: np.ndarray) -> GridMap:
+    """``grid`` with the cells holding sensed obstacle points marked occupied."""
+    if len(points) == 0:
+        return grid
+    cells = grid.world_to_cell(points)
+    cells = cells[grid.in_bounds(cells)]
+    data = np.array(grid.data)
+    data[cells[:, 1], cells[:, 0]] = OCCUPIED
+    return grid.with_data(data)
+
+
+def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive',
+                   preset='paper', theta: float | None = None, obstacles=0, moving=0,
+                   seed: int = 0, timeout_s: float | None = None, world_grid: GridMap | None = None,
+                   replan: bool = True, max_replans: int = 5, controller_cfg=None,
+                   lidar_cfg: LidarConfig | None = None, obstacle_size: float | None = None,
+                   moving_speed: float = 0.3, moving_radius: float = 0.3,
+                   plan_radius: float | None = None, global_path=None, memory_scans: int = 10,
+                   plan_kwargs: dict | None = None) -> NavResult:
+    """Plan on ``grid`` with ``plan_path``, then drive the fusion controller in the simulator.
+
+    obstacles / moving: a count (drawn with ``seed`` on or near the planned path: squares of
+    side ``obstacle_size`` [m], default the map resolution but at least 0.5 m; discs of
+    ``moving_radius`` [m] crossing the path at ``moving_speed`` [m/s]) or explicit specs
+    (circles (x, y, r) / boxes (xmin, ymin, xmax, ymax) / moving (x, y, r, vx, vy)).
+    ``world_grid``: the true static map if it differs from the planner's. ``global_path``:
+    skip planning and follow this (M, 2) polyline (key points = its vertices). On BLOCKED the
+    path is replanned on the map plus the points of the last ``memory_scans`` scans (at most
+    ``max_replans`` times). Stops at REACHED, FAILED or after ``timeout_s`` simulated seconds
+    (default 3 x planned length / v_max + 30 s). Raises PlanningError if the first plan fails.
+    """
+    from .controller import ControllerConfig, FusionController, NavStatus
+    from .metrics import path_length, turning_angle_deg
+    from .planner import plan_path
+    from .scan import scan_to_points
+
+    wall0 = time.perf_counter()
+    robot, dwa_cfg = _resolve_preset(preset, theta)
+    start = np.asarray(start_pose, float).reshape(-1)
+    goal = np.asarray(goal_xy, float).reshape(-1)
+    if start.shape != (3,) or not np.isfinite(start).all():
+        raise ConfigError(f'start_pose must be three finite numbers (x, y, yaw), got {start_pose!r}')
+    if goal.shape != (2,) or not np.isfinite(goal).all():
+        raise ConfigError(f'goal_xy must be two finite numbers (x, y), got {goal_xy!r}')
+    if timeout_s is not None and not (math.isfinite(timeout_s) and timeout_s > 0.0):
+        raise ConfigError(f'timeout_s must be a finite number > 0, got {timeout_s!r}')
+    radius = robot.radius if plan_radius is None else float(plan_radius)
+    kwargs = dict(algorithm=planner, robot_radius=radius)
+    kwargs.update(plan_kwargs or {})
+
+    t0 = time.perf_counter()
+    if global_path is None:
+        res = plan_path(grid, start[:2], goal, **kwargs)
+        path, keys = np.asarray(res.path, float), np.asarray(res.key_points, float)
+    else:
+        path = np.asarray(global_path, float).reshape(-1, 2)
+        keys = path
+    plan_time = time.perf_counter() - t0
+    planned_len, planned_turn = path_length(path), turning_angle_deg(path)
+
+    rng = np.random.default_rng(seed)
+    truth = world_grid if world_grid is not None else grid
+    circles, boxes = [], []
+    if isinstance(obstacles, (int, np.integer)):
+        size = obstacle_size if obstacle_size is not None else max(truth.resolution, 0.5)
+        boxes = random_obstacles_on_path(path, int(obstacles), rng, size=size, world=World(truth),
+                                         robot_radius=robot.radius)
+    else:
+        for item in obstacles or ():
+            n = len(item.__dataclass_fields__) if hasattr(item, '__dataclass_fields__') else len(item)
+            (circles if n == 3 else boxes).append(item)
+        circles, boxes = as_specs(circles, 'circle'), as_specs(boxes, 'box')
+    if isinstance(moving, (int, np.integer)):
+        movers = random_moving_obstacles(path, int(moving), rng, radius=moving_radius, speed=moving_speed)
+    else:
+        movers = as_specs(moving, 'moving')
+    world = World(truth, circles, boxes, movers)
+
+    lidar_cfg = lidar_cfg if lidar_cfg is not None else LidarConfig()
+    sim = Simulator(world, robot, lidar_cfg, seed=seed, initial_pose=start)
+    ctrl = FusionController(robot, dwa_cfg, controller_cfg if controller_cfg is not None
+                            else ControllerConfig())
+    ctrl.set_path(keys, path)
+    dt = robot.dt
+    if timeout_s is None:
+        timeout_s = 3.0 * planned_len / robot.v_max + 30.0
+    n_steps = int(math.ceil(timeout_s / dt - 1e-9))
+    cfg = lidar_cfg
+    track = np.empty((n_steps + 1, 3))
+    vels = np.zeros((n_steps + 1, 2))
+    mtrack = np.empty((n_steps + 1, len(movers), 2))
+    track[0] = sim.pose
+    mtrack[0] = world.moving[:, :2]
+    plans, key_sets = [path], [keys]
+    memory: deque = deque(maxlen=max(1, int(memory_scans)))
+    status, reason, replans, k = 'timeout', f'no arrival within {timeout_s:g} s', 0, 0
+    for k in range(1, n_steps + 1):
+        pose = sim.pose
+        pts = scan_to_points(sim.scan(), cfg.angle_min, cfg.increment, cfg.range_min,
+                             cfg.range_max, pose)
+        memory.append(pts)
+        out = ctrl.update(sim.time, pose, sim.velocity, pts)
+        st = NavStatus(out.status)
+        if st in (NavStatus.REACHED, NavStatus.FAILED):
+            status, reason = st.value, out.reason
+            k -= 1
+            break
+        if st is NavStatus.BLOCKED:
+            if not replan or replans >= max_replans:
+                status, reason = st.value, out.reason
+                k -= 1
+                break
+            replans += 1
+            try:
+                sensed = _sensed_grid(grid, np.concatenate(list(memory)))
+                res = plan_path(sensed, pose[:2], goal, **kwargs)
+                plans.append(np.asarray(res.path, float))
+                key_sets.append(np.asarray(res.key_points, float))
+                ctrl.set_path(key_sets[-1], plans[-1])
+            except FusionNavError as exc:               # no way around what is sensed now
+                reason = f'replan failed: {exc}'
+                ctrl.set_path(key_sets[-1], plans[-1])   # keep trying the last path
+        sim.step(out.v, out.w, dt)
+        track[k] = sim.pose
+        vels[k] = sim.velocity
+        mtrack[k] = world.moving[:, :2]
+    track, vels, mtrack = track[:k + 1], vels[:k + 1], mtrack[:k + 1]
+    wall = time.perf_counter() - wall0
+    m = track_metrics(track, vels, dt)
+    return NavResult(
+        reached=status == NavStatus.REACHED.value, status=status, reason=reason,
+        collisions=sim.collisions, travel_time_s=sim.time, length_m=m['length_m'],
+        turning_angle_deg=m['turning_angle_deg'], rotation_deg=m['rotation_deg'], mean_abs_w=m['mean_abs_w'],
+        rms_angular_acc=m['rms_angular_acc'], min_clearance_m=float(sim.min_clearance),
+        plan_time_s=plan_time, planned_length_m=planned_len, planned_turning_angle_deg=planned_turn,
+        replans=replans, steps=sim.steps, wall_time_s=wall,
+        real_time_factor=sim.time / wall if wall > 0 else math.inf,
+        start=tuple(float(v) for v in start), goal=tuple(float(v) for v in goal),
+        planner=planner if global_path is None else 'given', theta=float(dwa_cfg.theta),
+        seed=int(seed), track=track, velocities=vels, plans=tuple(plans), key_points=tuple(key_sets),
+        obstacles=world.describe(), moving_track=mtrack)

@@ -154,7 +154,8 @@ class World:
         self.moving_specs = tuple(self._check(moving, MovingObstacle, 'moving'))
         self.bounds_are_walls = bool(bounds_are_walls)
         self.circle_array = np.array([(c.x, c.y, c.r) for c in self.circles], float).reshape(-1, 3)
-        self.box_array = np.array([(b.xmin, b.ymin, b.xmax, b.ymax) for b in self.boxes], float).reshape(-1, 4)
+        self.box_array = np.array([(b.xmin, b.ymin, b.xmax, b.ymax) for b in self.boxes],
+                                  float).reshape(-1, 4)
         self._occ = np.ascontiguousarray(grid.occupied_mask())
         self.reset()
 

@@ -1,0 +1,111 @@
+"""``python -m fusion_nav sim``: plan on a map, then drive the fusion controller in the simulator.
+
+Exit status: 0 reached without collision, 1 not reached or collided (or no path), 2 bad input.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from ..core.errors import ConfigError, FusionNavError, InvalidEndpointError, MapError, NoPathError
+
+PROG = 'fusion_nav sim'
+
+
+def _fail(message: str) -> int:
+    print(f'{PROG}: error: {message}', file=sys.stderr)
+    return 2
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add the ``sim`` sub-command to ``subparsers``."""
+    p = subparsers.add_parser(
+        'sim', help='simulate a navigation run (plan + improved DWA) on a map',
+        description='Plan with the adaptive (or traditional) A*, then drive the fusion '
+                    'controller (improved DWA) in the simulator with a lidar, unknown and '
+                    'moving obstacles. Exit 0 when reached without collision, 1 when not, '
+                    '2 on bad input.')
+    p.add_argument('--map', required=True, help='Nav2 map YAML file')
+    p.add_argument('--start', nargs=3, type=float, required=True, metavar=('X', 'Y', 'YAW'),
+                   help='start pose [m m rad]')
+    p.add_argument('--goal', nargs=2, type=float, required=True, metavar=('X', 'Y'),
+                   help='goal position [m m]')
+    p.add_argument('--planner', choices=('adaptive', 'astar'), default='adaptive')
+    p.add_argument('--theta', type=float, default=None,
+                   help='trajcost weight (default: the preset\'s; 0 = traditional DWA)')
+    p.add_argument('--preset', default='paper', help='robot preset: paper, xq5 or a YAML file')
+    p.add_argument('--obstacles', type=int, default=0, help='random unknown obstacles on the path')
+    p.add_argument('--moving', type=int, default=0, help='random moving obstacles crossing the path')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--timeout', type=float, default=None,
+                   help='simulated seconds (default from the path length)')
+    p.add_argument('--no-replan', action='store_true', help='stop when blocked instead of replanning')
+    p.add_argument('--plot', default=None, metavar='OUT.png', help='draw the run to a PNG')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+
+    def error(message: str) -> None:                  # one line, exit 2
+        print(f'{PROG}: error: {message}', file=sys.stderr)
+        sys.exit(2)
+
+    p.error = error
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run one simulation; returns the exit status."""
+    from ..core.map_io import load_map
+    from ..core.sim import run_navigation
+
+    values = list(args.start) + list(args.goal) + ([args.theta] if args.theta is not None else [])
+    if not all(math.isfinite(v) for v in values):
+        return _fail('--start, --goal and --theta must be finite numbers')
+    if args.obstacles < 0 or args.moving < 0:
+        return _fail('--obstacles and --moving must be >= 0')
+    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
+        return _fail(f'--timeout must be a positive number of seconds, got {args.timeout}')
+    if args.theta is not None and args.theta < 0:
+        return _fail(f'--theta must be >= 0, got {args.theta}')
+    try:
+        grid = load_map(args.map)
+    except (MapError, OSError) as exc:
+        return _fail(str(exc))
+    try:
+        result = run_navigation(grid, args.start, args.goal, planner=args.planner,
+                                preset=args.preset, theta=args.theta, obstacles=args.obstacles,
+                                moving=args.moving, seed=args.seed, timeout_s=args.timeout,
+                                replan=not args.no_replan)
+    except (InvalidEndpointError, ConfigError) as exc:
+        return _fail(str(exc))
+    except NoPathError as exc:
+        print(f'{PROG}: no path: {exc}', file=sys.stderr)
+        if args.json:
+            print(json.dumps({'reached': False, 'collisions': 0, 'status': 'no_path',
+                              'reason': str(exc)}))
+        return 1
+    except FusionNavError as exc:
+        return _fail(str(exc))
+    if args.plot:
+        try:
+            from ..sim_plotting import save_runs
+            title = (f'{args.planner} A* + DWA theta={result.theta:g}: '
+                     f'{"reached" if result.reached else result.status}, {result.travel_time_s:.1f} s, '
+                     f'{result.collisions} collisions')
+            save_runs(args.plot, [(grid, result, title)], panel_size=5.0)
+        except (OSError, ValueError) as exc:
+            print(f'{PROG}: warning: could not write the plot: {exc}', file=sys.stderr)
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        d = result.to_dict()
+        print(f'status {d["status"]} ({d["reason"]}); reached {d["reached"]}, '
+              f'collisions {d["collisions"]}')
+        print(f'travel time {d["travel_time_s"]:.2f} s, length {d["length_m"]:.2f} m, '
+              f'turning {d["turning_angle_deg"]:.0f} deg, min clearance '
+              f'{d["min_clearance_m"] if d["min_clearance_m"] is None else round(d["min_clearance_m"], 3)} m')
+        print(f'plan {d["plan_time_s"] * 1e3:.1f} ms ({d["planned_length_m"]:.2f} m), replans '
+              f'{d["replans"]}, {d["steps"]} steps in {d["wall_time_s"]:.2f} s wall '
+              f'({d["real_time_factor"]:.0f}x real time)')
+    return 0 if result.success else 1
