@@ -48,6 +48,34 @@ def test_paper_map_both_algorithms():
     assert out['adaptive'].turning_angle_deg < out['astar'].raw_turning_angle_deg
 
 
+def corners_free(grid: GridMap, blocked: np.ndarray, path: np.ndarray, half: float) -> bool:
+    """Dense independent check: a square of half-size ``half`` [cells] around every point of
+    the polyline lies in free cells (its four corners do, as it is smaller than a cell)."""
+    seg = np.diff(path, axis=0)
+    n = np.maximum(np.ceil(np.hypot(*seg.T) / (0.01 * grid.resolution)).astype(int), 1)
+    t = np.concatenate([np.linspace(0, 1, k, endpoint=False) for k in n])
+    base = np.repeat(np.arange(len(seg)), n)
+    pts = np.vstack([path[base] + t[:, None] * seg[base], path[-1:]])
+    ok = True
+    for sx in (-half, half):
+        for sy in (-half, half):
+            cells = grid.world_to_cell(pts + np.array([sx, sy]) * grid.resolution)
+            ok &= bool(grid.in_bounds(cells).all()) and not blocked[cells[:, 1], cells[:, 0]].any()
+    return ok
+
+
+def test_coarse_map_paths_keep_the_robot_radius():
+    from fusion_nav.core import load_map
+    grid = load_map(PAPER_MAP)  # 1 m cells: a 0.3 m inflation blocks no neighbour
+    blocked = grid.blocked_mask(0.3)
+    for algorithm in ('astar', 'adaptive'):
+        res = plan_path(grid, (5.0, 2.0), (23.0, 25.0), algorithm=algorithm, robot_radius=0.3)
+        assert corners_free(grid, blocked, res.raw_path, 0.3)
+        assert corners_free(grid, blocked, res.key_points, 0.299)
+        assert corners_free(grid, blocked, res.path, 0.299)
+        assert res.smoothed and res.length_m < res.raw_length_m
+
+
 @pytest.mark.parametrize('bad', [(np.nan, 1.0), (1.0, np.inf), (1.0,), 'here', (1.0, 2.0, 3.0)])
 def test_bad_coordinates(bad):
     grid = grid_of(room())

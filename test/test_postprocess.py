@@ -63,6 +63,21 @@ def test_segment_through_a_corner():
     assert not GridCollision(grid, blocked).segment_free((0.5, 0.5), (0.5, 3.0))  # leaves the map
 
 
+def test_clearance_sweeps_a_square():
+    blocked = np.zeros((5, 5), dtype=bool)
+    blocked[2, 2] = True  # the cell [2, 3) x [2, 3)
+    grid = make_grid(blocked)
+    p, q = (0.5, 1.8), (4.5, 1.8)  # passes 0.2 below the blocked cell
+    assert GridCollision(grid, blocked).segment_free(p, q)
+    assert GridCollision(grid, blocked, clearance=0.1).segment_free(p, q)
+    assert not GridCollision(grid, blocked, clearance=0.3).segment_free(p, q)
+    # a path through cell centres keeps half a cell: free even with the largest clearance
+    assert GridCollision(grid, blocked, clearance=0.5).segment_free((0.5, 1.5), (4.5, 1.5))
+    assert GridCollision(grid, blocked, clearance=0.5).segment_free((1.5, 0.5), (1.5, 4.5))
+    with pytest.raises(ConfigError):
+        GridCollision(grid, blocked, clearance=0.7)
+
+
 def test_douglas_peucker_steps():
     line = np.column_stack([np.arange(10.0), np.zeros(10)])
     assert douglas_peucker(line, 0.1).tolist() == [[0.0, 0.0], [9.0, 0.0]]

@@ -81,12 +81,32 @@ def _segment_free(blocked, x0, y0, x1, y1, corner_cutting):
 
 
 @njit(cache=True)
-def _segments_free(blocked, pts, corner_cutting):
+def _segment_clear(blocked, x0, y0, x1, y1, corner_cutting, half):
+    """Like :func:`_segment_free` for an axis-aligned square of half-size ``half`` (< 0.5)
+    [cells] swept along the segment: the centre line and the four corner lines must be free.
+
+    Complete because the square is smaller than a cell: a cell meeting the swept hexagon
+    either meets one of its boundary lines or end squares (whose corners lie on the corner
+    lines), or contains the whole hexagon and so the centre line.
+    """
+    if not _segment_free(blocked, x0, y0, x1, y1, corner_cutting):
+        return False
+    if half <= 0.0:
+        return True
+    for sx in (-half, half):
+        for sy in (-half, half):
+            if not _segment_free(blocked, x0 + sx, y0 + sy, x1 + sx, y1 + sy, corner_cutting):
+                return False
+    return True
+
+
+@njit(cache=True)
+def _segments_free(blocked, pts, corner_cutting, half):
     """Free flag of each segment pts[k]-pts[k + 1] (cell units)."""
     out = np.empty(max(pts.shape[0] - 1, 0), dtype=np.bool_)
     for k in range(pts.shape[0] - 1):
-        out[k] = _segment_free(blocked, pts[k, 0], pts[k, 1], pts[k + 1, 0], pts[k + 1, 1],
-                               corner_cutting)
+        out[k] = _segment_clear(blocked, pts[k, 0], pts[k, 1], pts[k + 1, 0], pts[k + 1, 1],
+                                corner_cutting, half)
     return out
 
 
@@ -94,17 +114,25 @@ class GridCollision:
     """Line-of-sight checks of world segments [m] against a blocked mask of ``grid``.
 
     ``corner_cutting`` lets a segment pass exactly through the corner between two blocked
-    cells, as the search does with the same option.
+    cells, as the search does with the same option. ``clearance`` [cells, 0..0.5] sweeps a
+    square of that half-size along each segment: with 0.5 (what the planner uses) a path
+    keeps at least half a cell from every blocked cell, as the grid path through cell
+    centres does, which matters on coarse maps where the inflation is less than a cell.
     """
 
-    def __init__(self, grid: GridMap, blocked: np.ndarray, corner_cutting: bool = False) -> None:
+    def __init__(self, grid: GridMap, blocked: np.ndarray, corner_cutting: bool = False,
+                 clearance: float = 0.0) -> None:
         blocked = np.asarray(blocked)
         if blocked.shape != grid.data.shape or blocked.dtype != bool:
             raise ConfigError(f'blocked mask must be bool of shape {grid.data.shape}, '
                               f'got {blocked.dtype} {blocked.shape}')
+        if not (np.isfinite(clearance) and 0.0 <= clearance <= 0.5):
+            raise ConfigError(f'clearance must lie in [0, 0.5] cells, got {clearance!r}')
         self.grid = grid
         self.blocked = np.ascontiguousarray(blocked)
         self.corner_cutting = bool(corner_cutting)
+        # just under the half-size so that touching a blocked cell's side is not a hit
+        self.half = max(float(clearance) - 1e-6, 0.0)
 
     def to_cells(self, xy) -> np.ndarray:
         """World points (N, 2) [m] to continuous cell coordinates (cell (i, j) spans [i, i+1))."""
@@ -116,13 +144,14 @@ class GridCollision:
         return np.ascontiguousarray(d / self.grid.resolution)
 
     def segment_free(self, p, q) -> bool:
-        """True when the straight segment p-q [m] crosses only free cells."""
+        """True when the straight segment p-q [m] crosses only free cells (with the clearance)."""
         c = self.to_cells(np.stack([np.asarray(p, float), np.asarray(q, float)]))
-        return bool(_segment_free(self.blocked, c[0, 0], c[0, 1], c[1, 0], c[1, 1], self.corner_cutting))
+        return bool(_segment_clear(self.blocked, c[0, 0], c[0, 1], c[1, 0], c[1, 1],
+                                   self.corner_cutting, self.half))
 
     def segments_free(self, path) -> np.ndarray:
         """(N - 1,) bool: whether each segment of the polyline ``path`` (N, 2) [m] is free."""
-        return _segments_free(self.blocked, self.to_cells(path), self.corner_cutting)
+        return _segments_free(self.blocked, self.to_cells(path), self.corner_cutting, self.half)
 
     def path_free(self, path) -> bool:
         """True when the whole polyline (and, for a single point, its cell) is free."""

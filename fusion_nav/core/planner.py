@@ -11,6 +11,10 @@ raw_path (A* cell centres [m]) -> key_points (collision-safe Douglas-Peucker, Se
   nearest free cell whose centre lies within ``robot_radius`` [m] of the start, else
   InvalidEndpointError.
 - No path: NoPathError after one search.
+
+Shortcuts and the curve are checked cell by cell on the blocked mask; on coarse maps (robot
+radius below one cell) they also keep the robot radius from blocked cells (see
+``_clearance_cells``).
 """
 from __future__ import annotations
 
@@ -103,6 +107,19 @@ def _reachable_label(blocked: np.ndarray, corner_cutting: bool) -> np.ndarray:
     return ndimage.label(~blocked, structure=structure)[0]
 
 
+def _clearance_cells(grid: GridMap, robot_radius: float) -> float:
+    """Clearance [cells] the shortcuts and the curve keep from blocked cells.
+
+    When the robot radius is below one cell the inflation blocks no neighbour at all, so a
+    straight shortcut or the curve could graze an obstacle: then they keep the radius (at
+    most half a cell, what a path through cell centres keeps). Otherwise the inflated mask
+    already carries the radius (to within a cell) and no extra clearance is asked.
+    """
+    if 0.0 < robot_radius < grid.resolution:
+        return min(0.5, robot_radius / grid.resolution)
+    return 0.0
+
+
 def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
               heuristic: str = 'euclidean', corner_cutting: bool = False,
               robot_radius: float = 0.0, goal_tolerance: float = 0.0, postprocess: bool = True,
@@ -170,7 +187,8 @@ def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
     raw = grid.cell_to_world(found.cells)
     smoothed = False
     if postprocess:
-        collision = GridCollision(grid, blocked, corner_cutting)
+        collision = GridCollision(grid, blocked, corner_cutting,
+                                  clearance=_clearance_cells(grid, float(robot_radius)))
         key = douglas_peucker(raw, float(dp_threshold), collision)
         if smoothing:
             path, smoothed = smooth_path(key, grid.resolution, collision)
