@@ -129,8 +129,8 @@ def smooth_path(key_points, spacing: float, collision: GridCollision | None = No
         raise ConfigError(f'key_points must be a finite, non-empty (K, 2) array, got shape {key.shape}')
     if not (np.isfinite(spacing) and spacing > 0.0):
         raise ConfigError(f'spacing must be a positive distance [m], got {spacing!r}')
-    if len(key) < 3:
-        return _polyline(key, spacing, collision), True
+    if len(key) < 3:  # a point, or a straight segment (the spline of two points)
+        return _polyline(key, spacing, collision), len(key) == 2
     mult = np.ones(len(key), dtype=int)
     for _ in range(2 * len(key) + 1):
         ctrl = np.repeat(key, mult, axis=0)

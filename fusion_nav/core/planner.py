@@ -35,9 +35,13 @@ DEFAULT_DP_THRESHOLD_CELLS = 1.5  # d_threshold when not given [cells]: removes 
 # staircase of an 8-connected path (deviations below about one cell), keeps real bends
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PlanResult:
-    """One plan. Paths are (N, 2) world coordinates [m], start to goal."""
+    """One plan. Paths are (N, 2) read-only world coordinates [m], start to goal; the metrics
+    (length [m], turning angle [deg], turning points) are of ``path`` and, ``raw_*``, of
+    ``raw_path``; ``expanded`` is the number of cells the search closed; ``start_cell`` and
+    ``goal_cell`` (col, row) are the cells actually searched from and to; ``smoothed`` is
+    False when the B-spline was not used (off, or fell back to the key-point polyline)."""
 
     raw_path: np.ndarray
     key_points: np.ndarray
