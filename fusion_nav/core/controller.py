@@ -1,0 +1,382 @@
+"""The fusion controller (paper Section 3.2.3): follow the global path with the improved DWA.
+
+The adaptive A* path gives key points (Douglas-Peucker nodes) and smoothed samples. The
+controller hands the next key point to the DWA as its local goal and advances when the robot
+is within ``waypoint_tolerance`` of it (the paper's rule); a lookahead mode (the farthest
+path point within L metres in free line of sight) is the alternative. Key points that a
+newly sensed obstacle covers, or that the robot has already passed along the path, are
+skipped. At the goal it optionally turns to the goal yaw. A progress checker (0.5 m in 10 s
+as Nav2's) starts a recovery - rotate in place, then back up a little - and after
+``max_recoveries`` the outcome is BLOCKED, which a caller uses to replan (``set_path``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from enum import Enum
+
+import numpy as np
+
+from .dwa import DWAConfig, DWAPlanner, DWAResult
+from .errors import ConfigError
+from .robot import RobotConfig, _check_number, wrap_angle
+
+_MODES = ('keypoints', 'lookahead')
+_PROGRESS = ('goal', 'displacement')
+
+
+class NavStatus(str, Enum):
+    """Outcome of a control step."""
+
+    IDLE = 'idle'            # no path
+    FOLLOWING = 'following'  # driving (or recovering, or turning to the goal yaw)
+    REACHED = 'reached'      # within the goal tolerances; command is zero
+    BLOCKED = 'blocked'      # recovery failed or nothing admissible for long: replan
+    FAILED = 'failed'        # this step's input was unusable (NaN pose...); command is zero
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Fusion controller settings (units in brackets).
+
+    xy_goal_tolerance [m], yaw_goal_tolerance [rad], rotate_to_goal_yaw: goal checks.
+    waypoint_tolerance [m]: advance to the next key point within this distance (Section
+    3.2.3). mode 'keypoints' | 'lookahead' with lookahead_m [m]. slow_near_goal: cap v at
+    sqrt(2 a_v d) so that the robot arrives at the goal slowly. progress_distance [m] /
+    progress_time [s]: the progress checker; progress_metric 'goal' (the distance to the
+    local goal must shrink, so sliding along a wall is no progress) or 'displacement'
+    (Nav2's: distance from the checkpoint pose). no_admissible_time [s]: nothing admissible
+    this long also counts as stuck. Recovery: rotate recovery_spin [rad] at
+    recovery_spin_speed [rad/s], then back up recovery_backup [m] at recovery_backup_speed
+    [m/s] if the space behind is free; each phase ends after recovery_timeout [s] at most.
+    """
+
+    xy_goal_tolerance: float = 0.25
+    yaw_goal_tolerance: float = 0.15
+    rotate_to_goal_yaw: bool = True
+    waypoint_tolerance: float = 0.5
+    mode: str = 'keypoints'
+    lookahead_m: float = 1.5
+    slow_near_goal: bool = True
+    progress_distance: float = 0.5
+    progress_time: float = 10.0
+    progress_metric: str = 'goal'
+    no_admissible_time: float = 3.0
+    recovery_spin: float = math.pi / 2.0
+    recovery_spin_speed: float = 1.0
+    recovery_backup: float = 0.15
+    recovery_backup_speed: float = 0.1
+    recovery_timeout: float = 5.0
+    max_recoveries: int = 3
+    yaw_gain: float = 1.5
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in ('rotate_to_goal_yaw', 'slow_near_goal'):
+                if not isinstance(value, bool):
+                    raise ConfigError(f'{f.name} must be true or false, got {value!r}')
+            elif f.name == 'mode':
+                if value not in _MODES:
+                    raise ConfigError(f'mode must be one of {_MODES}, got {value!r}')
+            elif f.name == 'progress_metric':
+                if value not in _PROGRESS:
+                    raise ConfigError(f'progress_metric must be one of {_PROGRESS}, got {value!r}')
+            elif f.name == 'max_recoveries':
+                if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                    raise ConfigError(f'max_recoveries must be an integer >= 0, got {value!r}')
+            elif f.name in ('recovery_spin', 'recovery_backup'):
+                object.__setattr__(self, f.name, _check_number(f.name, value, non_negative=True))
+            else:
+                object.__setattr__(self, f.name, _check_number(f.name, value, positive=True))
+
+
+@dataclass
+class ControlOutput:
+    """One control decision: command (v [m/s], w [rad/s]) and why."""
+
+    v: float
+    w: float
+    status: NavStatus
+    reason: str
+    local_goal: np.ndarray | None = None
+    dwa: DWAResult | None = None
+
+
+def _points(name: str, value: object) -> np.ndarray:
+    arr = np.asarray(value if value is not None else np.zeros((0, 2)), dtype=np.float64)
+    if arr.size == 0:
+        return np.zeros((0, 2))
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ConfigError(f'{name} must have shape (N, 2), got {arr.shape}')
+    if not np.isfinite(arr).all():
+        raise ConfigError(f'{name} must be finite')
+    return np.ascontiguousarray(arr)
+
+
+def segment_clear(p: np.ndarray, q: np.ndarray, obstacles: np.ndarray, radius: float) -> bool:
+    """True if no obstacle point lies within ``radius`` [m] of the segment p-q."""
+    if obstacles.shape[0] == 0:
+        return True
+    d = q - p
+    L2 = float(d @ d)
+    t = np.clip(((obstacles - p) @ d) / L2, 0.0, 1.0) if L2 > 0.0 else np.zeros(len(obstacles))
+    closest = p + t[:, None] * d
+    return bool((((obstacles - closest) ** 2).sum(axis=1) >= radius * radius).all())
+
+
+class FusionController:
+    """Drive along a global path with the DWA; see the module docstring."""
+
+    def __init__(self, robot: RobotConfig, dwa_cfg: DWAConfig | None = None,
+                 ctrl_cfg: ControllerConfig | None = None) -> None:
+        self.robot = robot
+        self.dwa = DWAPlanner(robot, dwa_cfg if dwa_cfg is not None else DWAConfig())
+        self.cfg = ctrl_cfg if ctrl_cfg is not None else ControllerConfig()
+        if not isinstance(self.cfg, ControllerConfig):
+            raise ConfigError(f'ctrl_cfg must be a ControllerConfig, got {type(self.cfg).__name__}')
+        self.r_sum = robot.radius + self.dwa.cfg.obstacle_radius
+        self.recoveries = 0
+        self._clear()
+
+    # --- path handling -----------------------------------------------------------------
+    def _clear(self) -> None:
+        self.status = NavStatus.IDLE
+        self.reason = 'no path'
+        self.key_points = np.zeros((0, 2))
+        self.path = np.zeros((0, 2))
+        self.goal_yaw: float | None = None
+        self.index = 0
+        self._path_s = np.zeros(0)
+        self._kp_s = np.zeros(0)
+        self._prog = 0
+        self._at_goal = False
+        self._recovery: dict | None = None
+        self._checkpoint: tuple[float, np.ndarray, float] | None = None
+        self._no_adm_since: float | None = None
+
+    def set_path(self, key_points: object, path: object, goal_yaw: float | None = None) -> None:
+        """Follow a new global path: key points (K, 2) and path samples (M, 2) [m], both in
+        the world frame, and an optional goal yaw [rad]. Resets BLOCKED/REACHED."""
+        kp = _points('key_points', key_points)
+        pa = _points('path', path)
+        if kp.shape[0] == 0 and pa.shape[0] == 0:
+            raise ConfigError('set_path needs at least one key point or path point')
+        if kp.shape[0] == 0:
+            kp = pa[-1:].copy()
+        if pa.shape[0] == 0:
+            pa = kp.copy()
+        if goal_yaw is not None:
+            goal_yaw = _check_number('goal_yaw', goal_yaw)
+        self._clear()
+        self.recoveries = 0
+        self.key_points, self.path, self.goal_yaw = kp, pa, goal_yaw
+        seg = np.sqrt((np.diff(pa, axis=0) ** 2).sum(axis=1))
+        self._path_s = np.concatenate(([0.0], np.cumsum(seg)))
+        # Arc length of each key point: its nearest path sample, never going backwards.
+        s, j = np.zeros(len(kp)), 0
+        for i, p in enumerate(kp):
+            j = j + int(np.argmin(((pa[j:] - p) ** 2).sum(axis=1)))
+            s[i] = self._path_s[j]
+        self._kp_s = s
+        self.status = NavStatus.FOLLOWING
+        self.reason = 'following path'
+
+    def cancel(self) -> None:
+        """Drop the path; the next update returns IDLE with a zero command."""
+        self._clear()
+        self.recoveries = 0
+        self.reason = 'cancelled'
+
+    @property
+    def goal(self) -> np.ndarray | None:
+        return self.key_points[-1] if self.key_points.shape[0] else None
+
+    def _update_progress_index(self, xy: np.ndarray) -> float:
+        """Arc length [m] of the path point nearest the robot, searched from the last one
+        up to 3 m (plus the lookahead) ahead so that a looping path cannot make it jump."""
+        s0 = self._path_s[self._prog]
+        hi = int(np.searchsorted(self._path_s, s0 + 3.0 + self.cfg.lookahead_m, side='right'))
+        window = self.path[self._prog:max(hi, self._prog + 1)]
+        self._prog += int(np.argmin(((window - xy) ** 2).sum(axis=1)))
+        return float(self._path_s[self._prog])
+
+    def _kp_blocked(self, p: np.ndarray, obstacles: np.ndarray) -> bool:
+        if obstacles.shape[0] == 0:
+            return False
+        return bool(((obstacles - p) ** 2).sum(axis=1).min() < self.r_sum ** 2)
+
+    def _advance_keypoints(self, xy: np.ndarray, s_robot: float, obstacles: np.ndarray) -> str:
+        last = len(self.key_points) - 1
+        why = ''
+        while self.index < last:
+            kp, nxt = self.key_points[self.index], self.key_points[self.index + 1]
+            if np.hypot(*(kp - xy)) <= self.cfg.waypoint_tolerance:
+                why = 'key point reached'
+            elif self._kp_blocked(kp, obstacles):
+                why = 'key point covered by an obstacle, skipped'
+            elif (s_robot >= self._kp_s[self.index] or np.hypot(*(nxt - xy)) < np.hypot(*(nxt - kp))) \
+                    and segment_clear(xy, nxt, obstacles, self.r_sum):
+                why = 'key point passed, skipped'
+            else:
+                break
+            self.index += 1
+        return why
+
+    def _lookahead_goal(self, xy: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+        L = self.cfg.lookahead_m
+        goal = self.key_points[-1]
+        if np.hypot(*(goal - xy)) <= L and segment_clear(xy, goal, obstacles, self.r_sum):
+            return goal
+        ahead = self.path[self._prog:]
+        within = np.flatnonzero(((ahead - xy) ** 2).sum(axis=1) <= L * L)
+        if within.size:
+            # The run of path points within L that starts at the robot's progress point.
+            breaks = np.flatnonzero(np.diff(within) > 1)
+            run = within[:breaks[0] + 1] if breaks.size else within
+            for j in run[::-1]:
+                if segment_clear(xy, ahead[j], obstacles, self.r_sum):
+                    return ahead[j]
+        return ahead[min(1, len(ahead) - 1)]
+
+    # --- the control step ----------------------------------------------------------------
+    def update(self, t: float, pose: object, velocity: object, obstacles: object) -> ControlOutput:
+        """One control step at time t [s] with the robot pose (x, y, yaw), its velocity
+        (v, w) and the sensed obstacle points (N, 2) in the world frame."""
+        try:
+            t = _check_number('t', t)
+            p = np.asarray(pose, dtype=np.float64).reshape(-1)
+            vel = np.asarray(velocity, dtype=np.float64).reshape(-1)
+            if p.shape != (3,) or vel.shape != (2,) or not (np.isfinite(p).all() and np.isfinite(vel).all()):
+                raise ConfigError(f'pose (3,) and velocity (2,) must be finite, got {pose!r}, {velocity!r}')
+            obs = np.asarray(obstacles if obstacles is not None else np.zeros((0, 2)), dtype=np.float64)
+            if obs.size == 0:
+                obs = np.zeros((0, 2))
+            if obs.ndim != 2 or obs.shape[1] != 2:
+                raise ConfigError(f'obstacles must have shape (N, 2), got {obs.shape}')
+            obs = np.ascontiguousarray(obs[np.isfinite(obs).all(axis=1)])
+        except (ConfigError, TypeError, ValueError) as exc:
+            return ControlOutput(0.0, 0.0, NavStatus.FAILED, f'bad input: {exc}')
+        if self.status != NavStatus.FOLLOWING:
+            return ControlOutput(0.0, 0.0, self.status, self.reason)
+
+        xy = p[:2]
+        goal = self.key_points[-1]
+        d_goal = float(np.hypot(*(goal - xy)))
+        if self._at_goal or d_goal <= self.cfg.xy_goal_tolerance:
+            return self._finish(p, vel)
+        if self._checkpoint is None:
+            self._checkpoint = (t, p.copy(), self._goal_distance(xy))
+        if self._recovery is not None:
+            return self._recover(t, p, vel, obs)
+
+        s_robot = self._update_progress_index(xy)
+        before = self.index
+        why = ''
+        if self.cfg.mode == 'keypoints':
+            why = self._advance_keypoints(xy, s_robot, obs)
+            local = self.key_points[self.index]
+        else:
+            local = self._lookahead_goal(xy, obs)
+        if self.index != before:
+            self._checkpoint = (t, p.copy(), self._goal_distance(xy))
+        max_speed = None
+        if self.cfg.slow_near_goal:
+            max_speed = math.sqrt(2.0 * self.robot.acc_v_max *
+                                  max(d_goal - 0.5 * self.cfg.xy_goal_tolerance, 0.0))
+        res = self.dwa.compute(p, vel, local, obs, max_speed=max_speed)
+
+        if res.admissible:
+            self._no_adm_since = None
+        elif self._no_adm_since is None:
+            self._no_adm_since = t
+        stuck = ''
+        if self._no_adm_since is not None and t - self._no_adm_since >= self.cfg.no_admissible_time:
+            stuck = f'no admissible velocity for {t - self._no_adm_since:.1f} s'
+        elif self._no_progress(t, p):
+            stuck = (f'less than {self.cfg.progress_distance:g} m progress in '
+                     f'{self.cfg.progress_time:g} s')
+        if stuck:
+            return self._start_recovery(t, p, vel, obs, stuck)
+        reason = why or ('following path' if res.admissible else 'no admissible velocity: stop')
+        self.reason = reason
+        return ControlOutput(res.v, res.w, NavStatus.FOLLOWING, reason, np.array(local), res)
+
+    # --- goal, progress and recovery ----------------------------------------------------------
+    def _window_w(self, vel: np.ndarray, w: float) -> float:
+        dw = self.robot.acc_w_max * self.robot.dt
+        return float(np.clip(w, max(-self.robot.w_max, vel[1] - dw), min(self.robot.w_max, vel[1] + dw)))
+
+    def _window_v(self, vel: np.ndarray, v: float) -> float:
+        dv = self.robot.acc_v_max * self.robot.dt
+        return float(np.clip(v, vel[0] - dv, vel[0] + dv))
+
+    def _finish(self, p: np.ndarray, vel: np.ndarray) -> ControlOutput:
+        self._at_goal = True
+        if self.cfg.rotate_to_goal_yaw and self.goal_yaw is not None:
+            err = float(wrap_angle(self.goal_yaw - p[2]))
+            if abs(err) > self.cfg.yaw_goal_tolerance:
+                w = self.cfg.yaw_gain * err
+                w = math.copysign(max(abs(w), 0.1), w)
+                self.reason = 'rotating to the goal yaw'
+                return ControlOutput(0.0, self._window_w(vel, w), NavStatus.FOLLOWING, self.reason,
+                                     self.key_points[-1].copy())
+        self.status, self.reason = NavStatus.REACHED, 'goal reached'
+        return ControlOutput(0.0, 0.0, self.status, self.reason, self.key_points[-1].copy())
+
+    def _goal_distance(self, xy: np.ndarray) -> float:
+        return float(np.hypot(*(self.key_points[self.index] - xy)))
+
+    def _no_progress(self, t: float, p: np.ndarray) -> bool:
+        t0, p0, d0 = self._checkpoint
+        if self.cfg.progress_metric == 'displacement':
+            moved = float(np.hypot(*(p[:2] - p0[:2])))
+        else:
+            moved = d0 - self._goal_distance(p[:2])
+        if moved >= self.cfg.progress_distance:
+            self._checkpoint = (t, p.copy(), self._goal_distance(p[:2]))
+            return False
+        return t - t0 >= self.cfg.progress_time
+
+    def _start_recovery(self, t: float, p: np.ndarray, vel: np.ndarray, obs: np.ndarray,
+                        why: str) -> ControlOutput:
+        if self.recoveries >= self.cfg.max_recoveries:
+            self.status = NavStatus.BLOCKED
+            self.reason = f'blocked: {why}, after {self.recoveries} recoveries'
+            return ControlOutput(0.0, 0.0, self.status, self.reason)
+        self.recoveries += 1
+        local = self.key_points[self.index]
+        bearing = math.atan2(local[1] - p[1], local[0] - p[0])
+        sign = 1.0 if float(wrap_angle(bearing - p[2])) >= 0.0 else -1.0
+        self._recovery = {'phase': 'spin', 't0': t, 'yaw': float(p[2]), 'turned': 0.0,
+                          'sign': sign, 'xy': p[:2].copy(), 'why': why}
+        return self._recover(t, p, vel, obs)
+
+    def _recover(self, t: float, p: np.ndarray, vel: np.ndarray, obs: np.ndarray) -> ControlOutput:
+        rec = self._recovery
+        if rec['phase'] == 'spin':
+            rec['turned'] += abs(float(wrap_angle(p[2] - rec['yaw'])))
+            rec['yaw'] = float(p[2])
+            in_contact = obs.shape[0] and \
+                float(((obs - p[:2]) ** 2).sum(axis=1).min()) <= self.robot.radius ** 2
+            if rec['turned'] < self.cfg.recovery_spin and t - rec['t0'] < self.cfg.recovery_timeout \
+                    and not in_contact:
+                w = rec['sign'] * min(self.cfg.recovery_spin_speed, self.robot.w_max)
+                self.reason = f'recovery {self.recoveries}: rotating ({rec["why"]})'
+                return ControlOutput(0.0, self._window_w(vel, w), NavStatus.FOLLOWING, self.reason)
+            rec.update(phase='backup', t0=t, xy=p[:2].copy())
+        if rec['phase'] == 'backup':
+            moved = float(np.hypot(*(p[:2] - rec['xy'])))
+            behind = p[:2] - self.cfg.recovery_backup * np.array([math.cos(p[2]), math.sin(p[2])])
+            free = segment_clear(p[:2], behind, obs, self.r_sum)
+            if moved < self.cfg.recovery_backup and t - rec['t0'] < self.cfg.recovery_timeout and free:
+                self.reason = f'recovery {self.recoveries}: backing up ({rec["why"]})'
+                v = self._window_v(vel, -self.cfg.recovery_backup_speed)
+                return ControlOutput(v, self._window_w(vel, 0.0), NavStatus.FOLLOWING, self.reason)
+        # Recovery over: a fresh progress window, then back to the DWA.
+        self._recovery = None
+        self._no_adm_since = None
+        self._checkpoint = (t, p.copy(), self._goal_distance(p[:2]))
+        self.reason = f'recovery {self.recoveries} done'
+        return ControlOutput(self._window_v(vel, 0.0), self._window_w(vel, 0.0),
+                             NavStatus.FOLLOWING, self.reason)
