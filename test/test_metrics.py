@@ -45,7 +45,8 @@ def test_wraparound_heading():
     # headings 170 deg then -170 deg: a 20 deg turn, not 340
     a = math.radians(170)
     b = math.radians(-170)
-    path = [(0, 0), (math.cos(a), math.sin(a)), (math.cos(a) + math.cos(b), math.sin(a) + math.sin(b))]
+    mid = (math.cos(a), math.sin(a))
+    path = [(0, 0), mid, (mid[0] + math.cos(b), mid[1] + math.sin(b))]
     assert turning_angle_deg(path) == pytest.approx(20.0)
 
 

@@ -9,7 +9,8 @@ Collision safety: the sampled curve (as a polyline) is checked cell by cell on t
 mask. Where a sample segment is blocked, the control points acting on it get a higher
 multiplicity (1 -> 2 -> 3). A control point repeated three times pins the curve to the
 straight key-point segments around it, and with every point tripled the curve *is* the
-pruned polyline, which Douglas-Peucker already made free; so the repair ends after at most
+pruned polyline, which Douglas-Peucker already made free (with the same checker, including
+its clearance); so the repair ends after at most
 2 (n + 1) rounds, and if the curve is still blocked the polyline itself is returned.
 """
 from __future__ import annotations
@@ -47,9 +48,11 @@ def bspline_basis(i: int, k: int, u: float, knots) -> float:
 
 
 def clamped_uniform_knots(n_ctrl: int, degree: int = DEGREE) -> np.ndarray:
-    """Knot vector on [0, 1] for ``n_ctrl`` control points: degree + 1 equal end knots, uniform inside."""
+    """Knot vector on [0, 1] for ``n_ctrl`` control points: degree + 1 equal knots at each
+    end, uniform inside (n_ctrl + degree + 1 knots)."""
     if n_ctrl < degree + 1:
-        raise ConfigError(f'a degree-{degree} B-spline needs at least {degree + 1} control points, got {n_ctrl}')
+        raise ConfigError(f'a degree-{degree} B-spline needs at least {degree + 1} control '
+                          f'points, got {n_ctrl}')
     inner = np.linspace(0.0, 1.0, n_ctrl - degree + 1)
     return np.concatenate([np.zeros(degree), inner, np.ones(degree)])
 
