@@ -2,11 +2,18 @@
 """Write ``maps/paper_30x30.yaml`` + ``.pgm``: the 30 x 30 multi-obstacle map of Section 4.1.1.
 
 1 m cells, origin (-0.5, -0.5) so that cell (i, j) has its centre at world (i, j); start (5, 2),
-goal (23, 25). The layout is a closed room (a one-cell border wall) with wall segments and
-blocks scattered between start and goal, as in the paper's Figure 6: a long partition wall
-separates the start half from the goal half, with a two-cell doorway on the right. Passages
-are at least one cell (1 m) wide, most two or more, so a robot of radius 0.25-0.3 m fits
-with margin.
+goal (23, 25). The paper does not publish its map, so this is a layout in the spirit of its Figure 6: a
+closed room (a one-cell border wall) with wall segments and blocks scattered between start
+and goal, and a long partition wall separating the start half from the goal half with a
+two-cell doorway on the right. The passages on the routes are two or more cells (2 m) wide,
+so a robot of radius 0.25-0.3 m fits with margin.
+
+Why a partition wall: with tau = h/g (eq. 4-5) the adaptive search is greedy while g < h and
+close to Dijkstra near the goal. It saves nodes when the big detour lies early on the way
+(here: the wall that traditional A* floods the start half in front of), and it costs nodes
+in open space (an empty 30 x 30 room: 200 expanded against 139 for traditional A*). On
+random rectangle layouts it expands fewer nodes only about a third of the time. This map
+shows the paper's effect (-48 % nodes) in a plausible room; it is not a typical case.
 
 The PGM/YAML are written here with Pillow directly (Nav2 map_server conventions: 0 = occupied,
 254 = free, image row 0 is the top of the map, i.e. the largest y).
