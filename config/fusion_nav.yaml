@@ -63,6 +63,7 @@ global_planner:
     scan_topic: "/scan"
     obstacle_mark_range: 6.0           # [m]
     obstacle_clear_range: 8.0          # [m]
+    obstacle_static_tolerance: 0.05    # returns this close to a map obstacle are that obstacle [m]
     path_check_distance: 6.0           # look this far ahead on the plan for new obstacles [m]
 
 local_planner:
@@ -75,6 +76,7 @@ local_planner:
     yaw_goal_tolerance: 0.25           # [rad], when the goal has a yaw
     use_goal_yaw: true                 # turn to the goal's yaw at the end
     cmd_vel_stamped: false             # TwistStamped instead of Twist
+    blocked_timeout: 30.0              # blocked this long without a new plan: failed [s]
     publish_candidates: false          # DWA arcs as MarkerArray on /local_plan_candidates
     max_candidates: 40
     base_frame: "base_link"

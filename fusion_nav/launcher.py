@@ -294,12 +294,18 @@ class Stack:
     def spin(self, wall_seconds: float, until=None) -> bool:
         """Spin the monitor up to ``wall_seconds``; True as soon as ``until()`` holds."""
         deadline = time.monotonic() + wall_seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.05)
+        next_check = 0.0
+        while True:
+            self.executor.spin_once(timeout_sec=0.05)   # one callback (or none) per call
+            now = time.monotonic()
+            if now < next_check:
+                continue
+            next_check = now + 0.1                      # children and condition at 10 Hz
             self.check_children()
             if until is not None and until():
                 return True
-        return until is None
+            if now >= deadline:
+                return until is None
 
     def _wait_ready(self, timeout: float) -> None:
         m = self.monitor

@@ -21,6 +21,7 @@ import json
 import math
 import threading
 import time
+from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
@@ -64,6 +65,7 @@ PARAMS = {  # name: (default, description)
     'scan_topic': ('/scan', 'LaserScan topic'),
     'obstacle_mark_range': (6.0, 'laser returns closer than this are marked [m]'),
     'obstacle_clear_range': (8.0, 'beams clear cells up to this far [m]'),
+    'obstacle_static_tolerance': (0.05, 'returns this close to a map obstacle are that obstacle [m]'),
     'path_check_distance': (6.0, 'look this far ahead along the plan for new obstacles [m]'),
 }
 
@@ -91,6 +93,8 @@ class GlobalPlanner(Node):
         self._grid = None
         self._layer: ObstacleLayer | None = None
         self._pose: np.ndarray | None = None
+        self._poses: deque = deque(maxlen=200)   # (stamp [s], pose) for matching scans
+        self._pending_scan: LaserScan | None = None
         self._goal: dict | None = None          # active goal: {'xy', 'yaw', 'id'}
         self._request: dict | None = None       # pending planning request (latest wins)
         self._plan: np.ndarray | None = None    # current smoothed path (M, 2)
@@ -127,7 +131,8 @@ class GlobalPlanner(Node):
         except MapError as exc:
             self.get_logger().error(f'map ignored: {exc}')
             return
-        layer = ObstacleLayer(grid, self.p['obstacle_mark_range'], self.p['obstacle_clear_range'])
+        layer = ObstacleLayer(grid, self.p['obstacle_mark_range'], self.p['obstacle_clear_range'],
+                              self.p['obstacle_static_tolerance'])
         layer.blocked(self.p['robot_radius'] + self.p['inflation'], self.p['allow_unknown'])  # cache
         with self._lock:
             self._grid = grid
@@ -138,6 +143,19 @@ class GlobalPlanner(Node):
         pose = pose_to_xyyaw(msg.pose.pose)
         with self._lock:
             self._pose = pose
+            self._poses.append((time_to_sec(msg.header.stamp), pose))
+            scan = self._pending_scan
+        if scan is not None:
+            self._on_scan(scan)
+
+    def _pose_at(self, stamp: float) -> np.ndarray | None:
+        """The recorded pose with this stamp (within 5 ms), else None."""
+        for t, pose in reversed(self._poses):
+            if abs(t - stamp) < 5e-3:
+                return pose
+            if t < stamp - 5e-3:
+                break
+        return None
 
     def _on_goal(self, msg: PoseStamped) -> None:
         received = time.perf_counter()
@@ -169,10 +187,17 @@ class GlobalPlanner(Node):
                                    + ('' if yaw is None else f' yaw {yaw:.2f}'))
 
     def _on_scan(self, msg: LaserScan) -> None:
+        """Update the obstacle layer with the scan, seen from the pose of the scan's stamp (a
+        newer pose would smear the hits off the walls); waits for that pose if needed."""
+        stamp = time_to_sec(msg.header.stamp)
         with self._lock:
-            layer, pose, plan = self._layer, self._pose, self._plan
-        if layer is None or pose is None:
-            return
+            layer, plan = self._layer, self._plan
+            pose = self._pose_at(stamp)
+            self._pending_scan = None
+            if pose is None and self._poses and self._poses[-1][0] < stamp:
+                self._pending_scan = msg                # its odometry is still on the way
+            if layer is None or pose is None:
+                return
         a = laserscan_to_arrays(msg)
         angles = a['angle_min'] + a['angle_increment'] * np.arange(len(a['ranges']))
         with self._lock:
@@ -186,7 +211,7 @@ class GlobalPlanner(Node):
         except (ValueError, AttributeError):
             return
         if status == 'blocked':
-            self._request_replan('local_blocked')
+            self._request_replan('local_blocked', min_interval=0.0)
         elif status in ('reached', 'failed'):
             with self._lock:
                 if self._request is None:     # a newer goal is not overridden by an old outcome

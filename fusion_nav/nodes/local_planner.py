@@ -47,6 +47,7 @@ PARAMS = {  # name: (default, description)
     'yaw_goal_tolerance': (0.25, 'final yaw tolerance when the goal has a yaw [rad]'),
     'use_goal_yaw': (True, 'turn to the goal yaw at the end (if the goal gave one)'),
     'cmd_vel_stamped': (False, 'publish geometry_msgs/TwistStamped instead of Twist'),
+    'blocked_timeout': (30.0, 'blocked this long without a new plan: failed [s]'),
     'publish_candidates': (False, 'publish the admissible DWA arcs as a MarkerArray'),
     'max_candidates': (40, 'at most this many candidate arcs in the MarkerArray'),
     'base_frame': ('base_link', 'frame of TwistStamped'),
@@ -83,6 +84,7 @@ class LocalPlanner(Node):
         self._goal = None
         self._published = None
         self._stale_logged = False
+        self._blocked_since = 0.0
 
         cmd_type = TwistStamped if p['cmd_vel_stamped'] else Twist
         self.pub_cmd = self.create_publisher(cmd_type, '/cmd_vel', DEFAULT_QOS)
@@ -168,6 +170,12 @@ class LocalPlanner(Node):
         if status in ('reached', 'failed', 'idle'):
             self._deactivate(status, out.reason or '')
             return
+        if status == 'blocked':
+            if self._status[0] != 'blocked':
+                self._blocked_since = now
+            elif now - self._blocked_since > self.p['blocked_timeout']:
+                self._deactivate('failed', f"{out.reason}; no new plan for {self.p['blocked_timeout']:g} s")
+                return
         self._send(out.v, out.w)
         self._set_status(status, out.reason or '')
         if out.dwa is not None:

@@ -2,7 +2,7 @@
 
 Follows ``/navigation_status``, ``/plan_info``, ``/odom``, ``/plan``, ``/sim/collisions`` and
 ``/sim/world``; publishes ``/goal_pose``. An outcome counts only for the latest goal: a
-'failed' plan_info for it, or 'reached'/'failed' status after its plan and a 'following'.
+'failed' plan_info or a 'reached'/'failed' /navigation_status whose "goal" is that goal.
 """
 from __future__ import annotations
 
@@ -22,6 +22,8 @@ from fusion_nav.nodes.qos import DEFAULT_QOS, STATUS_QOS
 
 class Monitor(Node):
     """Goal sender and run recorder."""
+
+    track_dt = 0.3   # [s] the track is sampled at the XQ-5 control period for the metrics
 
     def __init__(self, name: str = 'fusion_nav_launcher', **kwargs) -> None:
         super().__init__(name, parameter_overrides=[Parameter('use_sim_time', value=True)], **kwargs)
@@ -44,7 +46,7 @@ class Monitor(Node):
         self.goal = None
         self.goal_sim_time = 0.0
         self.goals: list[list[float]] = []
-        self._planned = self._following = False
+        self._planned = False
         self._outcome: str | None = None
         self._reason = ''
         self._goal_plan_info: dict | None = None
@@ -90,7 +92,7 @@ class Monitor(Node):
             self.goal_sim_time = self.sim_time()
             self.collisions_at_goal = self.collisions
             self.track.clear()
-        self._planned = self._following = False
+        self._planned = False
         self._outcome, self._reason, self._goal_plan_info = None, '', None
         self.goal_pub.publish(msg)
         self.get_logger().info(f'goal sent: ({x:.2f}, {y:.2f})')
@@ -112,9 +114,7 @@ class Monitor(Node):
         self.status = status
         self.statuses.append(dict(status, t=self.sim_time()))
         s = status.get('status')
-        if self._planned and s == 'following':
-            self._following = True
-        elif self._following and s in ('reached', 'failed') and self._outcome is None:
+        if s in ('reached', 'failed') and self._outcome is None and self._for_goal(status):
             self._outcome, self._reason = s, status.get('reason', '')
 
     def _on_info(self, msg: String) -> None:
@@ -156,14 +156,18 @@ class Monitor(Node):
     # ------------------------------------------------------------------ metrics
     def metrics(self, outcome: str, opts=None) -> dict:
         """The run's figures; keys as ``python -m fusion_nav sim --json`` plus ROS extras."""
+        from fusion_nav.core.metrics import path_length, turning_angle_deg
         track = np.array(self.track, float).reshape(-1, 4)
         if len(track) > 1:
-            step = np.hypot(np.diff(track[:, 1]), np.diff(track[:, 2]))
-            dyaw = np.diff(np.unwrap(track[:, 3]))
-            length, turning = float(step.sum()), float(np.degrees(np.abs(dyaw).sum()))
+            # as `fusion_nav sim`: the track sampled at the control period, Table 1 metrics
+            at = np.searchsorted(track[:, 0], np.arange(track[0, 0], track[-1, 0], self.track_dt))
+            sampled = np.vstack([track[np.unique(np.minimum(at, len(track) - 1))], track[-1:]])
+            length = path_length(sampled[:, 1:3])
+            turning = turning_angle_deg(sampled[:, 1:3])
+            rotation = float(np.degrees(np.abs(np.diff(np.unwrap(track[:, 3]))).sum()))
             end_t = track[-1, 0]
         else:
-            length, turning, end_t = 0.0, 0.0, self.goal_sim_time
+            length, turning, rotation, end_t = 0.0, 0.0, 0.0, self.goal_sim_time
         first = next((i for i in self.infos if i.get('status') == 'planned'), None)
         planned = [i for i in self.infos if i.get('status') == 'planned']
         goal_info = self._goal_plan_info or first or {}
@@ -175,6 +179,7 @@ class Monitor(Node):
             'travel_time_s': float(end_t - self.goal_sim_time),
             'length_m': length,
             'turning_angle_deg': turning,
+            'rotation_deg': rotation,
             'plan_time_s': goal_info.get('search_time_s'),
             'plan_latency_s': goal_info.get('latency_s'),
             'plan_expanded': goal_info.get('expanded'),

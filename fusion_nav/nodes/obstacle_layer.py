@@ -15,8 +15,10 @@ from fusion_nav.core.grid import OCCUPIED, GridMap
 class ObstacleLayer:
     """Marked cells (H, W) bool over ``grid``; ``combined()`` is the map the planner uses."""
 
-    def __init__(self, grid: GridMap, mark_range: float = 8.0, clear_range: float = 8.0) -> None:
+    def __init__(self, grid: GridMap, mark_range: float = 8.0, clear_range: float = 8.0,
+                 static_tolerance: float = 0.05) -> None:
         self.grid = grid
+        self.static_tolerance = float(static_tolerance)  # [m] see update()
         self.mark_range = float(mark_range)      # [m] returns farther than this are not marked
         self.clear_range = float(clear_range)    # [m] beams clear at most this far
         self.static = grid.occupied_mask()
@@ -53,11 +55,20 @@ class ObstacleLayer:
             py = y + s[:, None] * steps[None, :]
             flat, _ = self._cells(np.stack([px[along], py[along]], axis=-1))
             self.marked.ravel()[flat] = False
-        # marking: the return, nudged a fifth of a cell into the obstacle (a hit on a cell edge
-        # must land in the obstacle's cell, not in the free cell in front of it)
+        # marking: a return within ``static_tolerance`` of a static obstacle cell is that
+        # obstacle (a hit on a wall's edge, at a grazing angle, or with range noise); any other
+        # return marks its cell, nudged a fifth of a cell along the beam into the obstacle
         keep = hit & (r <= self.mark_range)
-        d = r[keep] + 0.2 * res
-        pts = np.stack([x + c[keep] * d, y + s[keep] * d], axis=-1)
+        hx, hy = x + c[keep] * r[keep], y + s[keep] * r[keep]
+        e = max(self.static_tolerance, 0.1 * res)
+        static = np.zeros(hx.shape, bool)
+        for ex, ey in ((-e, -e), (-e, e), (e, -e), (e, e), (0.0, 0.0)):
+            ij = self.grid.world_to_cell(np.stack([hx + ex, hy + ey], axis=-1))
+            ok = self.grid.in_bounds(ij)
+            static[ok] |= self.static[ij[ok, 1], ij[ok, 0]]
+            static[~ok] = True                       # the map's outer edge
+        d = r[keep][~static] + 0.2 * res
+        pts = np.stack([x + c[keep][~static] * d, y + s[keep][~static] * d], axis=-1)
         flat, _ = self._cells(pts)
         flat = np.unique(flat)
         flat = flat[~self.static.ravel()[flat] & ~self.marked.ravel()[flat]]
