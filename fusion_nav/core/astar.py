@@ -213,6 +213,24 @@ def pad_blocked(blocked: np.ndarray) -> np.ndarray:
     return np.pad(blocked, 1, constant_values=True).astype(np.uint8)
 
 
+_WARM = False
+
+
+def warm_up() -> None:
+    """Load (or, on a new machine, compile) the numba search once per process.
+
+    Called before the search is timed, so ``search_time_s`` never includes the one-off cost
+    (about 0.4 s to load the cache; several seconds to compile it the first time).
+    """
+    global _WARM
+    if not _WARM:
+        tiny = np.zeros((2, 2), dtype=bool)
+        for algorithm in ALGORITHMS:
+            for heuristic in HEURISTICS:
+                astar_search(tiny, (0, 0), (1, 1), algorithm=algorithm, heuristic=heuristic)
+        _WARM = True
+
+
 def astar_search(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int], *,
                  algorithm: str = 'astar', heuristic: str = 'euclidean',
                  corner_cutting: bool = False, resolution: float = 1.0,

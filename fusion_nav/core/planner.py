@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from .astar import ALGORITHMS, HEURISTICS, astar_search
+from .astar import ALGORITHMS, HEURISTICS, astar_search, warm_up
 from .bspline import smooth_path
 from .douglas_peucker import GridCollision, douglas_peucker
 from .errors import ConfigError, InvalidEndpointError, NoPathError
@@ -178,6 +178,7 @@ def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
             cand = cand[same] if same.any() else cand
         goal_cell = (int(cand[0, 0]), int(cand[0, 1]))
 
+    warm_up()
     t0 = time.perf_counter()
     try:
         found = astar_search(blocked, start_cell, goal_cell, algorithm=algorithm,
