@@ -17,6 +17,6 @@ dwa:
   beta: 0.20            # dist weight (Section 4.1.2 (2))
   gamma: 0.25           # velocity weight (Section 4.1.2 (1)-(2))
   theta: 2.0            # trajcost weight (Section 4.1.2 (3)); 0 = traditional DWA
-  dist_cap: 1.0         # clearance [m] above which space counts as open
+  dist_cap: 0.5         # clearance [m] above which space counts as open
   obstacle_radius: 0.05 # radius [m] given to each sensed obstacle point (safety margin)
   smoothing: none       # 'fox' = Gaussian sigma-smoothing over the (v, w) grid

@@ -19,6 +19,6 @@ dwa:
   gamma: 0.25
   theta: 2.0            # 0 = traditional DWA
   sim_dt: 0.1           # rollout step [s], finer than the 0.3 s control period
-  dist_cap: 0.8         # clearance [m] above which space counts as open
+  dist_cap: 0.5         # clearance [m] above which space counts as open
   obstacle_radius: 0.05 # radius [m] given to each sensed obstacle point (safety margin)
   smoothing: none       # 'fox' = Gaussian sigma-smoothing over the (v, w) grid

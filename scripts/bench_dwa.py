@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     robot = make_robot(args.trajectories, args.steps)
-    planner = DWAPlanner(robot, DWAConfig(clearance_method=args.method))
+    planner = DWAPlanner(robot, DWAConfig(clearance_method=args.method, max_turn=None))
     pose = np.array([0.0, 0.0, 0.3])
     velocity = np.array([0.6, 0.2])
     goal = np.array([6.0, 2.0])
