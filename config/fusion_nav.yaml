@@ -54,6 +54,7 @@ global_planner:
     replan_period: 0.0                 # periodic replanning [s]; 0: only on events
     replan_min_interval: 1.0           # at least this long between obstacle replans [s]
     max_replan_failures: 3             # failed replans (old plan kept) before the goal fails
+    input_wait: 5.0                    # a goal waits this long for the map and the first pose [s, wall]
     global_frame: "map"
     map_topic: "/map"
     map_occupied_threshold: 65         # OccupancyGrid values >= this are obstacles

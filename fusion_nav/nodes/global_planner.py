@@ -56,6 +56,7 @@ PARAMS = {  # name: (default, description)
     'replan_period': (0.0, 'replan every this many seconds while a goal is active; 0: never'),
     'replan_min_interval': (1.0, 'at least this long between obstacle-triggered replans [s]'),
     'max_replan_failures': (3, 'failed replans in a row (keeping the old plan) before giving up'),
+    'input_wait': (5.0, 'a goal waits this long for the map and the first pose [s, wall]'),
     'global_frame': ('map', 'frame of goals and plans; odom is accepted (it coincides in sim)'),
     'map_topic': ('/map', 'OccupancyGrid topic (latched)'),
     'map_occupied_threshold': (65, 'OccupancyGrid values >= this are obstacles'),
@@ -137,6 +138,7 @@ class GlobalPlanner(Node):
         with self._lock:
             self._grid = grid
             self._layer = layer
+            self._wake.notify()
         self.get_logger().info(f'map {grid.width} x {grid.height} at {grid.resolution:g} m')
 
     def _on_pose(self, msg) -> None:
@@ -170,10 +172,6 @@ class GlobalPlanner(Node):
         with self._lock:
             self._goal_id += 1
             goal = {'xy': (p.x, p.y), 'yaw': yaw, 'id': self._goal_id}
-            if reason is None and self._grid is None:
-                reason = 'no map received yet'
-            elif reason is None and self._pose is None:
-                reason = f"no robot pose on {self.p['pose_topic']} yet"
             self._goal = None if reason else goal
             self._plan = None
             self._replan_failures = 0
@@ -277,10 +275,27 @@ class GlobalPlanner(Node):
                 if self._stop:
                     return
                 req, self._request = self._request, None
-                radius = self.p['robot_radius'] + self.p['inflation']
-                grid = self._layer.combined()
-                blocked = self._layer.blocked(radius, self.p['allow_unknown'])
-                pose = self._pose.copy()
+                # a goal sent right after start-up may beat the map or the first pose: wait a bit
+                deadline = time.monotonic() + self.p['input_wait']
+                while (self._layer is None or self._pose is None) and not self._stop \
+                        and self._request is None and time.monotonic() < deadline:
+                    self._wake.wait(timeout=0.1)
+                missing = ('no map received on ' + self.p['map_topic'] if self._layer is None else
+                           f"no robot pose on {self.p['pose_topic']}" if self._pose is None else None)
+                if self._stop:
+                    return
+                if self._request is not None:        # a newer goal came in while waiting
+                    continue
+                if missing:
+                    self._goal = None
+                else:
+                    radius = self.p['robot_radius'] + self.p['inflation']
+                    grid = self._layer.combined()
+                    blocked = self._layer.blocked(radius, self.p['allow_unknown'])
+                    pose = self._pose.copy()
+            if missing:
+                self._reject(req['goal'], missing + ' yet', req['trigger'])
+                continue
             try:
                 self._plan_once(req, grid, blocked, pose)
             except Exception as exc:  # a bug must not kill the worker silently

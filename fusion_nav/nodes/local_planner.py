@@ -211,8 +211,11 @@ class LocalPlanner(Node):
         status, reason, _ = self._status
         self.pub_status.publish(String(data=json.dumps(
             {'status': status, 'reason': reason, 'goal': self._goal})))
-        log = self.get_logger().warning if status in ('blocked', 'failed') else self.get_logger().info
-        log(f'status {status}' + (f': {reason}' if reason else ''))
+        text = f'status {status}' + (f': {reason}' if reason else '')
+        if status in ('blocked', 'failed'):   # rclpy: one severity per call site
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
 
     def _publish_candidates(self, pose: np.ndarray, dwa) -> None:
         idx = np.flatnonzero(dwa.valid)
