@@ -88,3 +88,18 @@ def test_noise_is_seeded_and_deterministic():
     assert 0.01 < err.std() < 0.03 and abs(err.mean()) < 0.01
     other = Lidar(cfg, seed=4).scan(w, (0, 0, 0))
     assert not np.array_equal(ra1, other)
+
+
+def test_compiled_shape_intersections_match_the_numpy_reference():
+    from fusion_nav.core.lidar import ray_boxes, ray_circles
+    rng = np.random.default_rng(0)
+    grid = GridMap(np.zeros((100, 100), np.int8), 0.1, (-5.0, -5.0, 0.0))
+    circles = [CircleObstacle(*rng.uniform(-4, 4, 2), rng.uniform(0.1, 0.8)) for _ in range(5)]
+    boxes = [BoxObstacle.square(*rng.uniform(-4, 4, 2), rng.uniform(0.2, 1.0)) for _ in range(5)]
+    w = World(grid, circles=circles, boxes=boxes, bounds_are_walls=False)
+    angles = np.linspace(-math.pi, math.pi, 720, endpoint=False)
+    for origin in rng.uniform(-4, 4, (20, 2)):
+        ref = np.minimum(ray_circles(origin, np.cos(angles), np.sin(angles), w.circle_array),
+                         ray_boxes(origin, np.cos(angles), np.sin(angles), w.box_array))
+        ref[ref > 12.0] = np.inf
+        np.testing.assert_allclose(cast_rays(w, origin, angles, 12.0), ref, rtol=1e-12, atol=1e-12)

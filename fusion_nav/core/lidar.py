@@ -165,6 +165,48 @@ def ray_boxes(origin: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray,
     return t.min(axis=1)
 
 
+@numba.njit(cache=True)
+def _ray_shapes(ox, oy, cos_a, sin_a, circles, boxes, out):  # pragma: no cover - compiled
+    """Lower ``out`` (B,) to the first hit of each ray with discs (C, 3) and boxes (K, 4)."""
+    for b in range(cos_a.shape[0]):
+        dx, dy = cos_a[b], sin_a[b]
+        best = out[b]
+        for c in range(circles.shape[0]):
+            cx, cy, r = circles[c, 0] - ox, circles[c, 1] - oy, circles[c, 2]
+            cc = cx * cx + cy * cy - r * r
+            if cc <= 0.0:
+                best = 0.0
+                break
+            proj = dx * cx + dy * cy
+            disc = proj * proj - cc
+            if proj > 0.0 and disc >= 0.0:
+                t = proj - math.sqrt(disc)
+                if t < best:
+                    best = t
+        for k in range(boxes.shape[0]):
+            lo, hi = 0.0, np.inf
+            ok = True
+            for axis in range(2):
+                o = ox if axis == 0 else oy
+                d = dx if axis == 0 else dy
+                b0, b1 = boxes[k, axis], boxes[k, axis + 2]
+                if d == 0.0:
+                    if o < b0 or o > b1:
+                        ok = False
+                        break
+                else:
+                    t0, t1 = (b0 - o) / d, (b1 - o) / d
+                    if t0 > t1:
+                        t0, t1 = t1, t0
+                    lo, hi = max(lo, t0), min(hi, t1)
+                    if lo > hi:
+                        ok = False
+                        break
+            if ok and lo < best:
+                best = lo
+        out[b] = best
+
+
 def cast_rays(world: World, origin_xy, angles: np.ndarray, max_range: float,
               include_moving: bool = True) -> np.ndarray:
     """Exact first-hit distance [m] of rays from ``origin_xy`` at world ``angles`` (B,) [rad]
@@ -181,12 +223,12 @@ def cast_rays(world: World, origin_xy, angles: np.ndarray, max_range: float,
         cg, sg = np.cos(angles - yaw), np.sin(angles - yaw)
     else:
         cg, sg = cos_a, sin_a
-    r = _dda(g.occupied_mask(), g.resolution, dxm, dym, np.ascontiguousarray(cg),
-             np.ascontiguousarray(sg), float(max_range), world.bounds_are_walls)
-    r = np.minimum(r, ray_circles(o, cos_a, sin_a, world.circle_array))
-    r = np.minimum(r, ray_boxes(o, cos_a, sin_a, world.box_array))
+    r = _dda(world._occ, g.resolution, dxm, dym, cg, sg, float(max_range), world.bounds_are_walls)
+    circles = world.circle_array
     if include_moving and len(world.moving):
-        r = np.minimum(r, ray_circles(o, cos_a, sin_a, world.moving[:, :3]))
+        circles = np.vstack([circles, world.moving[:, :3]])
+    if len(circles) or len(world.box_array):
+        _ray_shapes(float(o[0]), float(o[1]), cos_a, sin_a, circles, world.box_array, r)
     r[r > max_range] = np.inf
     return r
 

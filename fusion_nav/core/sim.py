@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .errors import ConfigError, FusionNavError
+from .errors import ConfigError, FusionNavError, NoPathError
 from .grid import OCCUPIED, GridMap
 from .lidar import Lidar, LidarConfig
 from .robot import RobotConfig, step, wrap_angle
@@ -23,7 +23,7 @@ from .world import (BoxObstacle, CircleObstacle, MovingObstacle, World, as_specs
                     random_moving_obstacles, random_obstacles_on_path)
 
 CONTACT_EPS = 1e-6       # [m] a disc this close to an obstacle touches it
-CONTACT_RELEASE = 0.02   # [m] a contact ends once the disc is this far from the obstacle
+CONTACT_RELEASE = 0.02   # [m] a contact ends once the disc has backed off this far
 
 
 class Simulator:
@@ -36,13 +36,14 @@ class Simulator:
     obstacle keeps the position (the robot may still turn) and zeroes v: the robot stops at
     the obstacle instead of passing through. A *contact* is counted each time the robot goes
     from free to touching (blocked or overlapping, e.g. hit by a moving obstacle); it lasts
-    until the disc is ``CONTACT_RELEASE`` away again, so creeping at a wall is one contact. ``clearance``
+    until the disc has moved ``CONTACT_RELEASE`` farther away than it was at the contact, so
+    creeping at a wall is one contact. ``clearance``
     is the distance from the disc's edge to the nearest obstacle [m]. Odometry is exact and
     its frame coincides with the map frame. The lidar sits at the robot's centre.
     """
 
     def __init__(self, world: World, robot: RobotConfig, lidar_cfg: LidarConfig | None = None,
-                 seed: int = 0, initial_pose=(0.0, 0.0, 0.0), max_substep: float = 0.05,
+                 seed: int = 0, initial_pose=(0.0, 0.0, 0.0), max_substep: float = 0.1,
                  blocking: bool = True) -> None:
         if not isinstance(world, World):
             raise ConfigError(f'world must be a World, got {type(world).__name__}')
@@ -68,6 +69,7 @@ class Simulator:
         self.in_collision = d < robot.radius + CONTACT_EPS
         if self.in_collision:
             self.collisions = 1
+        self._contact_clearance = d - robot.radius
         self.clearance = d - robot.radius
         self.min_clearance = self.clearance
 
@@ -118,10 +120,13 @@ class Simulator:
             d_old = d_new
             self.clearance = d_new - radius
             self.min_clearance = min(self.min_clearance, self.clearance)
-        if touching and not self.in_collision:
-            self.collisions += 1
-            self.in_collision = True
-        elif not touching and self.clearance > CONTACT_RELEASE:
+        if touching:
+            if not self.in_collision:
+                self.collisions += 1
+                self.in_collision = True
+                self._contact_clearance = self.clearance
+            self._contact_clearance = min(self._contact_clearance, self.clearance)
+        elif self.in_collision and self.clearance > self._contact_clearance + CONTACT_RELEASE:
             self.in_collision = False
         self._vel = np.array([v, w])
         self.time += dt
@@ -176,8 +181,8 @@ class NavResult:
     planned_turning_angle_deg: float
     replans: int
     steps: int
-    wall_time_s: float
-    real_time_factor: float
+    wall_time_s: float              # the whole call, planning included
+    real_time_factor: float         # simulated / wall time of the control loop (no planning)
     start: tuple[float, float, float]
     goal: tuple[float, float]
     planner: str
@@ -242,6 +247,14 @@ def _sensed_grid(grid: GridMap, points: np.ndarray) -> GridMap:
     return grid.with_data(data)
 
 
+def _exact_ends(path: np.ndarray, keys: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The planner ends paths at the goal cell's centre: end them at the requested goal."""
+    path, keys = np.array(path, float), np.array(keys, float)
+    path[-1] = goal
+    keys[-1] = goal
+    return path, keys
+
+
 def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive',
                    preset='paper', theta: float | None = None, obstacles=0, moving=0,
                    seed: int = 0, timeout_s: float | None = None, world_grid: GridMap | None = None,
@@ -256,11 +269,16 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     side ``obstacle_size`` [m], default the map resolution but at least 0.5 m; discs of
     ``moving_radius`` [m] crossing the path at ``moving_speed`` [m/s]) or explicit specs
     (circles (x, y, r) / boxes (xmin, ymin, xmax, ymax) / moving (x, y, r, vx, vy)).
-    ``world_grid``: the true static map if it differs from the planner's. ``global_path``:
-    skip planning and follow this (M, 2) polyline (key points = its vertices). On BLOCKED the
-    path is replanned on the map plus the points of the last ``memory_scans`` scans (at most
-    ``max_replans`` times). Stops at REACHED, FAILED or after ``timeout_s`` simulated seconds
-    (default 3 x planned length / v_max + 30 s). Raises PlanningError if the first plan fails.
+    planner 'adaptive' follows the post-processed path (Douglas-Peucker key points + B-spline),
+    'astar' (the traditional baseline) its raw grid path; ``plan_kwargs`` go to ``plan_path``
+    and override both. ``world_grid``: the true static map if it differs from the planner's.
+    ``global_path``: skip planning and follow this (M, 2) polyline (key points = its
+    vertices). On BLOCKED the path is replanned on the map plus the points of the last
+    ``memory_scans`` scans (at most ``max_replans`` times; no path around what is sensed ends
+    the run as 'blocked'). Stops at
+    REACHED, FAILED or after ``timeout_s`` simulated seconds (default 3 x planned length /
+    v_max + 30 s), then brakes to a standstill (those steps are in the track and the travel
+    time). Raises PlanningError if the first plan fails.
     """
     from .controller import ControllerConfig, FusionController, NavStatus
     from .metrics import path_length, turning_angle_deg
@@ -278,13 +296,14 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     if timeout_s is not None and not (math.isfinite(timeout_s) and timeout_s > 0.0):
         raise ConfigError(f'timeout_s must be a finite number > 0, got {timeout_s!r}')
     radius = robot.radius if plan_radius is None else float(plan_radius)
-    kwargs = dict(algorithm=planner, robot_radius=radius)
+    # the traditional A* baseline drives its raw grid path; the adaptive A* its smoothed one
+    kwargs = dict(algorithm=planner, robot_radius=radius, postprocess=planner != 'astar')
     kwargs.update(plan_kwargs or {})
 
     t0 = time.perf_counter()
     if global_path is None:
         res = plan_path(grid, start[:2], goal, **kwargs)
-        path, keys = np.asarray(res.path, float), np.asarray(res.key_points, float)
+        path, keys = _exact_ends(res.path, res.key_points, goal)
     else:
         path = np.asarray(global_path, float).reshape(-1, 2)
         keys = path
@@ -327,11 +346,14 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     plans, key_sets = [path], [keys]
     memory: deque = deque(maxlen=max(1, int(memory_scans)))
     status, reason, replans, k = 'timeout', f'no arrival within {timeout_s:g} s', 0, 0
+    loop0 = time.perf_counter()
     for k in range(1, n_steps + 1):
         pose = sim.pose
         pts = scan_to_points(sim.scan(), cfg.angle_min, cfg.increment, cfg.range_min,
                              cfg.range_max, pose)
-        memory.append(pts)
+        if len(pts):                    # a hair beyond the surface: into the obstacle's cell
+            ray = pts - pose[:2]
+            memory.append(pts + 1e-4 * ray / np.maximum(np.hypot(ray[:, 0], ray[:, 1]), 1e-9)[:, None])
         out = ctrl.update(sim.time, pose, sim.velocity, pts)
         st = NavStatus(out.status)
         if st in (NavStatus.REACHED, NavStatus.FAILED):
@@ -345,12 +367,17 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
                 break
             replans += 1
             try:
-                sensed = _sensed_grid(grid, np.concatenate(list(memory)))
-                res = plan_path(sensed, pose[:2], goal, **kwargs)
-                plans.append(np.asarray(res.path, float))
-                key_sets.append(np.asarray(res.key_points, float))
-                ctrl.set_path(key_sets[-1], plans[-1])
-            except FusionNavError as exc:               # no way around what is sensed now
+                seen = np.concatenate(list(memory)) if memory else np.zeros((0, 2))
+                res = plan_path(_sensed_grid(grid, seen), pose[:2], goal, **kwargs)
+                path, keys = _exact_ends(res.path, res.key_points, goal)
+                plans.append(path)
+                key_sets.append(keys)
+                ctrl.set_path(keys, path)
+            except NoPathError as exc:                  # the sensed obstacles close the way
+                status, reason = st.value, f'no path around the sensed obstacles: {exc}'
+                k -= 1
+                break
+            except FusionNavError as exc:               # e.g. the start is inside what is sensed
                 reason = f'replan failed: {exc}'
                 ctrl.set_path(key_sets[-1], plans[-1])   # keep trying the last path
         sim.step(out.v, out.w, dt)
@@ -358,7 +385,19 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         vels[k] = sim.velocity
         mtrack[k] = world.moving[:, :2]
     track, vels, mtrack = track[:k + 1], vels[:k + 1], mtrack[:k + 1]
-    wall = time.perf_counter() - wall0
+    if status != NavStatus.REACHED.value:                # brake to a standstill (included)
+        tail = []
+        for _ in range(int(math.ceil(robot.v_max / (robot.acc_v_max * dt))) + 1):
+            if abs(sim.velocity[0]) < 1e-9 and abs(sim.velocity[1]) < 1e-9:
+                break
+            sim.step(0.0, 0.0, dt)
+            tail.append((sim.pose, sim.velocity, world.moving[:, :2].copy()))
+        if tail:
+            track = np.vstack([track, [t[0] for t in tail]])
+            vels = np.vstack([vels, [t[1] for t in tail]])
+            mtrack = np.concatenate([mtrack, np.array([t[2] for t in tail]).reshape(len(tail), -1, 2)])
+    now = time.perf_counter()
+    wall, loop_wall = now - wall0, now - loop0
     m = track_metrics(track, vels, dt)
     return NavResult(
         reached=status == NavStatus.REACHED.value, status=status, reason=reason,
@@ -367,7 +406,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         rms_angular_acc=m['rms_angular_acc'], min_clearance_m=float(sim.min_clearance),
         plan_time_s=plan_time, planned_length_m=planned_len, planned_turning_angle_deg=planned_turn,
         replans=replans, steps=sim.steps, wall_time_s=wall,
-        real_time_factor=sim.time / wall if wall > 0 else math.inf,
+        real_time_factor=sim.time / loop_wall if loop_wall > 0 else math.inf,
         start=tuple(float(v) for v in start), goal=tuple(float(v) for v in goal),
         planner=planner if global_path is None else 'given', theta=float(dwa_cfg.theta),
         seed=int(seed), track=track, velocities=vels, plans=tuple(plans), key_points=tuple(key_sets),

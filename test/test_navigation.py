@@ -1,0 +1,95 @@
+"""Plan + fusion controller + simulator, end to end, with the default parameters."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fusion_nav.core.errors import InvalidEndpointError
+from fusion_nav.core.grid import GridMap
+from fusion_nav.core.map_io import load_map
+from fusion_nav.core.sim import run_navigation
+from fusion_nav.core.world import BoxObstacle, MovingObstacle, World
+
+MAPS = Path(__file__).resolve().parents[1] / 'maps'
+
+
+def room(w_m=14.0, h_m=8.0, res=0.1, origin=(-2.0, -4.0, 0.0)):
+    w, h = round(w_m / res), round(h_m / res)
+    data = np.zeros((h, w), np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    return GridMap(data, res, origin)
+
+
+@pytest.mark.parametrize('name, goal', [('dwa_map1', (10.0, 8.0)), ('dwa_map2', (10.0, 4.0))])
+def test_reaches_the_goal_on_the_dwa_maps(name, goal):
+    r = run_navigation(load_map(MAPS / f'{name}.yaml'), (0.0, 0.0, 0.0), goal)
+    assert r.reached and r.collisions == 0, r.reason
+    assert math.dist(r.track[-1, :2], goal) <= 0.25 + 1e-9
+    assert r.min_clearance_m > 0.0
+    assert r.length_m >= math.dist((0, 0), goal)
+
+
+def test_reaches_the_goal_on_the_paper_map():
+    r = run_navigation(load_map(MAPS / 'paper_30x30.yaml'), (5.0, 2.0, math.pi / 2), (23.0, 25.0))
+    assert r.reached and r.collisions == 0, r.reason
+    assert r.length_m > 25.0 and r.travel_time_s < 120.0
+    assert r.real_time_factor > 1.0
+    json.dumps(r.to_dict(arrays=True))
+
+
+def test_unknown_obstacle_on_the_path_is_avoided():
+    grid = room()
+    box = BoxObstacle(4.5, -0.4, 5.5, 0.4)               # squarely on the straight path
+    r = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0), obstacles=[box])
+    assert r.reached and r.collisions == 0, r.reason
+    d = World(grid, boxes=[box]).distance(r.track[:, :2])
+    assert d.min() > 0.25                                 # the robot's radius
+    assert np.abs(r.track[:, 1]).max() > 0.5              # it went around
+
+
+def test_random_unknown_obstacles_are_deterministic_per_seed():
+    grid = room()
+    a = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0), obstacles=2, seed=3, timeout_s=40.0)
+    b = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0), obstacles=2, seed=3, timeout_s=40.0)
+    c = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0), obstacles=2, seed=4, timeout_s=40.0)
+    np.testing.assert_array_equal(a.track, b.track)
+    assert a.obstacles == b.obstacles and a.obstacles != c.obstacles
+    assert len(a.obstacles['boxes']) == 2
+
+
+@pytest.mark.parametrize('x0, speed', [(4.0, 0.2), (6.0, 0.2), (4.0, 0.3), (6.0, 0.3)])
+def test_moving_obstacle_crossing_the_path_causes_no_collision(x0, speed):
+    """A disc crossing the straight path ahead of the robot. (The DWA takes scan points as
+    static, so a disc timed to cut in from the side exactly as the robot passes can still
+    hit it; these crossings start 1.5 m off the path.)"""
+    grid = room()
+    free = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0))
+    mover = MovingObstacle(x0, 1.5, 0.3, 0.0, -speed)
+    r = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0), moving=[mover])
+    assert r.reached and r.collisions == 0, r.reason
+    assert r.moving_track[-1, 0, 1] < -0.5                 # it did cross the path
+    gap = np.hypot(*(r.moving_track[:, 0, :] - r.track[:, :2]).T)
+    assert gap.min() > 0.55                               # robot radius + disc radius
+    assert r.travel_time_s > free.travel_time_s + 0.5     # the robot gave way
+
+
+def test_goal_behind_an_unknown_wall_stops_short_without_collision():
+    planner_map = room()
+    data = np.array(planner_map.data)
+    res, (ox, oy, _) = planner_map.resolution, planner_map.origin
+    col = round((7.0 - ox) / res)
+    data[:, col:col + 2] = 100                           # a wall the planner does not know
+    truth = planner_map.with_data(data)
+    r = run_navigation(planner_map, (0.0, 0.0, 0.0), (10.0, 0.0), world_grid=truth, timeout_s=60.0)
+    assert not r.reached and r.collisions == 0
+    assert r.track[:, 0].max() < 7.0 - 0.25
+    assert r.min_clearance_m > 0.0
+    assert r.status in ('blocked', 'failed', 'timeout')
+
+
+def test_goal_inside_a_known_obstacle_is_rejected():
+    grid = load_map(MAPS / 'dwa_map1.yaml')
+    with pytest.raises(InvalidEndpointError):
+        run_navigation(grid, (0.0, 0.0, 0.0), (4.0, 3.5))   # inside a square
