@@ -11,6 +11,9 @@ from .robot import RobotConfig, load_preset, step
 from .dwa import DWAConfig, DWAPlanner, DWAResult
 from .scan import scan_to_points
 from .controller import ControllerConfig, ControlOutput, FusionController, NavStatus
+from .world import BoxObstacle, CircleObstacle, MovingObstacle, World
+from .lidar import Lidar, LidarConfig
+from .sim import NavResult, Simulator, run_navigation
 
 __all__ = [
     'ConfigError', 'FusionNavError', 'InvalidEndpointError', 'MapError', 'NoPathError',
@@ -18,4 +21,6 @@ __all__ = [
     'load_map', 'save_map', 'PlanResult', 'plan_path',
     'RobotConfig', 'load_preset', 'step', 'DWAConfig', 'DWAPlanner', 'DWAResult',
     'scan_to_points', 'ControllerConfig', 'ControlOutput', 'FusionController', 'NavStatus',
+    'BoxObstacle', 'CircleObstacle', 'MovingObstacle', 'World', 'Lidar', 'LidarConfig',
+    'NavResult', 'Simulator', 'run_navigation',
 ]
