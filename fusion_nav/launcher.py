@@ -161,8 +161,36 @@ class ChildProcesses:
         self.stop_all()
 
 
-class _Terminated(Exception):
-    """SIGTERM / SIGHUP received by the launcher."""
+class DomainLock:
+    """Reserve a free ROS_DOMAIN_ID in [lo, hi] for this process among cooperating processes
+    on this machine (tests, benchmarks): an exclusive flock on a file per id in a shared
+    temporary directory, held until ``release()`` (or process exit)."""
+
+    def __init__(self, preferred: int | None = None, lo: int = 1, hi: int = 100) -> None:
+        import fcntl
+        import tempfile
+        base = Path(tempfile.gettempdir()) / 'fusion_nav_ros_domains'
+        base.mkdir(exist_ok=True)
+        n = hi - lo + 1
+        start = (preferred if preferred is not None else os.getpid()) % n
+        self.domain_id = None
+        self._fd = None
+        for k in range(n):
+            cand = lo + (start + k * 37) % n if n % 37 else lo + (start + k) % n
+            fd = os.open(base / f'{cand}.lock', os.O_CREAT | os.O_RDWR, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                continue
+            self.domain_id, self._fd = cand, fd
+            return
+        raise LaunchError(f'no free ROS_DOMAIN_ID in {lo}..{hi}')
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
 
 
 def install_signal_handlers() -> None:

@@ -10,7 +10,7 @@ Part 2 runs the launcher (all four nodes) from (5, 2) to (23, 25) on the paper m
 
     python scripts/bench_ros.py [--repeats 15] [--rtf 1 5] [--skip-latency] [--skip-rtf] [--json F]
 
-Each part runs on its own ROS_DOMAIN_ID (default: 1 + pid % 100) with LOCALHOST discovery.
+Runs on ROS_DOMAIN_ID if set, else on a free one it reserves; LOCALHOST discovery.
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from fusion_nav.launcher import (ChildProcesses, LaunchOptions, Stack,  # noqa: E402
+from fusion_nav.launcher import (ChildProcesses, DomainLock, LaunchOptions, Stack,  # noqa: E402
                                  default_params_file, node_command)
 
 CASES = {
@@ -130,7 +130,8 @@ def main(argv=None) -> int:
     ap.add_argument('--json', default=None)
     args = ap.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        os.environ['ROS_DOMAIN_ID'] = str(DomainLock().domain_id)   # held until exit
     log_dir = Path(tempfile.mkdtemp(prefix='bench_ros_'))
     out = {'latency': [], 'rtf': []}
     if not args.skip_latency:

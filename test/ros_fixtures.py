@@ -20,17 +20,25 @@ _COUNTER = itertools.count()
 
 
 def next_domain_id() -> int:
-    """A ROS_DOMAIN_ID in 1..100 (Fast DDS allows up to 101 with the default ports)."""
+    """A preferred ROS_DOMAIN_ID in 1..100 (Fast DDS allows up to 101 with the default ports)
+    from the worker's pid and a per-process counter."""
     return 1 + (os.getpid() * 37 + next(_COUNTER) * 11) % 100
 
 
 @pytest.fixture
 def ros_domain(monkeypatch) -> int:
-    """This test's ROS_DOMAIN_ID, also exported (with LOCALHOST discovery) in os.environ."""
-    domain = next_domain_id()
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
+    """This test's ROS_DOMAIN_ID, also exported (with LOCALHOST discovery) in os.environ.
+
+    The id is reserved with a file lock for the test's duration, so concurrent pytest runs
+    (another checkout, CI) on this machine never share a domain."""
+    from fusion_nav.launcher import DomainLock
+    lock = DomainLock(next_domain_id())
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(lock.domain_id))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    return domain
+    try:
+        yield lock.domain_id
+    finally:
+        lock.release()
 
 
 @pytest.fixture

@@ -145,3 +145,15 @@ def test_obstacle_layer_blocked_matches_full_inflation():
     for radius, unknown in ((0.0, False), (0.25, False), (0.35, True)):
         expected = layer.combined().blocked_mask(radius, unknown)
         np.testing.assert_array_equal(layer.blocked(radius, unknown), expected)
+
+
+def test_domain_locks_are_exclusive():
+    from fusion_nav.launcher import DomainLock
+    a = DomainLock(5)
+    b = DomainLock(5)
+    try:
+        assert 1 <= a.domain_id <= 100 and 1 <= b.domain_id <= 100
+        assert a.domain_id != b.domain_id
+    finally:
+        a.release()
+        b.release()
