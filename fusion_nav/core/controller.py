@@ -41,7 +41,11 @@ class ControllerConfig:
 
     xy_goal_tolerance [m], yaw_goal_tolerance [rad], rotate_to_goal_yaw: goal checks.
     waypoint_tolerance [m]: advance to the next key point within this distance (Section
-    3.2.3). mode 'keypoints' | 'lookahead' with lookahead_m [m]. slow_near_goal: cap v at
+    3.2.3). A key point is skipped when it is covered (an obstacle point within robot +
+    obstacle radius of it), or hidden: the robot is within hidden_skip_m [m] (0: never) and
+    its line of sight is cut by obstacle points within cover_radius [m] of the key point -
+    the key point lies in or just behind a newly sensed obstacle. mode 'keypoints' |
+    'lookahead' with lookahead_m [m]. slow_near_goal: cap v at
     sqrt(2 a_v d) so that the robot arrives at the goal slowly. progress_distance [m] /
     progress_time [s]: the progress checker; progress_metric 'goal' (the distance to the
     local goal must shrink, so sliding along a wall is no progress) or 'displacement'
@@ -55,6 +59,8 @@ class ControllerConfig:
     yaw_goal_tolerance: float = 0.15
     rotate_to_goal_yaw: bool = True
     waypoint_tolerance: float = 0.5
+    hidden_skip_m: float = 2.0
+    cover_radius: float = 0.6
     mode: str = 'keypoints'
     lookahead_m: float = 1.5
     slow_near_goal: bool = True
@@ -85,7 +91,7 @@ class ControllerConfig:
             elif f.name == 'max_recoveries':
                 if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
                     raise ConfigError(f'max_recoveries must be an integer >= 0, got {value!r}')
-            elif f.name in ('recovery_spin', 'recovery_backup'):
+            elif f.name in ('recovery_spin', 'recovery_backup', 'hidden_skip_m'):
                 object.__setattr__(self, f.name, _check_number(f.name, value, non_negative=True))
             else:
                 object.__setattr__(self, f.name, _check_number(f.name, value, positive=True))
@@ -206,6 +212,13 @@ class FusionController:
             return False
         return bool(((obstacles - p) ** 2).sum(axis=1).min() < self.r_sum ** 2)
 
+    def _kp_hidden(self, xy: np.ndarray, p: np.ndarray, obstacles: np.ndarray) -> bool:
+        """Line of sight robot -> key point cut by obstacle points near the key point."""
+        if obstacles.shape[0] == 0 or np.hypot(*(p - xy)) > self.cfg.hidden_skip_m:
+            return False
+        near = obstacles[((obstacles - p) ** 2).sum(axis=1) <= self.cfg.cover_radius ** 2]
+        return near.shape[0] > 0 and not segment_clear(xy, p, near, self.dwa.cfg.obstacle_radius + 0.05)
+
     def _advance_keypoints(self, xy: np.ndarray, s_robot: float, obstacles: np.ndarray) -> str:
         last = len(self.key_points) - 1
         why = ''
@@ -213,7 +226,7 @@ class FusionController:
             kp, nxt = self.key_points[self.index], self.key_points[self.index + 1]
             if np.hypot(*(kp - xy)) <= self.cfg.waypoint_tolerance:
                 why = 'key point reached'
-            elif self._kp_blocked(kp, obstacles):
+            elif self._kp_blocked(kp, obstacles) or self._kp_hidden(xy, kp, obstacles):
                 why = 'key point covered by an obstacle, skipped'
             elif (s_robot >= self._kp_s[self.index] or np.hypot(*(nxt - xy)) < np.hypot(*(nxt - kp))) \
                     and segment_clear(xy, nxt, obstacles, self.r_sum):
