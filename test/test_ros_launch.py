@@ -221,3 +221,60 @@ def test_launcher_sigterm_ends_every_node(ros_env, tmp_path):
         for kid in _descendants(proc.pid) | locals().get('kids', set()):
             if _alive(kid):
                 os.killpg(kid, signal.SIGKILL)
+
+
+def test_map_loader_serves_get_map_and_reloads_at_run_time(children, rclpy_context, tmp_path):
+    import rclpy
+    from nav_msgs.msg import OccupancyGrid
+    from nav_msgs.srv import GetMap
+    from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.executors import SingleThreadedExecutor
+
+    from fusion_nav.nodes.qos import MAP_QOS
+
+    other = next(p for p in sorted((REPO / 'maps').glob('*.yaml'))
+                 if p.name not in ('paper_30x30.yaml', 'warehouse.yaml'))
+    loader = children.start('map_loader', node_command('map_loader', None, {'yaml_filename': PAPER}))
+    node = rclpy.create_node('map_client', context=rclpy_context)
+    got = []
+    node.create_subscription(OccupancyGrid, '/map', got.append, MAP_QOS)
+    get_map = node.create_client(GetMap, '/map_server/map')
+    set_params = node.create_client(SetParameters, '/map_loader/set_parameters')
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(node)
+
+    def wait(cond, timeout=60.0):
+        deadline = time.monotonic() + timeout
+        while not cond() and time.monotonic() < deadline and loader.proc.poll() is None:
+            executor.spin_once(timeout_sec=0.1)
+        return cond()
+
+    def call(client, request):
+        assert wait(client.service_is_ready), children.log_tail(loader, 20)
+        future = client.call_async(request)
+        assert wait(future.done)
+        return future.result()
+
+    def set_yaml(path):
+        value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=str(path))
+        req = SetParameters.Request(parameters=[ParameterMsg(name='yaml_filename', value=value)])
+        return call(set_params, req).results[0]
+
+    try:
+        assert wait(lambda: got), children.log_tail(loader, 20)
+        served = call(get_map, GetMap.Request()).map
+        assert (served.info.width, served.info.height) == (30, 30)
+        result = set_yaml(other)
+        assert result.successful, result.reason
+        assert wait(lambda: len(got) >= 2)
+        assert (got[-1].info.width, got[-1].info.height) != (30, 30)
+        reloaded = (got[-1].info.width, got[-1].info.height)
+        result = set_yaml(tmp_path / 'missing.yaml')        # refused, the old map stays
+        assert not result.successful and 'missing.yaml' in result.reason
+        served = call(get_map, GetMap.Request()).map
+        assert (served.info.width, served.info.height) == reloaded
+        assert loader.proc.poll() is None
+    finally:
+        executor.shutdown()
+        node.destroy_node()
