@@ -117,3 +117,21 @@ def test_random_moving_obstacles_head_across_the_path():
     mov = random_moving_obstacles(path, 4, np.random.default_rng(1), speed=0.4)
     for m in mov:
         assert abs(m.y) >= 1.0 and m.vy * m.y < 0 and math.isclose(math.hypot(m.vx, m.vy), 0.4)
+
+
+def test_box_clearance_and_wall_gap():
+    data = np.zeros((60, 140), np.int8)
+    data[50, :] = 100                                # wall squares y in [2.0, 2.1]
+    grid = GridMap(data, 0.1, (-1.0, -3.0, 0.0))     # x in [-1, 13], y in [-3, 3]
+    w = World(grid, boxes=[BoxObstacle(3.0, -2.5, 4.0, -2.0)])
+    assert math.isclose(w.box_clearance(BoxObstacle(7.0, -0.5, 8.0, 0.5)), 1.5)       # to the wall
+    assert math.isclose(w.box_clearance(BoxObstacle(3.0, -1.5, 4.0, -1.0)), 0.5)      # to the box
+    assert math.isclose(w.box_clearance(BoxObstacle(-0.8, -1.0, -0.5, -0.5)), 0.2)    # map edge
+    path = np.stack([np.linspace(0.0, 12.0, 50), np.zeros(50)], axis=1)
+    for seed in range(3):
+        boxes = random_obstacles_on_path(path, 2, np.random.default_rng(seed), size=0.6,
+                                         world=World(grid), wall_gap=1.0)
+        assert min(World(grid).box_clearance(b) for b in boxes) >= 1.0
+    with pytest.raises(ConfigError, match='without blocking'):
+        random_obstacles_on_path(path, 1, np.random.default_rng(0), size=0.6, world=World(grid),
+                                 wall_gap=2.5, max_tries=10)

@@ -260,13 +260,15 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
                    seed: int = 0, timeout_s: float | None = None, world_grid: GridMap | None = None,
                    replan: bool = True, max_replans: int = 5, controller_cfg=None,
                    lidar_cfg: LidarConfig | None = None, obstacle_size: float | None = None,
+                   obstacle_wall_gap: float = 0.0,
                    moving_speed: float = 0.3, moving_radius: float = 0.3,
                    plan_radius: float | None = None, global_path=None, memory_scans: int = 10,
                    plan_kwargs: dict | None = None) -> NavResult:
     """Plan on ``grid`` with ``plan_path``, then drive the fusion controller in the simulator.
 
     obstacles / moving: a count (drawn with ``seed`` on or near the planned path: squares of
-    side ``obstacle_size`` [m], default the map resolution but at least 0.5 m; discs of
+    side ``obstacle_size`` [m], default the map resolution but at least 0.5 m, at least
+    ``obstacle_wall_gap`` [m] from the static obstacles and each other; discs of
     ``moving_radius`` [m] crossing the path at ``moving_speed`` [m/s]) or explicit specs
     (circles (x, y, r) / boxes (xmin, ymin, xmax, ymax) / moving (x, y, r, vx, vy)).
     planner 'adaptive' follows the post-processed path (Douglas-Peucker key points + B-spline),
@@ -316,7 +318,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     if isinstance(obstacles, (int, np.integer)):
         size = obstacle_size if obstacle_size is not None else max(truth.resolution, 0.5)
         boxes = random_obstacles_on_path(path, int(obstacles), rng, size=size, world=World(truth),
-                                         robot_radius=robot.radius)
+                                         robot_radius=robot.radius, wall_gap=obstacle_wall_gap)
     else:
         for item in obstacles or ():
             n = len(item.__dataclass_fields__) if hasattr(item, '__dataclass_fields__') else len(item)

@@ -258,6 +258,34 @@ class World:
         data = np.where(hit.reshape(g.height, g.width), OCCUPIED, np.asarray(g.data)).astype(np.int8)
         return g.with_data(data)
 
+    def box_clearance(self, box: BoxObstacle) -> float:
+        """Gap [m] between ``box`` and the nearest static obstacle: occupied cell squares, the
+        unknown circles and boxes, and the map edge when ``bounds_are_walls``."""
+        g = self.grid
+        corners = np.array([[box.xmin, box.ymin], [box.xmax, box.ymin], [box.xmin, box.ymax],
+                            [box.xmax, box.ymax]])
+        local = self._to_map(corners)
+        lo, hi = local.min(axis=0), local.max(axis=0)        # the box in the map frame
+        gaps = [np.inf]
+        occ = np.argwhere(self._occ)[:, ::-1] * g.resolution  # lower-left corners (i, j)
+        if len(occ):
+            dx = np.maximum(np.maximum(lo[0] - (occ[:, 0] + g.resolution), occ[:, 0] - hi[0]), 0.0)
+            dy = np.maximum(np.maximum(lo[1] - (occ[:, 1] + g.resolution), occ[:, 1] - hi[1]), 0.0)
+            gaps.append(float(np.hypot(dx, dy).min()))
+        if self.bounds_are_walls:
+            w, h = g.size_m
+            gaps.append(float(max(min(lo[0], lo[1], w - hi[0], h - hi[1]), 0.0)))
+        if len(self.box_array):
+            b = self.box_array
+            dx = np.maximum(np.maximum(box.xmin - b[:, 2], b[:, 0] - box.xmax), 0.0)
+            dy = np.maximum(np.maximum(box.ymin - b[:, 3], b[:, 1] - box.ymax), 0.0)
+            gaps.append(float(np.hypot(dx, dy).min()))
+        if len(self.circle_array):
+            c = self.circle_array
+            d = box_distance(c[:, :2], np.array([[box.xmin, box.ymin, box.xmax, box.ymax]])) - c[:, 2]
+            gaps.append(float(np.maximum(d, 0.0).min()))
+        return min(gaps)
+
     def describe(self) -> dict:
         """The obstacles as plain lists (JSON-able)."""
         return {'circles': self.circle_array.tolist(), 'boxes': self.box_array.tolist(),
@@ -281,14 +309,17 @@ def random_obstacles_on_path(path: np.ndarray, n: int, rng: np.random.Generator,
                              size: float = 1.0, world: World | None = None,
                              clear_radius: float = 2.0, lateral: float = 0.3,
                              robot_radius: float = 0.0, snap: bool = False,
-                             max_tries: int = 200) -> list[BoxObstacle]:
+                             wall_gap: float = 0.0, max_tries: int = 200) -> list[BoxObstacle]:
     """``n`` square obstacles of side ``size`` [m] on or near ``path`` (M, 2) [m] (Table 4).
 
-    The path (minus ``clear_radius`` [m] plus half the size at each end, so start and goal stay
-    free) is split into ``n`` equal stretches and one square is dropped at a random arc length
-    in each, shifted sideways by up to ``lateral`` [m]. ``snap`` centres it on the map cell it
-    falls in. With ``world`` given, a draw that touches start or goal (within ``robot_radius``)
-    or disconnects them is redrawn (at most ``max_tries`` times, then ConfigError).
+    The squares are placed one after another on the path (minus ``clear_radius`` [m] plus half
+    the size at each end, so start and goal stay free), shifted sideways by up to ``lateral``
+    [m]: square k at a random arc length in the k-th of ``n`` equal stretches of the path, or,
+    after ``max_tries // 2`` rejected draws, anywhere along it. ``snap`` centres a square on
+    the map cell it falls in. With ``world`` given, a draw is rejected when it touches start or
+    goal (within ``robot_radius``), leaves less than ``wall_gap`` [m] to the static obstacles
+    and the squares already placed (so that it does not narrow a passage), or disconnects
+    start and goal; after ``max_tries`` rejections of one square: ConfigError.
     """
     path = np.asarray(path, float)
     if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2 or not np.isfinite(path).all():
@@ -296,7 +327,7 @@ def random_obstacles_on_path(path: np.ndarray, n: int, rng: np.random.Generator,
     if not (isinstance(n, (int, np.integer)) and n >= 0):
         raise ConfigError(f'n must be an integer >= 0, got {n!r}')
     for name, val in (('size', size), ('clear_radius', clear_radius), ('lateral', lateral),
-                      ('robot_radius', robot_radius)):
+                      ('robot_radius', robot_radius), ('wall_gap', wall_gap)):
         if not math.isfinite(val) or val < 0.0 or (name == 'size' and val == 0.0):
             raise ConfigError(f'{name} must be a finite number >= 0 (size > 0), got {val!r}')
     if n == 0:
@@ -307,27 +338,37 @@ def random_obstacles_on_path(path: np.ndarray, n: int, rng: np.random.Generator,
     lo, hi = margin, s[-1] - margin
     if hi <= lo:
         raise ConfigError(f'path of {s[-1]:.2f} m is too short for obstacles clear of start and goal')
-    start, goal = path[0], path[-1]
-    for _ in range(max_tries):
-        edges = np.linspace(lo, hi, n + 1)
-        at = rng.uniform(edges[:-1], edges[1:])
-        pts = np.stack([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])], axis=1)
-        k = np.clip(np.searchsorted(s, at) - 1, 0, len(seg) - 1)
-        tangent = seg[k] / np.maximum(np.hypot(seg[k, 0], seg[k, 1]), 1e-12)[:, None]
-        normal = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
-        pts = pts + normal * rng.uniform(-lateral, lateral, size=(n, 1))
-        if snap and world is not None:
-            pts = world.grid.cell_to_world(world.grid.world_to_cell(pts))
-        boxes = [BoxObstacle.square(float(x), float(y), size) for x, y in pts]
-        if world is None:
-            return boxes
-        trial = World(world.grid, world.circles, tuple(world.boxes) + tuple(boxes), (),
-                      world.bounds_are_walls)
-        ends = box_distance(np.array([start, goal]), trial.box_array[len(world.boxes):])
-        if (ends > robot_radius + 0.05).all() and start_goal_connected(trial, start, goal, robot_radius):
-            return boxes
-    raise ConfigError(f'could not place {n} obstacles on the path without blocking it '
-                      f'in {max_tries} tries')
+    edges = np.linspace(lo, hi, n + 1)
+    ends = np.array([path[0], path[-1]])
+    placed: list[BoxObstacle] = []
+    for i in range(n):
+        for attempt in range(max_tries):
+            a, b = (edges[i], edges[i + 1]) if attempt < max_tries // 2 else (lo, hi)
+            at = rng.uniform(a, b)
+            k = int(np.clip(np.searchsorted(s, at) - 1, 0, len(seg) - 1))
+            t = seg[k] / max(float(np.hypot(*seg[k])), 1e-12)
+            pt = np.array([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])])
+            pt = pt + np.array([-t[1], t[0]]) * rng.uniform(-lateral, lateral)
+            if snap and world is not None:
+                pt = world.grid.cell_to_world(world.grid.world_to_cell(pt))
+            box = BoxObstacle.square(float(pt[0]), float(pt[1]), size)
+            if world is None:
+                break
+            others = World(world.grid, world.circles, tuple(world.boxes) + tuple(placed), (),
+                           world.bounds_are_walls)
+            if wall_gap > 0.0 and others.box_clearance(box) < wall_gap:
+                continue
+            if (box_distance(ends, np.array([[box.xmin, box.ymin, box.xmax, box.ymax]]))
+                    <= robot_radius + 0.05).any():
+                continue
+            trial = World(world.grid, world.circles, others.boxes + (box,), (), world.bounds_are_walls)
+            if start_goal_connected(trial, path[0], path[-1], robot_radius):
+                break
+        else:
+            raise ConfigError(f'could not place obstacle {i + 1} of {n} on the path clear of start, '
+                              f'goal and walls without blocking it in {max_tries} tries')
+        placed.append(box)
+    return placed
 
 
 def random_moving_obstacles(path: np.ndarray, n: int, rng: np.random.Generator,

@@ -1,0 +1,304 @@
+#!/usr/bin/env python3
+"""Reproduce the paper's simulation experiments (Section 4.1.2-4.1.3) in the simulator.
+
+1. Table 2 / Figs 11-12: improved DWA on the two DWA maps (start (0, 0), goals (10, 8) and
+   (10, 4)), alpha 0.06, beta 0.20, gamma 0.25, theta in {1, 2, 3}: time, collisions, reached.
+   As in the paper this is the DWA alone: the global path is the straight line start -> goal
+   (one key point, the goal), obstacles are sensed by the lidar only.
+2. Figs 13-14: traditional (theta 0) vs improved (theta 2) DWA on both maps: time and
+   smoothness (turning angle of the track, mean |w|, RMS angular acceleration).
+3. Table 4 / Fig 15: fusion (adaptive A* + improved DWA, theta 2) vs baseline (traditional
+   A* + traditional DWA, theta 0) on the 30 x 30 paper map, start (5, 2), goal (23, 25), with
+   1-4 random unknown 1 m squares (grid cells), several seeds per row. Both algorithms see the
+   same obstacles: per seed, half of them (rounded alternately up/down) are dropped on the
+   adaptive A* path (smoothed), the rest on the traditional A* path (raw grid path, which the
+   baseline drives), at least 1 m (one free cell) from every wall and from each other, so that
+   no doorway is closed or narrowed.
+``--sweep`` adds the alpha/gamma (beta 0.3) and beta (alpha 0.06) sweeps of Figs 9-10 on both
+DWA maps (theta 0 there: the three original terms are tuned first, as in the paper's order).
+
+Writes ``<out>/REPORT.md``, ``<out>/results.json`` and PNG figures; prints the tables.
+Usage: python scripts/run_experiments.py [--out results/] [--seeds N] [--quick] [--sweep]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing as mp
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from fusion_nav.core.map_io import load_map  # noqa: E402
+from fusion_nav.core.planner import plan_path  # noqa: E402
+from fusion_nav.core.robot import load_preset  # noqa: E402
+from fusion_nav.core.sim import run_navigation  # noqa: E402
+from fusion_nav.core.world import World, random_obstacles_on_path  # noqa: E402
+
+DWA_MAPS = {'map1': ('maps/dwa_map1.yaml', (10.0, 8.0)), 'map2': ('maps/dwa_map2.yaml', (10.0, 4.0))}
+PAPER_MAP = 'maps/paper_30x30.yaml'
+PAPER_START, PAPER_GOAL = (5.0, 2.0), (23.0, 25.0)
+WEIGHTS = {'alpha': 0.06, 'beta': 0.20, 'gamma': 0.25}
+_GRIDS: dict = {}
+
+
+def grid(path: str):
+    if path not in _GRIDS:
+        _GRIDS[path] = load_map(ROOT / path)
+    return _GRIDS[path]
+
+
+def job(spec: dict) -> dict:
+    """One run (in a worker process): spec -> summary + track/plans for the figures."""
+    from dataclasses import replace
+    robot, dwa = load_preset('paper')
+    dwa = replace(dwa, **spec.get('weights', {}), theta=spec['theta'])
+    start, goal = spec['start'], spec['goal']
+    g = grid(spec['map'])
+    kwargs = {}
+    if spec.get('straight'):
+        kwargs['global_path'] = np.array([start[:2], goal], float)
+    res = run_navigation(g, start, goal, planner=spec.get('planner', 'adaptive'),
+                         preset=(robot, dwa), obstacles=spec.get('boxes', ()), seed=spec.get('seed', 0),
+                         timeout_s=spec.get('timeout'), **kwargs)
+    out = res.to_dict()
+    out.update(tag=spec['tag'], track=res.track[:, :2].round(3).tolist(),
+               plans=[np.asarray(p).round(3).tolist() for p in res.plans],
+               boxes=out['obstacles']['boxes'])
+    return out
+
+
+def run_all(specs: list[dict], workers: int) -> list[dict]:
+    if workers <= 1:
+        return [job(s) for s in specs]
+    with mp.get_context('fork').Pool(workers) as pool:
+        return pool.map(job, specs, chunksize=1)
+
+
+# ----------------------------------------------------------------------------- specs
+
+def table2_specs(thetas) -> list[dict]:
+    return [{'tag': ('dwa', name, th), 'map': path, 'start': (0.0, 0.0, 0.0), 'goal': goal,
+             'theta': float(th), 'weights': WEIGHTS, 'straight': True, 'timeout': 90.0}
+            for name, (path, goal) in DWA_MAPS.items() for th in thetas]
+
+
+def table4_obstacles(n: int, seed: int) -> list[list[float]]:
+    """The same unknown squares for both algorithms (see the module docstring)."""
+    g = grid(PAPER_MAP)
+    robot, _ = load_preset('paper')
+    rng = np.random.default_rng(1000 * n + seed)
+    paths = [plan_path(g, PAPER_START, PAPER_GOAL, algorithm=a, robot_radius=robot.radius,
+                       postprocess=a == 'adaptive').path for a in ('adaptive', 'astar')]
+    counts = [(n + 1 - seed % 2) // 2, (n + seed % 2) // 2]
+    boxes: list = []
+    for path, count in zip(paths, counts):
+        world = World(g, boxes=boxes)
+        boxes += random_obstacles_on_path(path, count, rng, size=1.0, world=world, snap=True,
+                                          robot_radius=robot.radius, clear_radius=2.5, lateral=0.0,
+                                          wall_gap=1.0)
+    return [[b.xmin, b.ymin, b.xmax, b.ymax] for b in boxes]
+
+
+def table4_specs(counts, seeds: int) -> list[dict]:
+    specs = []
+    for n in counts:
+        for seed in range(seeds):
+            boxes = table4_obstacles(n, seed)
+            for name, planner, theta in (('fusion', 'adaptive', 2.0), ('baseline', 'astar', 0.0)):
+                specs.append({'tag': ('t4', name, n, seed), 'map': PAPER_MAP,
+                              'start': (*PAPER_START, math.pi / 2), 'goal': PAPER_GOAL,
+                              'planner': planner, 'theta': theta, 'weights': WEIGHTS,
+                              'boxes': boxes, 'seed': seed, 'timeout': 200.0})
+    return specs
+
+
+def sweep_specs() -> list[dict]:
+    specs = []
+    for name, (path, goal) in DWA_MAPS.items():
+        for a in (0.02, 0.04, 0.06, 0.08, 0.10):
+            for gm in (0.05, 0.10, 0.15, 0.20, 0.25, 0.30):
+                specs.append({'tag': ('ag', name, a, gm), 'map': path, 'start': (0.0, 0.0, 0.0),
+                              'goal': goal, 'theta': 0.0, 'straight': True, 'timeout': 90.0,
+                              'weights': {'alpha': a, 'beta': 0.3, 'gamma': gm}})
+        for b in (0.05, 0.10, 0.15, 0.20, 0.25, 0.30):
+            for gm in (0.15, 0.20, 0.25, 0.30):
+                specs.append({'tag': ('b', name, b, gm), 'map': path, 'start': (0.0, 0.0, 0.0),
+                              'goal': goal, 'theta': 0.0, 'straight': True, 'timeout': 90.0,
+                              'weights': {'alpha': 0.06, 'beta': b, 'gamma': gm}})
+    return specs
+
+
+# ----------------------------------------------------------------------------- report
+
+class Panel:
+    """What sim_plotting.draw_run needs, rebuilt from a summary dict."""
+
+    def __init__(self, r: dict) -> None:
+        self.track = np.array(r['track']).reshape(-1, 2)
+        self.plans = [np.array(p).reshape(-1, 2) for p in r['plans']]
+        self.obstacles = r['obstacles']
+        self.goal = tuple(r['goal'])
+        self.moving_track = None
+
+
+def _yes(b: bool) -> str:
+    return 'yes' if b else 'no'
+
+
+def _time(r: dict) -> str:
+    return f'{r["travel_time_s"]:.2f}' if r['reached'] else f'no data ({r["status"]})'
+
+
+def md_table(header: list[str], rows: list[list]) -> str:
+    lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
+    lines += ['| ' + ' | '.join(str(c) for c in row) + ' |' for row in rows]
+    return '\n'.join(lines)
+
+
+def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
+    from fusion_nav.sim_plotting import save_bars, save_runs
+    by = {tuple(r['tag']): r for group in res.values() for r in group}
+    parts = ['# Simulation experiments (Sections 4.1.2-4.1.3)', '',
+             'Generated by `python scripts/run_experiments.py' + (' --quick' if quick else '') +
+             f' --seeds {seeds}' + (' --sweep' if 'sweep' in res else '') + '`. Robot: the `paper` preset (Table 3: v_max 1 m/s, w_max 2 pi '
+             'rad/s, a_v 0.4 m/s^2, a_w 5 pi rad/s^2, dt 0.1 s). Lidar: 360 beams, 0.15-12 m, '
+             'no noise. Times are simulated seconds; a collision is a contact of the robot disc '
+             '(the simulator stops the robot at the obstacle instead of letting it pass through). '
+             'Turning angle = total absolute heading change of the driven track.', '']
+    thetas = sorted({k[2] for k in by if k[0] == 'dwa'})
+    rows = []
+    for name in DWA_MAPS:
+        for th in thetas:
+            r = by[('dwa', name, th)]
+            rows.append([name, f'{th:g}', _time(r), f'{_yes(r["collisions"] > 0)} ({r["collisions"]})',
+                         _yes(r['reached']), f'{r["length_m"]:.2f}', f'{r["turning_angle_deg"]:.0f}',
+                         f'{r["min_clearance_m"]:.3f}' if r['min_clearance_m'] is not None else '-'])
+    parts += ['## 1. Table 2: the theta parameter (DWA alone, straight-line global path)', '',
+              'alpha 0.06, beta 0.20, gamma 0.25. The local goal is the final goal (no global planner), '
+              'as in the paper\'s DWA experiments.', '',
+              md_table(['map', 'theta', 'time (s)', 'collision (count)', 'reached', 'length (m)',
+                        'turning (deg)', 'min clearance (m)'], rows), '',
+              'Paper (Table 2): map 1: 15.33 / 11.51 / 21.19 s (theta 1/2/3, collision only at 3); '
+              'map 2: 19.27 s (collision) / 11.89 s / not reached.', '']
+    for name in DWA_MAPS:
+        panels = [(grid(DWA_MAPS[name][0]), Panel(by[('dwa', name, th)]),
+                   f'{name} theta={th:g}: {_time(by[("dwa", name, th)])} s') for th in thetas if th > 0]
+        f = save_runs(out / f'fig_theta_{name}.png', panels)
+        parts += [f'![theta on {name}]({f.name})', '']
+    if 0.0 in thetas and 2.0 in thetas:
+        rows, gains = [], []
+        for name in DWA_MAPS:
+            for th in (0.0, 2.0):
+                r = by[('dwa', name, th)]
+                rows.append([name, 'traditional (theta 0)' if th == 0 else 'improved (theta 2)',
+                             _time(r), r['collisions'], f'{r["length_m"]:.2f}',
+                             f'{r["turning_angle_deg"]:.0f}', f'{r["mean_abs_w"]:.3f}',
+                             f'{r["rms_angular_acc"]:.3f}'])
+            a, b = by[('dwa', name, 0.0)], by[('dwa', name, 2.0)]
+            if a['reached'] and b['reached']:
+                gains.append(100.0 * (a['travel_time_s'] - b['travel_time_s']) / a['travel_time_s'])
+        gain = f'{np.mean(gains):.1f} %' if gains else 'n/a'
+        parts += ['## 2. Figs 13-14: traditional vs improved DWA', '',
+                  md_table(['map', 'DWA', 'time (s)', 'collisions', 'length (m)', 'turning (deg)',
+                            'mean abs w (rad/s)', 'RMS angular acc (rad/s^2)'], rows), '',
+                  f'Mean time reduction of the improved DWA: {gain} (paper: 6 %).', '']
+        panels = [(grid(DWA_MAPS[n][0]), Panel(by[('dwa', n, th)]),
+                   f'{n} {"traditional" if th == 0 else "improved"}: {_time(by[("dwa", n, th)])} s')
+                  for n in DWA_MAPS for th in (0.0, 2.0)]
+        f = save_runs(out / 'fig13_14_traditional_vs_improved.png', panels, ncols=4)
+        parts += [f'![traditional vs improved]({f.name})', '']
+    counts = sorted({k[2] for k in by if k[0] == 't4'})
+    rows = []
+    for n in counts:
+        for name, label in (('fusion', 'fusion: adaptive A* + improved DWA'),
+                            ('baseline', 'baseline: A* + traditional DWA')):
+            rs = [r for k, r in by.items() if k[:3] == ('t4', name, n)]
+            ok = [r for r in rs if r['reached']]
+            mean = (lambda key: f'{np.mean([r[key] for r in ok]):.2f}') if ok else (lambda key: '-')
+            rows.append([n, label, f'{len(ok)}/{len(rs)}', mean('travel_time_s'), mean('length_m'),
+                         mean('turning_angle_deg'), f'{np.mean([r["collisions"] for r in rs]):.2f}',
+                         sum(r['collisions'] > 0 for r in rs), f'{np.mean([r["replans"] for r in rs]):.1f}'])
+    parts += ['## 3. Table 4: fusion vs baseline with random unknown obstacles (paper map)', '',
+              f'{seeds} seeds per row; means over the runs that reached the goal; collisions: mean '
+              'contacts per run and the number of runs with any contact.', '',
+              md_table(['obstacles', 'algorithm', 'reached', 'travel time (s)', 'length (m)',
+                        'turning (deg)', 'collisions (mean)', 'runs with collision',
+                        'replans (mean)'], rows), '',
+              'Paper (Table 4, this article vs Reference [24]): 199.66/209.89, 201.06/214.43, '
+              '204.71/218.39, 206.49/222.01 s; lengths 29.5-30.4 m; angles 216-309 vs 243-332 deg; '
+              'the paper\'s simulated times are ~4x longer than a 1 m/s robot needs for a 30 m path.', '']
+    panels = []
+    for n in counts:
+        for name in ('fusion', 'baseline'):
+            r = by[('t4', name, n, 0)]
+            panels.append((grid(PAPER_MAP), Panel(r),
+                           f'{n} obst., {name}: {_time(r)} s, {r["collisions"]} coll.'))
+    f = save_runs(out / 'fig15_fusion_vs_baseline.png', panels, ncols=4)
+    parts += [f'![fusion vs baseline]({f.name})', '']
+    if 'sweep' in res:
+        parts += ['## Parameter sweeps (Figs 9-10, theta 0)', '']
+        for name in DWA_MAPS:
+            ag = {k: r for k, r in by.items() if k[0] == 'ag' and k[1] == name}
+            alphas, gammas = sorted({k[2] for k in ag}), sorted({k[3] for k in ag})
+            t = lambda r: r['travel_time_s'] if r['reached'] else float('nan')
+            f = save_bars(out / f'fig9_alpha_gamma_{name}.png', [f'a={a:g}' for a in alphas],
+                          {f'g={gm:g}': [t(ag[('ag', name, a, gm)]) for a in alphas] for gm in gammas},
+                          'time (s)', f'{name}: beta 0.3, theta 0')
+            rows = [[f'{a:g}'] + [f'{t(ag[("ag", name, a, gm)]):.2f}' for gm in gammas] for a in alphas]
+            parts += [f'### {name}: time (s) over alpha (rows) x gamma (columns), beta 0.3', '',
+                      md_table(['alpha \\ gamma'] + [f'{gm:g}' for gm in gammas], rows), '',
+                      f'![alpha gamma {name}]({f.name})', '']
+            bs = {k: r for k, r in by.items() if k[0] == 'b' and k[1] == name}
+            betas, gammas = sorted({k[2] for k in bs}), sorted({k[3] for k in bs})
+            f = save_bars(out / f'fig10_beta_{name}.png', [f'b={b:g}' for b in betas],
+                          {f'g={gm:g}': [t(bs[('b', name, b, gm)]) for b in betas] for gm in gammas},
+                          'time (s)', f'{name}: alpha 0.06, theta 0')
+            rows = [[f'{b:g}'] + [f'{t(bs[("b", name, b, gm)]):.2f}' for gm in gammas] for b in betas]
+            parts += [f'### {name}: time (s) over beta (rows) x gamma (columns), alpha 0.06', '',
+                      md_table(['beta \\ gamma'] + [f'{gm:g}' for gm in gammas], rows), '',
+                      f'![beta {name}]({f.name})', '']
+    return '\n'.join(parts) + '\n'
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--out', default=str(ROOT / 'results'))
+    parser.add_argument('--seeds', type=int, default=5, help='random obstacle draws per Table 4 row')
+    parser.add_argument('--quick', action='store_true', help='2 seeds, obstacle counts 1 and 4 only')
+    parser.add_argument('--sweep', action='store_true', help='add the Figs 9-10 parameter sweeps')
+    parser.add_argument('--workers', type=int, default=2, help='processes (at most 2)')
+    args = parser.parse_args(argv)
+    if args.seeds < 1:
+        parser.error('--seeds must be >= 1')
+    seeds = 2 if args.quick else args.seeds
+    counts = (1, 4) if args.quick else (1, 2, 3, 4)
+    workers = max(1, min(args.workers, 2))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    res = {'dwa': run_all(table2_specs((0.0, 1.0, 2.0, 3.0)), workers),
+           'table4': run_all(table4_specs(counts, seeds), workers)}
+    if args.sweep:
+        res['sweep'] = run_all(sweep_specs(), workers)
+    report = build_report(res, out, seeds, args.quick)
+    sim_s = sum(r['travel_time_s'] for g in res.values() for r in g)
+    wall = time.perf_counter() - t0
+    report += (f'\n{sum(len(g) for g in res.values())} runs, {sim_s:.0f} simulated s in {wall:.0f} s '
+               f'wall with {workers} workers.\n')
+    (out / 'REPORT.md').write_text(report, encoding='utf-8')
+    slim = {k: [{kk: vv for kk, vv in r.items() if kk not in ('track', 'plans')} for r in g]
+            for k, g in res.items()}
+    (out / 'results.json').write_text(json.dumps(slim, indent=1), encoding='utf-8')
+    print(report)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
