@@ -232,7 +232,10 @@ def default_params_file() -> Path:
     here = Path(__file__).resolve().parents[1] / 'config' / 'fusion_nav.yaml'
     if here.is_file():
         return here
-    return Path(sys.prefix) / 'share' / 'fusion_nav' / 'config' / 'fusion_nav.yaml'
+    from fusion_nav.nodes import share_dir
+    share = share_dir()
+    base = share if share is not None else Path(sys.prefix) / 'share' / 'fusion_nav'
+    return base / 'config' / 'fusion_nav.yaml'
 
 
 def node_overrides(opts: LaunchOptions) -> dict[str, dict]:

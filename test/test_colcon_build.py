@@ -59,32 +59,46 @@ def test_install_layout(install_base):
     assert any((share / 'fusion_nav' / 'config').glob('*.yaml'))
 
 
-def test_installed_map_loader_publishes_latched_map(install_base, children, rclpy_context):
+def test_installed_nodes_start_from_the_installed_params_file(install_base, children, rclpy_context,
+                                                             tmp_path):
+    """As `ros2 run fusion_nav map_loader --ros-args --params-file <share>/config/...`: the
+    installed copy runs, finds its map and preset in the share directory and answers."""
     import rclpy
-    from nav_msgs.msg import OccupancyGrid
+    from nav_msgs.msg import OccupancyGrid, Odometry
     from rclpy.executors import SingleThreadedExecutor
 
-    from fusion_nav.nodes.qos import MAP_QOS
+    from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS
 
     prefix = install_base / 'fusion_nav'
     site = next(prefix.glob('lib/python3*/site-packages'))
     children.env['PYTHONPATH'] = os.pathsep.join(
         p for p in (str(site), children.env.get('PYTHONPATH')) if p)
-    map_yaml = prefix / 'share' / 'fusion_nav' / 'maps' / 'paper_30x30.yaml'
-    child = children.start('map_loader', [str(prefix / 'lib' / 'fusion_nav' / 'map_loader'),
-                                          '--ros-args', '-p', f'yaml_filename:={map_yaml}'])
+    children.env['AMENT_PREFIX_PATH'] = os.pathsep.join(
+        p for p in (str(prefix), children.env.get('AMENT_PREFIX_PATH'), sys.prefix) if p)
+    which = subprocess.run([sys.executable, '-c', 'import fusion_nav; print(fusion_nav.__file__)'],
+                           env=children.env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert str(site) in which.stdout, which.stdout + which.stderr
+    params = prefix / 'share' / 'fusion_nav' / 'config' / 'fusion_nav.yaml'
+    lib = prefix / 'lib' / 'fusion_nav'
+    loader = children.start('map_loader', [str(lib / 'map_loader'), '--ros-args', '--params-file',
+                                           str(params)], cwd=tmp_path)
+    sim = children.start('sim_base', [str(lib / 'sim_base'), '--ros-args', '--params-file',
+                                      str(params)], cwd=tmp_path)
     node = rclpy.create_node('colcon_probe', context=rclpy_context)
-    got = []
-    node.create_subscription(OccupancyGrid, '/map', got.append, MAP_QOS)
+    maps, odom = [], []
+    node.create_subscription(OccupancyGrid, '/map', maps.append, MAP_QOS)
+    node.create_subscription(Odometry, '/odom', odom.append, DEFAULT_QOS)
     executor = SingleThreadedExecutor(context=rclpy_context)
     executor.add_node(node)
     try:
         deadline = time.monotonic() + 60.0
-        while not got and time.monotonic() < deadline and child.proc.poll() is None:
+        while not (maps and odom) and time.monotonic() < deadline \
+                and loader.proc.poll() is None and sim.proc.poll() is None:
             executor.spin_once(timeout_sec=0.2)
     finally:
         executor.shutdown()
         node.destroy_node()
-    assert child.proc.poll() is None, children.log_tail(child, 20)
-    assert got, 'no /map from the installed map_loader: ' + children.log_tail(child, 20)
-    assert (got[0].info.width, got[0].info.height) == (30, 30)
+    logs = children.log_tail(loader, 10) + '\n' + children.log_tail(sim, 10)
+    assert maps and odom, logs
+    assert (maps[0].info.width, maps[0].info.height) == (30, 30)
+    assert odom[-1].pose.pose.position.x == pytest.approx(5.0, abs=0.1)   # initial_pose of the file

@@ -67,3 +67,52 @@ def run_node(factory: Callable[[], object], name: str, args: list[str] | None = 
             node.destroy_node()
         rclpy.try_shutdown()
     return status
+
+
+def share_dir() -> 'Path | None':
+    """This package's installed share directory (``<prefix>/share/fusion_nav``), found through
+    the ament index or next to a colcon/pip install of this module; None in a source tree
+    without install."""
+    from pathlib import Path
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        try:
+            return Path(get_package_share_directory('fusion_nav'))
+        except PackageNotFoundError:
+            pass
+    except ImportError:
+        pass
+    here = Path(__file__).resolve()
+    for prefix in (here.parents[5] if len(here.parents) > 5 else None, Path(sys.prefix)):
+        if prefix is not None and (prefix / 'share' / 'fusion_nav' / 'config').is_dir():
+            return prefix / 'share' / 'fusion_nav'
+    return None
+
+
+def resolve_preset(name: str) -> str:
+    """A preset name (``xq5``) as the installed ``config/preset_<name>.yaml`` when the package
+    is installed (colcon), else unchanged for ``core.robot.load_preset``'s own lookup."""
+    from pathlib import Path
+    if '/' in name or name.endswith(('.yaml', '.yml')):
+        return name
+    source = Path(__file__).resolve().parents[2] / 'config' / f'preset_{name}.yaml'
+    if source.is_file():
+        return str(source)
+    share = share_dir()
+    if share is not None and (share / 'config' / f'preset_{name}.yaml').is_file():
+        return str(share / 'config' / f'preset_{name}.yaml')
+    return name
+
+
+def resolve_data_file(path: str) -> str:
+    """A relative map path that does not exist from the working directory, looked up in the
+    source tree and then in the installed share directory (so that config/fusion_nav.yaml's
+    ``maps/paper_30x30.yaml`` works for ``ros2 run`` too); else unchanged."""
+    from pathlib import Path
+    p = Path(path)
+    if not path or p.is_absolute() or p.exists():
+        return path
+    for base in (Path(__file__).resolve().parents[2], share_dir()):
+        if base is not None and (base / p).exists():
+            return str(base / p)
+    return path

@@ -32,7 +32,7 @@ from fusion_nav.core.dwa import DWAPlanner
 from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.robot import load_preset
 from fusion_nav.core.scan import scan_to_points
-from fusion_nav.nodes import run_node
+from fusion_nav.nodes import resolve_preset, run_node
 from fusion_nav.nodes.convert import (array_to_path, laserscan_to_arrays, odometry_to_state,
                                       path_to_array, time_to_sec)
 from fusion_nav.nodes.qos import DEFAULT_QOS, SENSOR_QOS, STATUS_QOS
@@ -73,7 +73,7 @@ class LocalPlanner(Node):
         for name in ('odom_timeout', 'scan_timeout', 'xy_goal_tolerance', 'yaw_goal_tolerance'):
             if not p[name] > 0.0:
                 raise ConfigError(f'parameter {name} must be > 0, got {p[name]!r}')
-        self.robot, self.dwa_cfg = load_preset(p['preset'])
+        self.robot, self.dwa_cfg = load_preset(resolve_preset(p['preset']))
         self.ctrl = FusionController(self.robot, self.dwa_cfg, _controller_config(p))
         self._candidates = DWAPlanner(self.robot, self.dwa_cfg) if p['publish_candidates'] else None
         self.period = p['control_period'] if p['control_period'] > 0.0 else self.robot.dt

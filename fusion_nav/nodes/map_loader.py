@@ -15,7 +15,7 @@ from nav_msgs.srv import GetMap
 
 from fusion_nav.core.errors import FusionNavError, MapError
 from fusion_nav.core.map_io import load_map
-from fusion_nav.nodes import run_node
+from fusion_nav.nodes import resolve_data_file, run_node
 from fusion_nav.nodes.convert import grid_to_occupancy_grid
 from fusion_nav.nodes.qos import MAP_QOS
 
@@ -51,7 +51,7 @@ class MapLoader(Node):
         if not path:
             raise MapError('parameter yaml_filename is empty: give a Nav2 map YAML '
                            '(-p yaml_filename:=maps/paper_30x30.yaml)')
-        grid = load_map(path)
+        grid = load_map(resolve_data_file(path))
         return grid_to_occupancy_grid(grid, self.get_clock().now().to_msg(), self._frame)
 
     def _publish(self) -> None:

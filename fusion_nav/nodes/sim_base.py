@@ -40,7 +40,7 @@ from fusion_nav.core.robot import load_preset
 from fusion_nav.core.sim import Simulator
 from fusion_nav.core.world import (World, as_specs, random_moving_obstacles,
                                    random_obstacles_on_path)
-from fusion_nav.nodes import run_node
+from fusion_nav.nodes import resolve_data_file, resolve_preset, run_node
 from fusion_nav.nodes.convert import (arrays_to_laserscan, sec_to_time, state_to_odometry,
                                       xyyaw_to_pose)
 from fusion_nav.nodes.qos import CLOCK_QOS, DEFAULT_QOS, SENSOR_QOS, STATUS_QOS
@@ -141,8 +141,8 @@ class SimBase(Node):
             f"{len(describe['moving'])} moving obstacles)")
 
     def _make_simulator(self, p: dict) -> Simulator:
-        grid = load_map(p['map_yaml'])
-        robot, _ = load_preset(p['preset'])
+        grid = load_map(resolve_data_file(p['map_yaml']))
+        robot, _ = load_preset(resolve_preset(p['preset']))
         start = np.asarray(p['initial_pose'], float)
         if start.shape != (3,):
             raise ConfigError(f"parameter initial_pose needs x, y, yaw, got {p['initial_pose']!r}")
