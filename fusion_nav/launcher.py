@@ -423,7 +423,9 @@ def format_summary(m: dict) -> str:
              f"travel time    {m['travel_time_s']:.1f} s (simulated)",
              f"driven length  {m['length_m']:.2f} m",
              f"turning angle  {m['turning_angle_deg']:.1f} deg",
-             f"collisions     {m['collisions']}",
+             f"collisions     {m['collisions']}"
+             + ('' if m.get('min_clearance_m') is None else
+                f" (min clearance {m['min_clearance_m']:.2f} m)"),
              f"planning       {1e3 * (m['plan_time_s'] or 0.0):.1f} ms search, "
              f"{m['plan_expanded']} nodes, {m['plans']} plan(s), first plan after "
              f"{1e3 * (m['plan_latency_s'] or 0.0):.1f} ms"]

@@ -192,33 +192,54 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def test_launcher_sigterm_ends_every_node(ros_env, tmp_path):
-    proc = subprocess.Popen([sys.executable, str(REPO / 'scripts' / 'launch.py'), '--map', PAPER,
-                             '--log-dir', str(tmp_path / 'logs')], env=ros_env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+def _cmdline(pid: int) -> str:
+    try:
+        with open(f'/proc/{pid}/cmdline', 'rb') as f:
+            return f.read().replace(b'\0', b' ').decode()
+    except OSError:
+        return ''
+
+
+@pytest.mark.parametrize('how', ['sigterm', 'child_crash'])
+def test_launcher_ends_every_node(ros_env, tmp_path, how):
+    """SIGTERM to the launcher, or a node dying mid-run: every node is gone afterwards."""
+    argv = [sys.executable, str(REPO / 'scripts' / 'launch.py'), '--map', PAPER,
+            '--log-dir', str(tmp_path / 'logs')]
+    if how == 'child_crash':
+        argv += ['--goal', *map(str, GOAL)]
+    proc = subprocess.Popen(argv, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)
+    kids: set[int] = set()
     try:
         lines = []
+        marker = 'stack up' if how == 'sigterm' else 'goal sent'
         deadline = time.monotonic() + 120.0
         while time.monotonic() < deadline:
             line = proc.stdout.readline()
             if not line:
                 break
             lines.append(line)
-            if 'stack up' in line:
+            if marker in line:
                 break
-        assert any('stack up' in line for line in lines), ''.join(lines)
+        assert any(marker in line for line in lines), ''.join(lines)
         kids = _descendants(proc.pid)
         assert len(kids) == 4
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=30)
+        if how == 'sigterm':
+            proc.send_signal(signal.SIGTERM)
+        else:
+            sim = next(k for k in kids if 'nodes.sim_base' in _cmdline(k))
+            os.kill(sim, signal.SIGKILL)
+        out, _ = proc.communicate(timeout=60)
         time.sleep(0.5)
         assert not [k for k in kids if _alive(k)]
+        if how == 'child_crash':
+            assert proc.returncode == 3, out
+            assert 'sim_base exited' in out
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-        for kid in _descendants(proc.pid) | locals().get('kids', set()):
+        for kid in _descendants(proc.pid) | kids:
             if _alive(kid):
                 os.killpg(kid, signal.SIGKILL)
 

@@ -34,6 +34,8 @@ class Monitor(Node):
         self.create_subscription(Path, '/plan', self._on_plan, STATUS_QOS)
         self.create_subscription(UInt32, '/sim/collisions', self._on_collisions, STATUS_QOS)
         self.create_subscription(String, '/sim/world', self._on_world, STATUS_QOS)
+        self.create_subscription(String, '/sim/status', self._on_sim_status, STATUS_QOS)
+        self.min_clearance: float | None = None
         self.status: dict | None = None
         self.statuses: list[dict] = []
         self.infos: list[dict] = []
@@ -147,6 +149,12 @@ class Monitor(Node):
     def _on_collisions(self, msg: UInt32) -> None:
         self.collisions = int(msg.data)
 
+    def _on_sim_status(self, msg: String) -> None:
+        try:
+            self.min_clearance = float(json.loads(msg.data)['min_clearance_m'])
+        except (ValueError, KeyError, TypeError):
+            pass
+
     def _on_world(self, msg: String) -> None:
         try:
             self.world = json.loads(msg.data)
@@ -180,6 +188,7 @@ class Monitor(Node):
             'length_m': length,
             'turning_angle_deg': turning,
             'rotation_deg': rotation,
+            'min_clearance_m': self.min_clearance,
             'plan_time_s': goal_info.get('search_time_s'),
             'plan_latency_s': goal_info.get('latency_s'),
             'plan_expanded': goal_info.get('expanded'),

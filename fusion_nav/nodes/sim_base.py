@@ -126,6 +126,7 @@ class SimBase(Node):
         self.pub_markers = self.create_publisher(MarkerArray, '/sim/obstacles', DEFAULT_QOS)
         self.pub_collisions = self.create_publisher(UInt32, '/sim/collisions', STATUS_QOS)
         self.pub_world = self.create_publisher(String, '/sim/world', STATUS_QOS)
+        self.pub_status = self.create_publisher(String, '/sim/status', STATUS_QOS)
         cmd_type = TwistStamped if p['cmd_vel_stamped'] else Twist
         self.create_subscription(cmd_type, '/cmd_vel', self._on_cmd, DEFAULT_QOS)
         describe = self.sim.world.describe()
@@ -195,6 +196,12 @@ class SimBase(Node):
             self.pub_collisions.publish(UInt32(data=int(self.sim.collisions)))
         if k % self._truth_every == 0:
             self.pub_markers.publish(self._markers(stamp))
+            self.pub_status.publish(String(data=json.dumps({
+                't': self.sim.time, 'collisions': int(self.sim.collisions),
+                'in_collision': bool(self.sim.in_collision),
+                'clearance_m': float(self.sim.clearance),
+                'min_clearance_m': float(self.sim.min_clearance),
+                'pose': [float(v) for v in self.sim.pose]})))
 
     def _markers(self, stamp) -> MarkerArray:
         out = MarkerArray()
