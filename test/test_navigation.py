@@ -82,11 +82,13 @@ def test_goal_behind_an_unknown_wall_stops_short_without_collision():
     col = round((7.0 - ox) / res)
     data[:, col:col + 2] = 100                           # a wall the planner does not know
     truth = planner_map.with_data(data)
-    r = run_navigation(planner_map, (0.0, 0.0, 0.0), (10.0, 0.0), world_grid=truth, timeout_s=60.0)
+    r = run_navigation(planner_map, (0.0, 0.0, 0.0), (10.0, 0.0), world_grid=truth, timeout_s=150.0)
     assert not r.reached and r.collisions == 0
     assert r.track[:, 0].max() < 7.0 - 0.25
     assert r.min_clearance_m > 0.0
-    assert r.status in ('blocked', 'failed', 'timeout')
+    # blocked -> replanned on the sensed wall -> no path: the run ends, the robot at rest
+    assert r.status == 'blocked' and r.replans >= 1 and 'no path' in r.reason
+    assert r.travel_time_s < 150.0 and np.abs(r.velocities[-1]).max() < 1e-9
 
 
 def test_goal_inside_a_known_obstacle_is_rejected():

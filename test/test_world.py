@@ -135,3 +135,14 @@ def test_box_clearance_and_wall_gap():
     with pytest.raises(ConfigError, match='without blocking'):
         random_obstacles_on_path(path, 1, np.random.default_rng(0), size=0.6, world=World(grid),
                                  wall_gap=2.5, max_tries=10)
+
+
+def test_random_moving_obstacles_start_clear_of_walls():
+    data = np.zeros((60, 140), np.int8)
+    data[44:, :] = 100                               # solid above y = 1.4
+    grid = GridMap(data, 0.1, (-1.0, -3.0, 0.0))
+    w = World(grid)
+    path = np.stack([np.linspace(0.0, 12.0, 50), np.zeros(50)], axis=1)
+    mov = random_moving_obstacles(path, 6, np.random.default_rng(2), radius=0.3, world=w)
+    for m in mov:
+        assert m.y < 0.0 and w.static_distance(np.array([[m.x, m.y]]))[0] > 0.3

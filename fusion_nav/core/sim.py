@@ -19,8 +19,7 @@ from .errors import ConfigError, FusionNavError, NoPathError
 from .grid import OCCUPIED, GridMap
 from .lidar import Lidar, LidarConfig
 from .robot import RobotConfig, step, wrap_angle
-from .world import (BoxObstacle, CircleObstacle, MovingObstacle, World, as_specs,
-                    random_moving_obstacles, random_obstacles_on_path)
+from .world import World, as_specs, random_moving_obstacles, random_obstacles_on_path
 
 CONTACT_EPS = 1e-6       # [m] a disc this close to an obstacle touches it
 CONTACT_RELEASE = 0.02   # [m] a contact ends once the disc has backed off this far
@@ -325,7 +324,8 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
             (circles if n == 3 else boxes).append(item)
         circles, boxes = as_specs(circles, 'circle'), as_specs(boxes, 'box')
     if isinstance(moving, (int, np.integer)):
-        movers = random_moving_obstacles(path, int(moving), rng, radius=moving_radius, speed=moving_speed)
+        movers = random_moving_obstacles(path, int(moving), rng, radius=moving_radius,
+                                         speed=moving_speed, world=World(truth, circles, boxes))
     else:
         movers = as_specs(moving, 'moving')
     world = World(truth, circles, boxes, movers)

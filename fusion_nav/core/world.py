@@ -286,6 +286,10 @@ class World:
             gaps.append(float(np.maximum(d, 0.0).min()))
         return min(gaps)
 
+    def contains_point(self, xy) -> bool:
+        """True when the point (x, y) [m] lies on the map."""
+        return bool(self.grid.contains(np.asarray(xy, float)))
+
     def describe(self) -> dict:
         """The obstacles as plain lists (JSON-able)."""
         return {'circles': self.circle_array.tolist(), 'boxes': self.box_array.tolist(),
@@ -372,28 +376,40 @@ def random_obstacles_on_path(path: np.ndarray, n: int, rng: np.random.Generator,
 
 
 def random_moving_obstacles(path: np.ndarray, n: int, rng: np.random.Generator,
-                            radius: float = 0.3, speed: float = 0.3,
-                            clear_radius: float = 2.5) -> list[MovingObstacle]:
-    """``n`` moving discs that start beside ``path`` (M, 2) [m] and head across it at ``speed``
-    [m/s], starting at least ``clear_radius`` [m] from the path's start."""
+                            radius: float = 0.3, speed: float = 0.3, clear_radius: float = 2.5,
+                            world: World | None = None, max_tries: int = 200) -> list[MovingObstacle]:
+    """``n`` moving discs of ``radius`` [m] that start 1-2 m beside ``path`` (M, 2) [m], at
+    least ``clear_radius`` [m] along it from either end, and head across it at ``speed`` [m/s].
+    With ``world`` given, a start that touches a static obstacle is redrawn (ConfigError after
+    ``max_tries``)."""
     path = np.asarray(path, float)
-    if n == 0:
-        return []
+    if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2 or not np.isfinite(path).all():
+        raise ConfigError(f'path must be a finite (M>=2, 2) array, got shape {path.shape}')
+    for name, val in (('radius', radius), ('speed', speed), ('clear_radius', clear_radius)):
+        if not math.isfinite(val) or val < 0.0 or (name == 'radius' and val == 0.0):
+            raise ConfigError(f'{name} must be a finite number >= 0 (radius > 0), got {val!r}')
     seg = np.diff(path, axis=0)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
-    if s[-1] <= 2 * clear_radius:
+    if n and s[-1] <= 2 * clear_radius:
         raise ConfigError(f'path of {s[-1]:.2f} m is too short for moving obstacles')
-    at = rng.uniform(clear_radius, s[-1] - clear_radius, n)
-    k = np.clip(np.searchsorted(s, at) - 1, 0, len(seg) - 1)
-    base = np.stack([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])], axis=1)
-    tangent = seg[k] / np.maximum(np.hypot(seg[k, 0], seg[k, 1]), 1e-12)[:, None]
-    normal = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
-    side = rng.choice([-1.0, 1.0], n)[:, None]
-    offset = rng.uniform(1.0, 2.0, (n, 1))
-    p0 = base + side * offset * normal
-    vel = -side * normal * speed
-    return [MovingObstacle(float(x), float(y), radius, float(vx), float(vy))
-            for (x, y), (vx, vy) in zip(p0, vel)]
+    out: list[MovingObstacle] = []
+    for i in range(n):
+        for _ in range(max_tries):
+            at = rng.uniform(clear_radius, s[-1] - clear_radius)
+            k = int(np.clip(np.searchsorted(s, at) - 1, 0, len(seg) - 1))
+            t = seg[k] / max(float(np.hypot(*seg[k])), 1e-12)
+            normal = np.array([-t[1], t[0]]) * rng.choice([-1.0, 1.0])
+            base = np.array([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])])
+            p0 = base + normal * rng.uniform(1.0, 2.0)
+            if world is None or (world.contains_point(p0)
+                                 and world.static_distance(p0[None])[0] > radius + 0.05):
+                break
+        else:
+            raise ConfigError(f'could not place moving obstacle {i + 1} of {n} clear of the '
+                              f'static obstacles in {max_tries} tries')
+        v = -normal * speed
+        out.append(MovingObstacle(float(p0[0]), float(p0[1]), radius, float(v[0]), float(v[1])))
+    return out
 
 
 def as_specs(items: Sequence | None, kind: str) -> list:
