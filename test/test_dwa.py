@@ -147,11 +147,17 @@ def test_colliding_arcs_are_excluded():
 def test_no_admissible_velocity_stops_and_turns_toward_the_goal():
     # 1 m/s, a wall 0.55 m ahead: no arc in the window [0.96, 1] m/s avoids it.
     planner = DWAPlanner(PAPER, PAPER_DWA)
-    r = planner.compute([0, 0, 0], [1.0, 0.0], [0, 5], wall(0.55, -5, 5, 201))
+    r = planner.compute([0, 0, 0], [1.0, 0.4], [0, 5], wall(0.55, -5, 5, 201))
     assert not r.admissible and r.best == -1 and r.v == 0.0
-    assert r.w > 0.0                                  # goal to the left
+    assert r.w == pytest.approx(0.4 * 0.96)           # still rolling: brake on the same arc
     assert r.trajectory.shape == (planner.steps + 1, 3)
     assert np.all(np.isneginf(r.scores))
+    # nearly at rest (a base that cannot sample v = 0): turn in place toward the goal
+    slow = DWAPlanner(RobotConfig(v_min=0.02), PAPER_DWA)
+    r = slow.compute([0, 0, 0], [0.03, 0.0], [0, 5], wall(0.32, -5, 5, 401))
+    assert not r.admissible and r.v == 0.0 and r.w > 0.0   # goal to the left
+    r = slow.compute([0, 0, 0], [0.03, 0.0], [0, -5], wall(0.32, -5, 5, 401))
+    assert not r.admissible and r.w < 0.0
 
 
 def test_no_admissible_velocity_in_contact_does_not_turn():

@@ -73,7 +73,7 @@ class ControllerConfig:
     recovery_backup: float = 0.15
     recovery_backup_speed: float = 0.1
     recovery_timeout: float = 5.0
-    max_recoveries: int = 3
+    max_recoveries: int = 2
     yaw_gain: float = 1.5
 
     def __post_init__(self) -> None:
@@ -271,7 +271,8 @@ class FusionController:
         except (ConfigError, TypeError, ValueError) as exc:
             return ControlOutput(0.0, 0.0, NavStatus.FAILED, f'bad input: {exc}')
         if self.status != NavStatus.FOLLOWING:
-            return ControlOutput(0.0, 0.0, self.status, self.reason)
+            w = self._brake_w(vel) if self.status is not NavStatus.IDLE else 0.0
+            return ControlOutput(0.0, w, self.status, self.reason)
 
         xy = p[:2]
         goal = self.key_points[-1]
@@ -320,12 +321,25 @@ class FusionController:
         dw = self.robot.acc_w_max * self.robot.dt
         return float(np.clip(w, max(-self.robot.w_max, vel[1] - dw), min(self.robot.w_max, vel[1] + dw)))
 
+    def _brake_w(self, vel: np.ndarray) -> float:
+        """w [rad/s] that keeps the current curvature while the base brakes to v = 0 at
+        acc_v_max (it stops on the arc it is on); 0 once at rest."""
+        v0, dv = abs(float(vel[0])), self.robot.acc_v_max * self.robot.dt
+        return float(vel[1]) * (v0 - dv) / v0 if v0 > dv else 0.0
+
+    def _rolling(self, vel: np.ndarray) -> bool:
+        return abs(float(vel[0])) > self.robot.acc_v_max * self.robot.dt
+
     def _window_v(self, vel: np.ndarray, v: float) -> float:
         dv = self.robot.acc_v_max * self.robot.dt
         return float(np.clip(v, vel[0] - dv, vel[0] + dv))
 
     def _finish(self, p: np.ndarray, vel: np.ndarray) -> ControlOutput:
         self._at_goal = True
+        if self._rolling(vel):
+            self.reason = 'at the goal: braking'
+            return ControlOutput(0.0, self._brake_w(vel), NavStatus.FOLLOWING, self.reason,
+                                 self.key_points[-1].copy())
         if self.cfg.rotate_to_goal_yaw and self.goal_yaw is not None:
             err = float(wrap_angle(self.goal_yaw - p[2]))
             if abs(err) > self.cfg.yaw_goal_tolerance:
@@ -356,7 +370,7 @@ class FusionController:
         if self.recoveries >= self.cfg.max_recoveries:
             self.status = NavStatus.BLOCKED
             self.reason = f'blocked: {why}, after {self.recoveries} recoveries'
-            return ControlOutput(0.0, 0.0, self.status, self.reason)
+            return ControlOutput(0.0, self._brake_w(vel), self.status, self.reason)
         self.recoveries += 1
         local = self.key_points[self.index]
         bearing = math.atan2(local[1] - p[1], local[0] - p[0])
@@ -367,6 +381,10 @@ class FusionController:
 
     def _recover(self, t: float, p: np.ndarray, vel: np.ndarray, obs: np.ndarray) -> ControlOutput:
         rec = self._recovery
+        if rec['phase'] == 'spin' and self._rolling(vel):      # stop on the current arc first
+            rec.update(t0=t, yaw=float(p[2]))
+            self.reason = f'recovery {self.recoveries}: braking ({rec["why"]})'
+            return ControlOutput(0.0, self._brake_w(vel), NavStatus.FOLLOWING, self.reason)
         if rec['phase'] == 'spin':
             rec['turned'] += abs(float(wrap_angle(p[2] - rec['yaw'])))
             rec['yaw'] = float(p[2])

@@ -614,11 +614,17 @@ class DWAPlanner:
                          trajectories=trajs if keep_trajectories else None)
 
     def _safe_turn(self, pose: np.ndarray, vel: np.ndarray, goal: np.ndarray, c0: float) -> float:
-        """Nothing admissible: turn in place toward the goal if the disc is not touching an
+        """Nothing admissible: the command is v = 0. While the base still rolls (it brakes at
+        acc_v_max), keep the current curvature, so that it stops on the arc it was on; once
+        (nearly) at rest, turn in place toward the goal if the disc is not touching an
         obstacle (turning a disc in place sweeps nothing new), else 0 [rad/s]."""
+        v0, w0 = float(vel[0]), float(vel[1])
+        dv = self.robot.acc_v_max * self.robot.dt
+        if abs(v0) > dv:
+            return w0 * (abs(v0) - dv) / abs(v0)
         if c0 + self.cfg.obstacle_radius <= 0.0:
             return 0.0
         err = float(wrap_angle(math.atan2(goal[1] - pose[1], goal[0] - pose[0]) - pose[2]))
-        lo = max(-self.robot.w_max, float(vel[1]) - self.robot.acc_w_max * self.robot.dt)
-        hi = min(self.robot.w_max, float(vel[1]) + self.robot.acc_w_max * self.robot.dt)
+        lo = max(-self.robot.w_max, w0 - self.robot.acc_w_max * self.robot.dt)
+        hi = min(self.robot.w_max, w0 + self.robot.acc_w_max * self.robot.dt)
         return float(np.clip(self.cfg.turn_gain * err, lo, hi)) if lo <= hi else 0.0
