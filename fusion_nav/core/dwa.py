@@ -2,10 +2,19 @@
 
 One control step: sample the window V_r = V_s & V_d & V_a (eqs. 7-10) on a (v, w) grid,
 roll every sample out at once with eq. 6, measure each arc point's clearance to the sensed
-obstacle points with one KD-tree query, drop colliding arcs, score the rest with
+obstacle points (a local distance transform built once per step, exact distances near
+obstacles), drop colliding arcs, score the rest with
 G = sigma(alpha*heading + beta*dist + gamma*velocity + theta*trajcost) (eq. 15; eq. 11 is
 theta = 0, the traditional DWA), each term normalised by its sum over the evaluated arcs
-(eqs. 12-14), and return the best (v, w).
+(eqs. 12-14), and return the best (v, w). The per-point work (rollout, clearance, heading,
+trajcost) runs in two small numba kernels; the numpy functions below are the reference
+forms of the same equations (and the 'kdtree'/'brute' clearance path uses them).
+
+Choices beyond the paper (each a DWAConfig field): dist is the arc's clearance capped at
+dist_cap; eq. 9 uses the distance along the arc to its first contact; arcs slower than
+v_floor are also judged on (v_floor, w); trajcost adds heading/180 and clearance/dist_cap
+per point, 0 from the first contact on, and is normalised like eqs. 12-14; loops beyond
+max_turn per horizon are not sampled; heading counts the turn made ('turn' mode).
 """
 from __future__ import annotations
 
@@ -52,9 +61,10 @@ class DWAConfig:
     trajcost_units: 'unit' (default): per point heading/180 + clearance/dist_cap, both in
     [0, 1] so that neither half swamps the other; 'paper': heading [deg] + clearance [m]
     added raw as in the pseudocode (the heading half then dominates).
-    v_floor [m/s]: arcs slower than this are also checked along their curve stretched to
-    v_floor * predict_time for dist and eq. 9 (0 disables), so creeping toward an obstacle
-    does not look safer than driving toward it. goal_radius [m]: arc points within it of
+    v_floor [m/s]: arcs (v, w) slower than this are also judged on the arc (v_floor, w) -
+    where the robot goes if it speeds up - for dist, trajcost and eq. 9 (0 disables), so
+    that creeping or standing still toward an obstacle does not look safer than driving
+    toward it; collisions are still tested on the real arcs. goal_radius [m]: arc points within it of
     the local goal score full heading (an arc through the goal is not penalised for
     pointing past it).
     max_turn [rad]: arcs that would turn more than this over the horizon are left out of the
@@ -101,6 +111,9 @@ class DWAConfig:
                               ('heading_mode', _HEADING), ('trajcost_units', _TRAJCOST)):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f'{name} must be one of {allowed}, got {getattr(self, name)!r}')
+        if self.exact_margin < 2.2 * self.grid_resolution:
+            raise ConfigError(f'exact_margin ({self.exact_margin}) must be >= 2.2 * grid_resolution '
+                              f'({2.2 * self.grid_resolution:.4g}) so that collision tests stay exact')
         if self.alpha + self.beta + self.gamma + self.theta <= 0.0:
             raise ConfigError('at least one of alpha, beta, gamma, theta must be > 0')
 
@@ -558,7 +571,7 @@ class DWAPlanner:
 
         # Only obstacles the arcs can come near matter: crop before building the tree.
         if obs.shape[0]:
-            reach = max(abs(v_lo), abs(v_hi)) * self.steps * self.dt + self.upper
+            reach = max(abs(v_lo), abs(v_hi), cfg.v_floor) * self.steps * self.dt + self.upper
             near = ((obs - pose[:2]) ** 2).sum(axis=1) <= reach * reach
             obs = obs[near]
         # Arcs slower than v_floor are also judged on the arc (v_floor, w) - where the robot
