@@ -85,14 +85,16 @@ def main(argv: list[str] | None = None) -> int:
     res = planner.compute(pose, velocity, goal, obstacles)
     for _ in range(20):
         planner.compute(pose, velocity, goal, obstacles)
-    times = []
+    times, cpu = [], []
     for _ in range(args.repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         planner.compute(pose, velocity, goal, obstacles)
         times.append((time.perf_counter() - t0) * 1e3)
+        cpu.append((time.process_time() - c0) * 1e3)
     out = {
         'median_step_ms': round(statistics.median(times), 4),
         'p90_step_ms': round(float(np.percentile(times, 90)), 4),
+        'median_step_cpu_ms': round(statistics.median(cpu), 4),   # less sensitive to a busy machine
         'trajectories': int(res.samples.shape[0]),
         'steps': int(res.trajectory.shape[0]),
         'beams': args.beams,
@@ -106,7 +108,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"DWA step: median {out['median_step_ms']:.3f} ms (p90 {out['p90_step_ms']:.3f} ms), "
+        print(f"DWA step: median {out['median_step_ms']:.3f} ms (p90 {out['p90_step_ms']:.3f} ms, "
+              f"CPU {out['median_step_cpu_ms']:.3f} ms), "
               f"{out['trajectories']} trajectories x {out['steps']} poses, "
               f"{out['obstacle_points']} scan points, method {args.method}")
     return 0
