@@ -14,6 +14,8 @@
    adaptive A* path (smoothed), the rest on the traditional A* path (raw grid path, which the
    baseline drives), at least 1 m (one free cell) from every wall and from each other, so that
    no doorway is closed or narrowed.
+4. Not in the paper (its future work): the same two algorithms on the paper map with 1 and 3
+   moving discs crossing the adaptive A* path.
 ``--sweep`` adds the alpha/gamma (beta 0.3) and beta (alpha 0.06) sweeps of Figs 9-10 on both
 DWA maps (theta 0 there: the three original terms are tuned first, as in the paper's order).
 
@@ -39,7 +41,7 @@ from fusion_nav.core.map_io import load_map  # noqa: E402
 from fusion_nav.core.planner import plan_path  # noqa: E402
 from fusion_nav.core.robot import load_preset  # noqa: E402
 from fusion_nav.core.sim import run_navigation  # noqa: E402
-from fusion_nav.core.world import World, random_obstacles_on_path  # noqa: E402
+from fusion_nav.core.world import World, random_moving_obstacles, random_obstacles_on_path  # noqa: E402
 
 DWA_MAPS = {'map1': ('maps/dwa_map1.yaml', (10.0, 8.0)), 'map2': ('maps/dwa_map2.yaml', (10.0, 4.0))}
 PAPER_MAP = 'maps/paper_30x30.yaml'
@@ -65,10 +67,12 @@ def job(spec: dict) -> dict:
     if spec.get('straight'):
         kwargs['global_path'] = np.array([start[:2], goal], float)
     res = run_navigation(g, start, goal, planner=spec.get('planner', 'adaptive'),
-                         preset=(robot, dwa), obstacles=spec.get('boxes', ()), seed=spec.get('seed', 0),
+                         preset=(robot, dwa), obstacles=spec.get('boxes', ()),
+                         moving=spec.get('moving', ()), seed=spec.get('seed', 0),
                          timeout_s=spec.get('timeout'), **kwargs)
     out = res.to_dict()
     out.update(tag=spec['tag'], track=res.track[:, :2].round(3).tolist(),
+               moving_track=res.moving_track[::5].round(3).tolist() if res.moving_track.shape[1] else [],
                plans=[np.asarray(p).round(3).tolist() for p in res.plans],
                boxes=out['obstacles']['boxes'])
     return out
@@ -116,6 +120,25 @@ def table4_specs(counts, seeds: int) -> list[dict]:
                               'start': (*PAPER_START, math.pi / 2), 'goal': PAPER_GOAL,
                               'planner': planner, 'theta': theta, 'weights': WEIGHTS,
                               'boxes': boxes, 'seed': seed, 'timeout': 200.0})
+    return specs
+
+
+def moving_specs(counts, seeds: int) -> list[dict]:
+    """Moving discs (r 0.3 m, 0.3 m/s) crossing the adaptive A* path; not in the paper."""
+    g = grid(PAPER_MAP)
+    robot, _ = load_preset('paper')
+    path = plan_path(g, PAPER_START, PAPER_GOAL, robot_radius=robot.radius).path
+    specs = []
+    for n in counts:
+        for seed in range(seeds):
+            movers = random_moving_obstacles(path, n, np.random.default_rng(5000 + 100 * n + seed),
+                                             world=World(g))
+            moving = [[m.x, m.y, m.r, m.vx, m.vy] for m in movers]
+            for name, planner, theta in (('fusion', 'adaptive', 2.0), ('baseline', 'astar', 0.0)):
+                specs.append({'tag': ('mv', name, n, seed), 'map': PAPER_MAP,
+                              'start': (*PAPER_START, math.pi / 2), 'goal': PAPER_GOAL,
+                              'planner': planner, 'theta': theta, 'weights': WEIGHTS,
+                              'moving': moving, 'seed': seed, 'timeout': 200.0})
     return specs
 
 
@@ -246,6 +269,35 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
                            f'{n} obst., {name}: {_time(r)} s, {r["collisions"]} coll.'))
     f = save_runs(out / 'fig15_fusion_vs_baseline.png', panels, ncols=4)
     parts += [f'![fusion vs baseline]({f.name})', '']
+    mcounts = sorted({k[2] for k in by if k[0] == 'mv'})
+    if mcounts:
+        rows = []
+        for n in mcounts:
+            for name, label in (('fusion', 'fusion: adaptive A* + improved DWA'),
+                                ('baseline', 'baseline: A* + traditional DWA')):
+                rs = [r for k, r in by.items() if k[:3] == ('mv', name, n)]
+                ok = [r for r in rs if r['reached']]
+                mean = (lambda key: f'{np.mean([r[key] for r in ok]):.2f}') if ok else (lambda key: '-')
+                rows.append([n, label, f'{len(ok)}/{len(rs)}', mean('travel_time_s'), mean('length_m'),
+                             f'{np.mean([r["collisions"] for r in rs]):.2f}',
+                             sum(r['collisions'] > 0 for r in rs)])
+        parts += ['## 4. Moving obstacles (not in the paper: its future work)', '',
+                  f'Paper map, discs of radius 0.3 m crossing the adaptive A* path at 0.3 m/s '
+                  f'(bouncing off walls), {seeds} seeds per row. The DWA treats the scan points as '
+                  'static, so a disc that cuts in from the side can still hit the robot.', '',
+                  md_table(['moving', 'algorithm', 'reached', 'travel time (s)', 'length (m)',
+                            'collisions (mean)', 'runs with collision'], rows), '']
+        panels = []
+        for n in mcounts:
+            for name in ('fusion', 'baseline'):
+                r = by[('mv', name, n, 0)]
+                p = Panel(r)
+                p.moving_track = np.array(r['moving_track']).reshape(len(r['moving_track']), -1, 2) \
+                    if r.get('moving_track') else None
+                panels.append((grid(PAPER_MAP), p, f'{n} moving, {name}: {_time(r)} s, '
+                                                   f'{r["collisions"]} coll.'))
+        f = save_runs(out / 'fig_moving.png', panels, ncols=4)
+        parts += [f'![moving obstacles]({f.name})', '']
     if 'sweep' in res:
         parts += ['## Parameter sweeps (Figs 9-10, theta 0)', '']
         for name in DWA_MAPS:
@@ -288,7 +340,8 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     res = {'dwa': run_all(table2_specs((0.0, 1.0, 2.0, 3.0)), workers),
-           'table4': run_all(table4_specs(counts, seeds), workers)}
+           'table4': run_all(table4_specs(counts, seeds), workers),
+           'moving': run_all(moving_specs((1, 3) if not args.quick else (2,), seeds), workers)}
     if args.sweep:
         res['sweep'] = run_all(sweep_specs(), workers)
     report = build_report(res, out, seeds, args.quick)
@@ -297,7 +350,8 @@ def main(argv: list[str] | None = None) -> int:
     report += (f'\n{sum(len(g) for g in res.values())} runs, {sim_s:.0f} simulated s in {wall:.0f} s '
                f'wall with {workers} workers.\n')
     (out / 'REPORT.md').write_text(report, encoding='utf-8')
-    slim = {k: [{kk: vv for kk, vv in r.items() if kk not in ('track', 'plans')} for r in g]
+    slim = {k: [{kk: vv for kk, vv in r.items() if kk not in ('track', 'plans', 'moving_track')}
+                for r in g]
             for k, g in res.items()}
     (out / 'results.json').write_text(json.dumps(slim, indent=1), encoding='utf-8')
     print(report)

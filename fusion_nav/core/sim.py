@@ -73,6 +73,11 @@ class Simulator:
         self.min_clearance = self.clearance
 
     @property
+    def lidar_cfg(self) -> LidarConfig:
+        """The lidar's beam layout and limits (for LaserScan messages)."""
+        return self.lidar.cfg
+
+    @property
     def pose(self) -> np.ndarray:
         """Odometry pose (x [m], y [m], yaw [rad] in [-pi, pi)) in the map frame."""
         return self._pose.copy()
