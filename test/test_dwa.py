@@ -251,3 +251,33 @@ def test_bad_input_raises(args):
 def test_dwa_config_validation(kwargs, field):
     with pytest.raises(ConfigError, match=field):
         DWAConfig(**kwargs)
+
+
+def test_slow_arcs_are_judged_where_they_lead():
+    # At rest, 1 m before a wall: creeping straight at it is safe for 3 s but leads into it.
+    r = DWAPlanner(PAPER, PAPER_DWA).compute([0, 0, 0], [0.0, 0.0], [5, 0], wall(1.0))
+    straight = np.flatnonzero(np.abs(r.samples[:, 1]) < 1e-9)
+    assert r.valid[straight].all() and not r.colliding[straight].any()
+    assert (r.clearance[straight] <= 0.0).all() and (r.terms['dist'][straight] == 0.0).all()
+    off = DWAPlanner(PAPER, DWAConfig(v_floor=0.0)).compute([0, 0, 0], [0.0, 0.0], [5, 0], wall(1.0))
+    assert (off.clearance[straight] > 0.5).all()
+
+
+def test_max_speed_caps_the_sampled_speed():
+    r = DWAPlanner(PAPER, PAPER_DWA).compute([0, 0, 0], [0.5, 0.0], [5, 0], None, max_speed=0.48)
+    assert r.samples[:, 0].max() == pytest.approx(0.48) and r.v <= 0.48
+    r = DWAPlanner(PAPER, PAPER_DWA).compute([0, 0, 0], [0.5, 0.0], [5, 0], None, max_speed=0.1)
+    assert r.samples[:, 0].max() == pytest.approx(0.46)       # cannot brake harder than eq. 8
+
+
+def test_bench_script_runs_and_prints_json():
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+    script = Path(__file__).resolve().parents[1] / 'scripts' / 'bench_dwa.py'
+    out = subprocess.run([sys.executable, str(script), '--trajectories', '40', '--steps', '11',
+                          '--beams', '90', '--repeats', '3', '--json'],
+                         capture_output=True, text=True, timeout=120, check=True)
+    data = json.loads(out.stdout)
+    assert data['steps'] == 11 and 30 <= data['trajectories'] <= 60 and data['median_step_ms'] > 0
