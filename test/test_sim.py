@@ -104,3 +104,20 @@ def test_bad_arguments():
         Simulator(world(), ROBOT, initial_pose=(0.0, float('nan'), 0.0))
     with pytest.raises(ConfigError, match='robot'):
         Simulator(world(), object())
+
+
+def test_track_metrics():
+    from fusion_nav.core.sim import track_metrics
+    # an L: 2 m east, turn 90 deg in place, 1 m north
+    xs = np.r_[np.linspace(0.0, 2.0, 21), np.full(10, 2.0)]
+    ys = np.r_[np.zeros(21), np.linspace(0.1, 1.0, 10)]
+    yaw = np.r_[np.zeros(21), np.full(10, math.pi / 2)]
+    vel = np.zeros((31, 2))
+    vel[21, 1] = (math.pi / 2) / 0.1
+    m = track_metrics(np.stack([xs, ys, yaw], axis=1), vel, 0.1)
+    assert math.isclose(m['length_m'], 3.0)
+    assert math.isclose(m['turning_angle_deg'], 90.0)
+    assert math.isclose(m['rotation_deg'], 90.0)
+    assert math.isclose(m['mean_abs_w'], (math.pi / 2) / 0.1 / 30)
+    assert m['rms_angular_acc'] > 0.0
+    assert track_metrics(np.zeros((1, 3)), np.zeros((1, 2)), 0.1)['length_m'] == 0.0

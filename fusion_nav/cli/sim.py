@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
                      f'{"reached" if result.reached else result.status}, {result.travel_time_s:.1f} s, '
                      f'{result.collisions} collisions')
             save_runs(args.plot, [(grid, result, title)], panel_size=5.0)
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, ImportError) as exc:
             print(f'{PROG}: warning: could not write the plot: {exc}', file=sys.stderr)
     if args.json:
         print(json.dumps(result.to_dict()))

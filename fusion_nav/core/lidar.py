@@ -223,7 +223,7 @@ def cast_rays(world: World, origin_xy, angles: np.ndarray, max_range: float,
         cg, sg = np.cos(angles - yaw), np.sin(angles - yaw)
     else:
         cg, sg = cos_a, sin_a
-    r = _dda(world._occ, g.resolution, dxm, dym, cg, sg, float(max_range), world.bounds_are_walls)
+    r = _dda(world.occupied, g.resolution, dxm, dym, cg, sg, float(max_range), world.bounds_are_walls)
     circles = world.circle_array
     if include_moving and len(world.moving):
         circles = np.vstack([circles, world.moving[:, :3]])

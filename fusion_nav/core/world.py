@@ -157,6 +157,7 @@ class World:
         self.box_array = np.array([(b.xmin, b.ymin, b.xmax, b.ymax) for b in self.boxes],
                                   float).reshape(-1, 4)
         self._occ = np.ascontiguousarray(grid.occupied_mask())
+        self._occ.setflags(write=False)
         self.reset()
 
     @staticmethod
@@ -166,6 +167,11 @@ class World:
             if not isinstance(item, cls):
                 raise ConfigError(f'World.{name}[{k}] must be a {cls.__name__}, got {item!r}')
         return out
+
+    @property
+    def occupied(self) -> np.ndarray:
+        """The static map's occupied cells (H, W) bool (read-only view)."""
+        return self._occ
 
     # ----------------------------------------------------------------- moving obstacles
     def reset(self) -> None:
