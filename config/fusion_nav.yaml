@@ -51,6 +51,7 @@ global_planner:
     dp_threshold: -1.0                 # Douglas-Peucker threshold [m]; < 0: the core default
     smoothing: true                    # cubic B-spline smoothing (eq. 16-17)
     goal_tolerance: 0.5                # occupied goal -> nearest free cell within this [m]
+    plan_spacing: 0.1                  # /plan point spacing [m] (rclpy is slow with long Paths); 0: every B-spline sample
     replan_period: 0.0                 # periodic replanning [s]; 0: only on events
     replan_min_interval: 1.0           # at least this long between obstacle replans [s]
     max_replan_failures: 3             # failed replans (old plan kept) before the goal fails

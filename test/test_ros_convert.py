@@ -157,3 +157,15 @@ def test_domain_locks_are_exclusive():
     finally:
         a.release()
         b.release()
+
+
+def test_thin_path_keeps_ends_and_spacing():
+    from fusion_nav.nodes.global_planner import thin_path
+    path = np.stack([np.linspace(0.0, 10.0, 201), np.zeros(201)], axis=1)   # 0.05 m steps
+    thin = thin_path(path, 0.1)
+    np.testing.assert_allclose(thin[[0, -1]], path[[0, -1]])
+    assert len(thin) == 101
+    np.testing.assert_allclose(np.diff(thin[:, 0]), 0.1)
+    assert thin_path(path, 0.0) is path
+    coarse = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.5, 0.0]])
+    np.testing.assert_allclose(thin_path(coarse, 0.1), coarse)          # already sparser

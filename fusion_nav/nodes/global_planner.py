@@ -53,6 +53,8 @@ PARAMS = {  # name: (default, description)
     'dp_threshold': (-1.0, 'Douglas-Peucker distance threshold [m]; < 0: the core default'),
     'smoothing': (True, 'cubic B-spline smoothing of the key points'),
     'goal_tolerance': (0.5, 'an occupied goal moves to the nearest free cell within this [m]'),
+    'plan_spacing': (0.1, 'publish /plan with about this spacing of its points [m] (0: every '
+                          'B-spline sample); rclpy (de)serialises a 2500-pose Path in ~100 ms'),
     'replan_period': (0.0, 'replan every this many seconds while a goal is active; 0: never'),
     'replan_min_interval': (1.0, 'at least this long between obstacle-triggered replans [s]'),
     'max_replan_failures': (3, 'failed replans in a row (keeping the old plan) before giving up'),
@@ -69,6 +71,20 @@ PARAMS = {  # name: (default, description)
     'obstacle_static_tolerance': (0.05, 'returns this close to a map obstacle are that obstacle [m]'),
     'path_check_distance': (6.0, 'look this far ahead along the plan for new obstacles [m]'),
 }
+
+
+def thin_path(path: np.ndarray, spacing: float) -> np.ndarray:
+    """``path`` (M, 2) with one point per ``spacing`` [m] of arc length (the first sample of
+    each stretch), always with the first and the last point."""
+    if spacing <= 0.0 or len(path) < 3:
+        return path
+    seg = np.hypot(*np.diff(path, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    bucket = np.floor(s / spacing + 1e-9)
+    keep = np.flatnonzero(np.diff(bucket, prepend=-1.0) > 0)
+    if keep[-1] != len(path) - 1:
+        keep = np.append(keep, len(path) - 1)
+    return path[keep]
 
 
 def _finite_xy(*values: float) -> bool:
@@ -335,7 +351,8 @@ class GlobalPlanner(Node):
             self._replan_failures = 0
             plan_id = self._plan_id
         header = self._header()
-        self.pub_plan.publish(array_to_path(res.path, header.stamp, header.frame_id, goal['yaw']))
+        path = thin_path(np.asarray(res.path, float), self.p['plan_spacing'])
+        self.pub_plan.publish(array_to_path(path, header.stamp, header.frame_id, goal['yaw']))
         latency = time.perf_counter() - req['received']
         self._last_plan_wall = time.monotonic()
         self.pub_raw.publish(array_to_path(res.raw_path, header.stamp, header.frame_id))
@@ -343,7 +360,7 @@ class GlobalPlanner(Node):
         info = {k: v for k, v in res.to_dict().items() if not isinstance(v, list)}
         info.update(status='planned', reason='', plan_id=plan_id, trigger=req['trigger'],
                     goal=[float(v) for v in goal['xy']], start=[float(v) for v in pose],
-                    latency_s=latency, key_points=len(res.key_points), path_points=len(res.path),
+                    latency_s=latency, key_points=len(res.key_points), path_points=len(path),
                     stamp=time_to_sec(header.stamp), goal_yaw=goal['yaw'])
         self.pub_info.publish(String(data=json.dumps(info)))
         self.get_logger().info(
