@@ -50,7 +50,8 @@ class Simulator:
             raise ConfigError(f'robot must be a RobotConfig, got {type(robot).__name__}')
         pose = np.asarray(initial_pose, float).reshape(-1)
         if pose.shape != (3,) or not np.isfinite(pose).all():
-            raise ConfigError(f'initial_pose must be three finite numbers (x, y, yaw), got {initial_pose!r}')
+            raise ConfigError(f'initial_pose must be three finite numbers (x, y, yaw), '
+                              f'got {initial_pose!r}')
         if not (math.isfinite(max_substep) and max_substep > 0.0):
             raise ConfigError(f'max_substep must be a finite number > 0, got {max_substep!r}')
         self.world = world
@@ -259,17 +260,65 @@ def _exact_ends(path: np.ndarray, keys: np.ndarray, goal: np.ndarray) -> tuple[n
     return path, keys
 
 
+def _build_world(truth: GridMap, path: np.ndarray, obstacles, moving, rng: np.random.Generator,
+                 robot: RobotConfig, obstacle_size: float | None, wall_gap: float,
+                 moving_radius: float, moving_speed: float) -> World:
+    """The simulated world: ``truth`` plus unknown obstacles (a count drawn on ``path``, or
+    specs) and moving ones (likewise)."""
+    circles, boxes = [], []
+    if isinstance(obstacles, (int, np.integer)):
+        size = obstacle_size if obstacle_size is not None else max(truth.resolution, 0.5)
+        boxes = random_obstacles_on_path(path, int(obstacles), rng, size=size, world=World(truth),
+                                         robot_radius=robot.radius, wall_gap=wall_gap)
+    else:
+        for item in obstacles or ():
+            n = len(item.__dataclass_fields__) if hasattr(item, '__dataclass_fields__') else len(item)
+            (circles if n == 3 else boxes).append(item)
+        circles, boxes = as_specs(circles, 'circle'), as_specs(boxes, 'box')
+    if isinstance(moving, (int, np.integer)):
+        movers = random_moving_obstacles(path, int(moving), rng, radius=moving_radius,
+                                         speed=moving_speed, world=World(truth, circles, boxes))
+    else:
+        movers = as_specs(moving, 'moving')
+    return World(truth, circles, boxes, movers)
+
+
+class _Recorder:
+    """Pre-allocated track, velocities and moving-obstacle positions of one run."""
+
+    def __init__(self, sim: Simulator, n_steps: int) -> None:
+        self.sim = sim
+        m = len(sim.world.moving)
+        self.track = np.empty((n_steps + 1, 3))
+        self.vels = np.zeros((n_steps + 1, 2))
+        self.moving = np.empty((n_steps + 1, m, 2))
+        self.n = 0
+        self.record()
+
+    def record(self) -> None:
+        if self.n == len(self.track):                      # the braking tail: grow
+            self.track = np.vstack([self.track, np.empty_like(self.track[:16])])
+            self.vels = np.vstack([self.vels, np.zeros_like(self.vels[:16])])
+            self.moving = np.concatenate([self.moving, np.empty_like(self.moving[:16])])
+        self.track[self.n] = self.sim.pose
+        self.vels[self.n] = self.sim.velocity
+        self.moving[self.n] = self.sim.world.moving[:, :2]
+        self.n += 1
+
+
 def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive',
                    preset='paper', theta: float | None = None, obstacles=0, moving=0,
                    seed: int = 0, timeout_s: float | None = None, world_grid: GridMap | None = None,
                    replan: bool = True, max_replans: int = 5, controller_cfg=None,
                    lidar_cfg: LidarConfig | None = None, obstacle_size: float | None = None,
-                   obstacle_wall_gap: float = 0.0,
-                   moving_speed: float = 0.3, moving_radius: float = 0.3,
-                   plan_radius: float | None = None, global_path=None, memory_scans: int = 10,
+                   obstacle_wall_gap: float = 0.0, moving_speed: float = 0.3,
+                   moving_radius: float = 0.3, plan_radius: float | None = None,
+                   global_path=None, goal_yaw: float | None = None, memory_scans: int = 10,
                    plan_kwargs: dict | None = None) -> NavResult:
     """Plan on ``grid`` with ``plan_path``, then drive the fusion controller in the simulator.
 
+    preset: 'paper', 'xq5', a preset YAML path, a RobotConfig (default DWAConfig) or a
+    (RobotConfig, DWAConfig) pair; ``theta`` overrides the trajcost weight.
     obstacles / moving: a count (drawn with ``seed`` on or near the planned path: squares of
     side ``obstacle_size`` [m], default the map resolution but at least 0.5 m, at least
     ``obstacle_wall_gap`` [m] from the static obstacles and each other; discs of
@@ -281,10 +330,9 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     ``global_path``: skip planning and follow this (M, 2) polyline (key points = its
     vertices). On BLOCKED the path is replanned on the map plus the points of the last
     ``memory_scans`` scans (at most ``max_replans`` times; no path around what is sensed ends
-    the run as 'blocked'). Stops at
-    REACHED, FAILED or after ``timeout_s`` simulated seconds (default 3 x planned length /
-    v_max + 30 s), then brakes to a standstill (those steps are in the track and the travel
-    time). Raises PlanningError if the first plan fails.
+    the run as 'blocked'). Stops at REACHED, FAILED or after ``timeout_s`` simulated seconds
+    (default 3 x planned length / v_max + 30 s), then brakes to a standstill (those steps are
+    in the track and the travel time). Raises PlanningError if the first plan fails.
     """
     from .controller import ControllerConfig, FusionController, NavStatus
     from .metrics import path_length, turning_angle_deg
@@ -301,6 +349,9 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         raise ConfigError(f'goal_xy must be two finite numbers (x, y), got {goal_xy!r}')
     if timeout_s is not None and not (math.isfinite(timeout_s) and timeout_s > 0.0):
         raise ConfigError(f'timeout_s must be a finite number > 0, got {timeout_s!r}')
+    for name, val, least in (('max_replans', max_replans, 0), ('memory_scans', memory_scans, 1)):
+        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < least:
+            raise ConfigError(f'{name} must be an integer >= {least}, got {val!r}')
     radius = robot.radius if plan_radius is None else float(plan_radius)
     # the traditional A* baseline drives its raw grid path; the adaptive A* its smoothed one
     kwargs = dict(algorithm=planner, robot_radius=radius, postprocess=planner != 'astar')
@@ -314,47 +365,24 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         path = np.asarray(global_path, float).reshape(-1, 2)
         keys = path
     plan_time = time.perf_counter() - t0
-    planned_len, planned_turn = path_length(path), turning_angle_deg(path)
 
-    rng = np.random.default_rng(seed)
     truth = world_grid if world_grid is not None else grid
-    circles, boxes = [], []
-    if isinstance(obstacles, (int, np.integer)):
-        size = obstacle_size if obstacle_size is not None else max(truth.resolution, 0.5)
-        boxes = random_obstacles_on_path(path, int(obstacles), rng, size=size, world=World(truth),
-                                         robot_radius=robot.radius, wall_gap=obstacle_wall_gap)
-    else:
-        for item in obstacles or ():
-            n = len(item.__dataclass_fields__) if hasattr(item, '__dataclass_fields__') else len(item)
-            (circles if n == 3 else boxes).append(item)
-        circles, boxes = as_specs(circles, 'circle'), as_specs(boxes, 'box')
-    if isinstance(moving, (int, np.integer)):
-        movers = random_moving_obstacles(path, int(moving), rng, radius=moving_radius,
-                                         speed=moving_speed, world=World(truth, circles, boxes))
-    else:
-        movers = as_specs(moving, 'moving')
-    world = World(truth, circles, boxes, movers)
-
-    lidar_cfg = lidar_cfg if lidar_cfg is not None else LidarConfig()
-    sim = Simulator(world, robot, lidar_cfg, seed=seed, initial_pose=start)
+    world = _build_world(truth, path, obstacles, moving, np.random.default_rng(seed), robot,
+                         obstacle_size, obstacle_wall_gap, moving_radius, moving_speed)
+    cfg = lidar_cfg if lidar_cfg is not None else LidarConfig()
+    sim = Simulator(world, robot, cfg, seed=seed, initial_pose=start)
     ctrl = FusionController(robot, dwa_cfg, controller_cfg if controller_cfg is not None
                             else ControllerConfig())
-    ctrl.set_path(keys, path)
+    ctrl.set_path(keys, path, goal_yaw)
     dt = robot.dt
     if timeout_s is None:
-        timeout_s = 3.0 * planned_len / robot.v_max + 30.0
-    n_steps = int(math.ceil(timeout_s / dt - 1e-9))
-    cfg = lidar_cfg
-    track = np.empty((n_steps + 1, 3))
-    vels = np.zeros((n_steps + 1, 2))
-    mtrack = np.empty((n_steps + 1, len(movers), 2))
-    track[0] = sim.pose
-    mtrack[0] = world.moving[:, :2]
+        timeout_s = 3.0 * path_length(path) / robot.v_max + 30.0
+    rec = _Recorder(sim, int(math.ceil(timeout_s / dt - 1e-9)))
     plans, key_sets = [path], [keys]
-    memory: deque = deque(maxlen=max(1, int(memory_scans)))
-    status, reason, replans, k = 'timeout', f'no arrival within {timeout_s:g} s', 0, 0
+    memory: deque = deque(maxlen=int(memory_scans))
+    status, reason, replans, note = 'timeout', f'no arrival within {timeout_s:g} s', 0, ''
     loop0 = time.perf_counter()
-    for k in range(1, n_steps + 1):
+    while sim.time < timeout_s - 1e-9:
         pose = sim.pose
         pts = scan_to_points(sim.scan(), cfg.angle_min, cfg.increment, cfg.range_min,
                              cfg.range_max, pose)
@@ -363,58 +391,48 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
             memory.append(pts + 1e-4 * ray / np.maximum(np.hypot(ray[:, 0], ray[:, 1]), 1e-9)[:, None])
         out = ctrl.update(sim.time, pose, sim.velocity, pts)
         st = NavStatus(out.status)
-        if st in (NavStatus.REACHED, NavStatus.FAILED):
+        if st in (NavStatus.REACHED, NavStatus.FAILED) or \
+                (st is NavStatus.BLOCKED and (not replan or replans >= max_replans)):
             status, reason = st.value, out.reason
-            k -= 1
             break
         if st is NavStatus.BLOCKED:
-            if not replan or replans >= max_replans:
-                status, reason = st.value, out.reason
-                k -= 1
-                break
             replans += 1
             try:
                 seen = np.concatenate(list(memory)) if memory else np.zeros((0, 2))
                 res = plan_path(_sensed_grid(grid, seen), pose[:2], goal, **kwargs)
+            except NoPathError as exc:                  # the sensed obstacles close the way
+                status, reason = st.value, f'no path around the sensed obstacles: {exc}'
+                break
+            except FusionNavError as exc:               # e.g. the start is inside what is sensed
+                note = f'; last replan failed: {exc}'
+                ctrl.set_path(key_sets[-1], plans[-1], goal_yaw)   # keep trying the last path
+            else:
                 path, keys = _exact_ends(res.path, res.key_points, goal)
                 plans.append(path)
                 key_sets.append(keys)
-                ctrl.set_path(keys, path)
-            except NoPathError as exc:                  # the sensed obstacles close the way
-                status, reason = st.value, f'no path around the sensed obstacles: {exc}'
-                k -= 1
-                break
-            except FusionNavError as exc:               # e.g. the start is inside what is sensed
-                reason = f'replan failed: {exc}'
-                ctrl.set_path(key_sets[-1], plans[-1])   # keep trying the last path
+                ctrl.set_path(keys, path, goal_yaw)
         sim.step(out.v, out.w, dt)
-        track[k] = sim.pose
-        vels[k] = sim.velocity
-        mtrack[k] = world.moving[:, :2]
-    track, vels, mtrack = track[:k + 1], vels[:k + 1], mtrack[:k + 1]
-    if status != NavStatus.REACHED.value:                # brake to a standstill (included)
-        tail = []
-        for _ in range(int(math.ceil(robot.v_max / (robot.acc_v_max * dt))) + 1):
-            if abs(sim.velocity[0]) < 1e-9 and abs(sim.velocity[1]) < 1e-9:
+        rec.record()
+    if status != NavStatus.REACHED.value:                # brake to a standstill (recorded)
+        steps = math.ceil(max(robot.v_max / robot.acc_v_max, robot.w_max / robot.acc_w_max) / dt) + 2
+        for _ in range(steps):
+            if np.abs(sim.velocity).max() <= 1e-9:
                 break
             sim.step(0.0, 0.0, dt)
-            tail.append((sim.pose, sim.velocity, world.moving[:, :2].copy()))
-        if tail:
-            track = np.vstack([track, [t[0] for t in tail]])
-            vels = np.vstack([vels, [t[1] for t in tail]])
-            mtrack = np.concatenate([mtrack, np.array([t[2] for t in tail]).reshape(len(tail), -1, 2)])
+            rec.record()
     now = time.perf_counter()
-    wall, loop_wall = now - wall0, now - loop0
+    track, vels, mtrack = rec.track[:rec.n], rec.vels[:rec.n], rec.moving[:rec.n]
     m = track_metrics(track, vels, dt)
     return NavResult(
-        reached=status == NavStatus.REACHED.value, status=status, reason=reason,
+        reached=status == NavStatus.REACHED.value, status=status, reason=reason + note,
         collisions=sim.collisions, travel_time_s=sim.time, length_m=m['length_m'],
-        turning_angle_deg=m['turning_angle_deg'], rotation_deg=m['rotation_deg'], mean_abs_w=m['mean_abs_w'],
-        rms_angular_acc=m['rms_angular_acc'], min_clearance_m=float(sim.min_clearance),
-        plan_time_s=plan_time, planned_length_m=planned_len, planned_turning_angle_deg=planned_turn,
-        replans=replans, steps=sim.steps, wall_time_s=wall,
-        real_time_factor=sim.time / loop_wall if loop_wall > 0 else math.inf,
+        turning_angle_deg=m['turning_angle_deg'], rotation_deg=m['rotation_deg'],
+        mean_abs_w=m['mean_abs_w'], rms_angular_acc=m['rms_angular_acc'],
+        min_clearance_m=float(sim.min_clearance), plan_time_s=plan_time,
+        planned_length_m=path_length(plans[0]), planned_turning_angle_deg=turning_angle_deg(plans[0]),
+        replans=replans, steps=sim.steps, wall_time_s=now - wall0,
+        real_time_factor=sim.time / (now - loop0) if now > loop0 else math.inf,
         start=tuple(float(v) for v in start), goal=tuple(float(v) for v in goal),
         planner=planner if global_path is None else 'given', theta=float(dwa_cfg.theta),
-        seed=int(seed), track=track, velocities=vels, plans=tuple(plans), key_points=tuple(key_sets),
-        obstacles=world.describe(), moving_track=mtrack)
+        seed=int(seed), track=track, velocities=vels, plans=tuple(plans),
+        key_points=tuple(key_sets), obstacles=world.describe(), moving_track=mtrack)
