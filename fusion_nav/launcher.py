@@ -194,10 +194,11 @@ class DomainLock:
 
 
 def install_signal_handlers() -> None:
-    """SIGTERM and SIGHUP end the launcher like Ctrl-C does (the children are then stopped)."""
+    """SIGINT, SIGTERM and SIGHUP end the launcher like Ctrl-C does (the children are then
+    stopped)."""
     def handler(signum, frame):  # noqa: ARG001
         raise KeyboardInterrupt
-    for sig in (signal.SIGTERM, signal.SIGHUP):
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # SIGINT even if inherited ignored
         signal.signal(sig, handler)
 
 
@@ -426,9 +427,9 @@ def format_summary(m: dict) -> str:
              f"collisions     {m['collisions']}"
              + ('' if m.get('min_clearance_m') is None else
                 f" (min clearance {m['min_clearance_m']:.2f} m)"),
-             f"planning       {1e3 * (m['plan_time_s'] or 0.0):.1f} ms search, "
-             f"{m['plan_expanded']} nodes, {m['plans']} plan(s), first plan after "
-             f"{1e3 * (m['plan_latency_s'] or 0.0):.1f} ms"]
+             (f"planning       {1e3 * m['plan_time_s']:.1f} ms search, {m['plan_expanded']} nodes, "
+              f"{m['plans']} plan(s), first plan {1e3 * m['plan_latency_s']:.1f} ms after the goal"
+              if m.get('plan_time_s') is not None else 'planning       no plan')]
     return '\n'.join(lines)
 
 
