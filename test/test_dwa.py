@@ -113,11 +113,15 @@ def test_trajcost_term_in_the_planner_favours_the_side_away_from_obstacles():
     obs = np.c_[np.linspace(0, 3, 61), np.full(61, 0.9)]          # a wall 0.9 m to the left
     r = DWAPlanner(PAPER, PAPER_DWA).compute([0, 0, 0], [0.5, 0.0], [4, 0], obs)
     tc, s = r.terms['trajcost'], r.samples
-    for w in (0.26, 0.39, 0.52):
-        left = np.flatnonzero(r.valid & np.isclose(s[:, 1], w, atol=0.02) & np.isclose(s[:, 0], 0.5, atol=0.02))
-        right = np.flatnonzero(r.valid & np.isclose(s[:, 1], -w, atol=0.02) & np.isclose(s[:, 0], 0.5, atol=0.02))
+    compared = 0
+    for v, w in [(v, w) for v in np.unique(s[:, 0]) for w in (0.26, 0.39, 0.52)]:
+        at_v = r.valid & np.isclose(s[:, 0], v)
+        left = np.flatnonzero(at_v & np.isclose(s[:, 1], w, atol=0.02))
+        right = np.flatnonzero(at_v & np.isclose(s[:, 1], -w, atol=0.02))
         if left.size and right.size:
             assert tc[right].max() > tc[left].max()
+            compared += 1
+    assert compared >= 2
 
 
 def test_theta_zero_is_the_traditional_evaluation_eq11():

@@ -260,8 +260,9 @@ class FusionController:
             t = _check_number('t', t)
             p = np.asarray(pose, dtype=np.float64).reshape(-1)
             vel = np.asarray(velocity, dtype=np.float64).reshape(-1)
-            if p.shape != (3,) or vel.shape != (2,) or not (np.isfinite(p).all() and np.isfinite(vel).all()):
-                raise ConfigError(f'pose (3,) and velocity (2,) must be finite, got {pose!r}, {velocity!r}')
+            if p.shape != (3,) or vel.shape != (2,) or not np.isfinite(np.r_[p, vel]).all():
+                raise ConfigError(f'pose (3,) and velocity (2,) must be finite, '
+                                  f'got {pose!r}, {velocity!r}')
             obs = np.asarray(obstacles if obstacles is not None else np.zeros((0, 2)), dtype=np.float64)
             if obs.size == 0:
                 obs = np.zeros((0, 2))

@@ -130,7 +130,7 @@ class DWAResult:
     scores: np.ndarray                  # (S,) G of eq. 15, -inf where excluded
     valid: np.ndarray                   # (S,) bool: in V_r and collision-free
     colliding: np.ndarray               # (S,) bool
-    clearance: np.ndarray               # (S,) [m] min clearance of each arc (robot+obstacle radius removed)
+    clearance: np.ndarray               # (S,) [m] min clearance of each arc beyond the radii
     best: int                           # index of the chosen sample, -1 when none was admissible
     terms: dict[str, np.ndarray] = field(default_factory=dict)  # normalised terms (S,)
     trajectories: np.ndarray | None = None  # (S, T, 3) when asked for
@@ -586,7 +586,8 @@ class DWAPlanner:
         trajs = both[:n]                                                     # (S, T, 3)
         c0 = float(point_clearance(pose[None, :2], obs, self.upper, 'brute')[0]) - self.r_sum
         all_min, all_hit, all_head_end, all_head_mean, all_tc = self._arc_terms(both, obs, goal, c0)
-        arc_min, first_hit, head_end, head_mean = all_min[:n], all_hit[:n], all_head_end[:n], all_head_mean[:n]
+        arc_min, first_hit = all_min[:n], all_hit[:n]
+        head_end, head_mean = all_head_end[:n], all_head_mean[:n]
         tc = all_tc[:n].copy()
         # Colliding: the arc enters an obstacle's disc; when already inside, going deeper.
         colliding = arc_min <= 0.0 if c0 > 0.0 else arc_min < c0 - 1e-9
