@@ -95,3 +95,15 @@ def test_goal_inside_a_known_obstacle_is_rejected():
     grid = load_map(MAPS / 'dwa_map1.yaml')
     with pytest.raises(InvalidEndpointError):
         run_navigation(grid, (0.0, 0.0, 0.0), (4.0, 3.5))   # inside a square
+
+
+def test_noisy_lidar_runs_are_deterministic_per_seed():
+    from fusion_nav.core.lidar import LidarConfig
+    grid = load_map(MAPS / 'dwa_map1.yaml')
+    cfg = LidarConfig(noise_std=0.03)
+    a = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 8.0), lidar_cfg=cfg, seed=4)
+    b = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 8.0), lidar_cfg=cfg, seed=4)
+    c = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 8.0), lidar_cfg=cfg, seed=5)
+    np.testing.assert_array_equal(a.track, b.track)
+    assert not np.array_equal(a.track, c.track)
+    assert a.reached and a.collisions == 0

@@ -41,6 +41,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--timeout', type=float, default=None,
                    help='simulated seconds (default from the path length)')
+    p.add_argument('--lidar-noise', type=float, default=0.0, metavar='SIGMA',
+                   help='Gaussian lidar range noise [m] (seeded by --seed)')
     p.add_argument('--no-replan', action='store_true', help='stop when blocked instead of replanning')
     p.add_argument('--plot', default=None, metavar='OUT.png', help='draw the run to a PNG')
     p.add_argument('--json', action='store_true', help='print one JSON object')
@@ -56,6 +58,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run one simulation; returns the exit status."""
+    from ..core.lidar import LidarConfig
     from ..core.map_io import load_map
     from ..core.sim import run_navigation
 
@@ -68,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f'--timeout must be a positive number of seconds, got {args.timeout}')
     if args.theta is not None and args.theta < 0:
         return _fail(f'--theta must be >= 0, got {args.theta}')
+    if not (math.isfinite(args.lidar_noise) and args.lidar_noise >= 0):
+        return _fail(f'--lidar-noise must be a number >= 0 [m], got {args.lidar_noise}')
     try:
         grid = load_map(args.map)
     except (MapError, OSError) as exc:
@@ -76,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
         result = run_navigation(grid, args.start, args.goal, planner=args.planner,
                                 preset=args.preset, theta=args.theta, obstacles=args.obstacles,
                                 moving=args.moving, seed=args.seed, timeout_s=args.timeout,
-                                replan=not args.no_replan)
+                                replan=not args.no_replan,
+                                lidar_cfg=LidarConfig(noise_std=args.lidar_noise))
     except (InvalidEndpointError, ConfigError) as exc:
         return _fail(str(exc))
     except NoPathError as exc:
