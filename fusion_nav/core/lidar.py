@@ -1,9 +1,11 @@
 """A 2D lidar ray-cast against the simulated ``World``.
 
-The static grid is traversed cell by cell (Amanatides–Woo DDA, exact for cell-aligned walls;
-numba-compiled, all beams in one call); circles, boxes and moving circles are intersected
-analytically, vectorised over beams x shapes. Ranges follow sensor_msgs/LaserScan (REP 117):
-+inf no return within ``range_max``, -inf closer than ``range_min``.
+The static grid is traversed cell by cell (Amanatides–Woo DDA, exact for cell-aligned walls)
+and circles, boxes and moving circles are intersected analytically (ray-disc quadratic, slab
+method); both are numba-compiled loops over all beams of a scan in one call. ``ray_circles``
+and ``ray_boxes`` are the same intersections vectorised with numpy over beams x shapes, kept
+as the reference the compiled code is tested against. Ranges follow sensor_msgs/LaserScan
+(REP 117): +inf no return within ``range_max``, -inf closer than ``range_min``.
 """
 from __future__ import annotations
 
