@@ -121,3 +121,21 @@ def test_track_metrics():
     assert math.isclose(m['mean_abs_w'], (math.pi / 2) / 0.1 / 30)
     assert m['rms_angular_acc'] > 0.0
     assert track_metrics(np.zeros((1, 3)), np.zeros((1, 2)), 0.1)['length_m'] == 0.0
+
+
+def test_reset_restarts_everything():
+    w = world(moving=[MovingObstacle(2.0, 2.0, 0.3, 0.2, -0.3)])
+    sim = Simulator(w, ROBOT, LidarConfig(noise_std=0.05), seed=1, initial_pose=(0, 0, 0))
+    first = [sim.scan()]
+    for _ in range(20):
+        sim.step(0.5, 0.2, 0.1)
+    sim.reset()
+    assert sim.time == 0.0 and sim.steps == 0 and sim.collisions == 0
+    np.testing.assert_array_equal(sim.pose, [0, 0, 0])
+    np.testing.assert_array_equal(sim.velocity, [0, 0])
+    np.testing.assert_array_equal(sim.scan(), first[0])
+    np.testing.assert_allclose(w.moving[0], [2.0, 2.0, 0.3, 0.2, -0.3])
+    sim.reset((1.0, -1.0, 4.0))
+    np.testing.assert_allclose(sim.pose, [1.0, -1.0, 4.0 - 2 * math.pi])
+    with pytest.raises(ConfigError, match='initial_pose'):
+        sim.reset((1.0, 2.0))

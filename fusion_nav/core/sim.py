@@ -52,25 +52,39 @@ class Simulator:
         if pose.shape != (3,) or not np.isfinite(pose).all():
             raise ConfigError(f'initial_pose must be three finite numbers (x, y, yaw), '
                               f'got {initial_pose!r}')
-        if not (math.isfinite(max_substep) and max_substep > 0.0):
+        if not (isinstance(max_substep, (int, float)) and math.isfinite(max_substep)
+                and max_substep > 0.0):
             raise ConfigError(f'max_substep must be a finite number > 0, got {max_substep!r}')
         self.world = world
         self.robot = robot
         self.seed = int(seed)
-        self.lidar = Lidar(lidar_cfg, seed=self.seed)
+        self._lidar_cfg = lidar_cfg
         self.max_substep = float(max_substep)
         self.blocking = bool(blocking)
-        self._pose = np.array([pose[0], pose[1], float(wrap_angle(pose[2]))])
+        self.reset(pose)
+
+    def reset(self, initial_pose=None) -> None:
+        """Start over: the robot at ``initial_pose`` (default: where it started) at rest, the
+        clock, counters, moving obstacles and the lidar's noise stream as at construction."""
+        if initial_pose is not None:
+            pose = np.asarray(initial_pose, float).reshape(-1)
+            if pose.shape != (3,) or not np.isfinite(pose).all():
+                raise ConfigError(f'initial_pose must be three finite numbers (x, y, yaw), '
+                                  f'got {initial_pose!r}')
+            self.initial_pose = np.array([pose[0], pose[1], float(wrap_angle(pose[2]))])
+        self.world.reset()
+        self.lidar = Lidar(self._lidar_cfg, seed=self.seed)
+        self._pose = self.initial_pose.copy()
         self._vel = np.zeros(2)
         self.time = 0.0
         self.collisions = 0
         self.steps = 0
-        d = float(world.distance(self._pose[:2])[0])
-        self.in_collision = d < robot.radius + CONTACT_EPS
+        d = float(self.world.distance(self._pose[:2])[0])
+        self.in_collision = d < self.robot.radius + CONTACT_EPS
         if self.in_collision:
             self.collisions = 1
-        self._contact_clearance = d - robot.radius
-        self.clearance = d - robot.radius
+        self._contact_clearance = d - self.robot.radius
+        self.clearance = d - self.robot.radius
         self.min_clearance = self.clearance
 
     @property
