@@ -299,3 +299,129 @@ def test_map_loader_serves_get_map_and_reloads_at_run_time(children, rclpy_conte
     finally:
         executor.shutdown()
         node.destroy_node()
+
+
+def test_local_planner_stops_on_stale_scan_and_on_shutdown(children, rclpy_context):
+    """Drives along a plan while odometry and scans are fresh; zero velocity as soon as the
+    scan goes stale, and a zero command is the last thing it sends when it is stopped."""
+    import json as _json
+
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import LaserScan
+    from std_msgs.msg import String
+
+    from fusion_nav.nodes.convert import (array_to_path, arrays_to_laserscan, sec_to_time,
+                                          state_to_odometry)
+    from fusion_nav.nodes.qos import DEFAULT_QOS, SENSOR_QOS, STATUS_QOS
+    from nav_msgs.msg import Path as PathMsg
+
+    lp = children.start('local_planner', node_command('local_planner', None, {'preset': 'xq5'}))
+    node = rclpy.create_node('lp_driver', context=rclpy_context)
+    cmds = []
+    node.create_subscription(Twist, '/cmd_vel', cmds.append, DEFAULT_QOS)
+    pub_odom = node.create_publisher(Odometry, '/odom', DEFAULT_QOS)
+    pub_scan = node.create_publisher(LaserScan, '/scan', SENSOR_QOS)
+    pub_plan = node.create_publisher(PathMsg, '/plan', STATUS_QOS)
+    pub_keys = node.create_publisher(PathMsg, '/plan_key_points', STATUS_QOS)
+    pub_info = node.create_publisher(String, '/plan_info', STATUS_QOS)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(node)
+    feed = {'scan': True}
+
+    def tick():
+        now = node.get_clock().now().to_msg()
+        pub_odom.publish(state_to_odometry((0.0, 0.0, 0.0), (0.0, 0.0), now))
+        if feed['scan']:
+            pub_scan.publish(arrays_to_laserscan(np.full(360, np.inf), -math.pi, 2 * math.pi / 360,
+                                                 0.15, 12.0, now))
+    node.create_timer(0.05, tick)
+
+    def spin_for(seconds, until=None):
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline and lp.proc.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+            if until is not None and until():
+                return True
+        return False
+
+    try:
+        assert spin_for(60.0, lambda: pub_plan.get_subscription_count() > 0 and cmds), \
+            children.log_tail(lp, 20)
+        stamp = sec_to_time(1.0)
+        path = np.stack([np.linspace(0.0, 5.0, 51), np.zeros(51)], axis=1)
+        pub_plan.publish(array_to_path(path, stamp))
+        pub_keys.publish(array_to_path(path[[0, -1]], stamp))
+        pub_info.publish(String(data=_json.dumps({'status': 'planned', 'stamp': 1.0, 'goal': [5.0, 0.0],
+                                                  'goal_yaw': None, 'plan_id': 1, 'trigger': 'goal'})))
+        assert spin_for(30.0, lambda: cmds[-1].linear.x > 0.01), children.log_tail(lp, 20)
+        feed['scan'] = False                          # the lidar goes quiet
+        assert spin_for(10.0, lambda: cmds[-1].linear.x == 0.0 and cmds[-1].angular.z == 0.0)
+        feed['scan'] = True
+        assert spin_for(30.0, lambda: cmds[-1].linear.x > 0.01), children.log_tail(lp, 20)
+        n = len(cmds)
+        os.killpg(lp.proc.pid, signal.SIGINT)
+        spin_for(10.0, lambda: lp.proc.poll() is not None)
+        spin_for(1.0)
+        assert lp.proc.returncode == 0, children.log_tail(lp, 20)
+        assert len(cmds) > n and cmds[-1].linear.x == 0.0 and cmds[-1].angular.z == 0.0
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
+def test_sim_base_stops_without_commands_and_publishes_clock(children, rclpy_context):
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import LaserScan
+
+    from fusion_nav.nodes.convert import time_to_sec
+    from fusion_nav.nodes.qos import DEFAULT_QOS, SENSOR_QOS
+
+    sim = children.start('sim_base', node_command('sim_base', None, {
+        'map_yaml': PAPER, 'initial_pose': [5.0, 2.0, 1.57], 'real_time_factor': 2.0}))
+    node = rclpy.create_node('sim_driver', context=rclpy_context)
+    odom, scans = [], []
+    node.create_subscription(Odometry, '/odom', odom.append, DEFAULT_QOS)
+    node.create_subscription(LaserScan, '/scan', scans.append, SENSOR_QOS)
+    pub = node.create_publisher(Twist, '/cmd_vel', DEFAULT_QOS)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(node)
+    drive = {'on': True}
+
+    def command():
+        if drive['on']:
+            cmd = Twist()
+            cmd.linear.x = 0.3
+            pub.publish(cmd)
+    node.create_timer(0.05, command)
+
+    def spin_until(cond, seconds):
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline and sim.proc.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+            if cond():
+                return True
+        return False
+
+    try:
+        assert spin_until(lambda: odom and odom[-1].twist.twist.linear.x > 0.25, 60.0), \
+            children.log_tail(sim, 20)
+        drive['on'] = False
+        t_stop = time_to_sec(odom[-1].header.stamp)
+        assert spin_until(lambda: odom[-1].twist.twist.linear.x == 0.0, 20.0)
+        stopped = time_to_sec(odom[-1].header.stamp) - t_stop
+        assert 0.4 < stopped < 2.5                    # 0.5 s timeout, then braking at acc_v_max
+        y = odom[-1].pose.pose.position.y
+        spin_until(lambda: False, 1.0)
+        assert odom[-1].pose.pose.position.y == pytest.approx(y, abs=1e-6)
+        rate = len(scans) / max(time_to_sec(odom[-1].header.stamp) - time_to_sec(odom[0].header.stamp), 1e-9)
+        assert 5.0 < rate < 15.0                      # 10 Hz lidar in simulated time
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
