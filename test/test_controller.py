@@ -161,6 +161,17 @@ def test_lookahead_mode_reaches_the_goal():
     assert out.status is NavStatus.REACHED
 
 
+@pytest.mark.parametrize('mode', ['keypoints', 'lookahead'])
+def test_a_long_winding_path_needs_no_recovery(mode):
+    # The path first leads away from the goal: neither mode may mistake that for no progress.
+    kp = np.array([[0, 0], [8, 0], [8, 6], [2, 6], [2, 3]], float)
+    ctrl = FusionController(ROBOT, DWA, ControllerConfig(mode=mode))
+    ctrl.set_path(kp, polyline(kp))
+    out, track, reasons = drive(ctrl, np.zeros((0, 2)), t_max=200.0)
+    assert out.status is NavStatus.REACHED and ctrl.recoveries == 0
+    assert not any(r.startswith('recovery') for r in reasons)
+
+
 def test_deterministic_tracks():
     obs = box(3.0, 0.2, 1.0, 1.0)
     kp = np.array([[0, 0], [6, 0]], float)

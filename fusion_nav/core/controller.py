@@ -48,8 +48,9 @@ class ControllerConfig:
     'lookahead' with lookahead_m [m]. slow_near_goal: cap v at
     sqrt(2 a_v d) so that the robot arrives at the goal slowly. progress_distance [m] /
     progress_time [s]: the progress checker; progress_metric 'goal' (the distance to the
-    local goal must shrink, so sliding along a wall is no progress) or 'displacement'
-    (Nav2's: distance from the checkpoint pose). no_admissible_time [s]: nothing admissible
+    current key point - the goal in lookahead mode - must shrink, or the robot must get
+    farther along the path; sliding along a wall is no progress) or 'displacement' (Nav2's:
+    distance from the checkpoint pose). no_admissible_time [s]: nothing admissible
     this long also counts as stuck. Recovery: rotate recovery_spin [rad] at
     recovery_spin_speed [rad/s], then back up recovery_backup [m] at recovery_backup_speed
     [m/s] if the space behind is free; each phase ends after recovery_timeout [s] at most.
@@ -158,7 +159,7 @@ class FusionController:
         self._prog = 0
         self._at_goal = False
         self._recovery: dict | None = None
-        self._checkpoint: tuple[float, np.ndarray, float] | None = None
+        self._checkpoint: tuple[float, np.ndarray, float, float] | None = None
         self._no_adm_since: float | None = None
 
     def set_path(self, key_points: object, path: object, goal_yaw: float | None = None) -> None:
@@ -281,7 +282,7 @@ class FusionController:
         if self._at_goal or d_goal <= self.cfg.xy_goal_tolerance:
             return self._finish(p, vel)
         if self._checkpoint is None:
-            self._checkpoint = (t, p.copy(), self._goal_distance(xy))
+            self._set_checkpoint(t, p)
         if self._recovery is not None:
             return self._recover(t, p, vel, obs)
 
@@ -294,7 +295,7 @@ class FusionController:
         else:
             local = self._lookahead_goal(xy, obs)
         if self.index != before:
-            self._checkpoint = (t, p.copy(), self._goal_distance(xy))
+            self._set_checkpoint(t, p)
         max_speed = None
         if self.cfg.slow_near_goal:
             max_speed = math.sqrt(2.0 * self.robot.acc_v_max *
@@ -353,16 +354,21 @@ class FusionController:
         return ControlOutput(0.0, 0.0, self.status, self.reason, self.key_points[-1].copy())
 
     def _goal_distance(self, xy: np.ndarray) -> float:
-        return float(np.hypot(*(self.key_points[self.index] - xy)))
+        """Distance [m] to the current key point (keypoints mode) or the goal (lookahead)."""
+        target = self.key_points[self.index if self.cfg.mode == 'keypoints' else -1]
+        return float(np.hypot(*(target - xy)))
+
+    def _set_checkpoint(self, t: float, p: np.ndarray) -> None:
+        self._checkpoint = (t, p.copy(), self._goal_distance(p[:2]), float(self._path_s[self._prog]))
 
     def _no_progress(self, t: float, p: np.ndarray) -> bool:
-        t0, p0, d0 = self._checkpoint
+        t0, p0, d0, s0 = self._checkpoint
         if self.cfg.progress_metric == 'displacement':
             moved = float(np.hypot(*(p[:2] - p0[:2])))
-        else:
-            moved = d0 - self._goal_distance(p[:2])
+        else:   # closer to the target, or farther along the path
+            moved = max(d0 - self._goal_distance(p[:2]), float(self._path_s[self._prog]) - s0)
         if moved >= self.cfg.progress_distance:
-            self._checkpoint = (t, p.copy(), self._goal_distance(p[:2]))
+            self._set_checkpoint(t, p)
             return False
         return t - t0 >= self.cfg.progress_time
 
@@ -408,7 +414,7 @@ class FusionController:
         # Recovery over: a fresh progress window, then back to the DWA.
         self._recovery = None
         self._no_adm_since = None
-        self._checkpoint = (t, p.copy(), self._goal_distance(p[:2]))
+        self._set_checkpoint(t, p)
         self.reason = f'recovery {self.recoveries} done'
         return ControlOutput(self._window_v(vel, 0.0), self._window_w(vel, 0.0),
                              NavStatus.FOLLOWING, self.reason)
