@@ -29,6 +29,7 @@ from scipy.spatial import cKDTree
 from .errors import ConfigError
 from .robot import RobotConfig, _check_number, wrap_angle
 
+MAX_FIELD_CELLS = 250_000      # distance-field size cap (about 5 ms of EDT)
 _SMOOTHING = ('none', 'fox')
 _CLEARANCE = ('grid', 'kdtree', 'brute')
 _HEADING = ('turn', 'end', 'mean')
@@ -517,17 +518,22 @@ class DWAPlanner:
             return e, np.zeros(0, dtype=np.int64), e, e, e
         if cfg.clearance_method == 'grid':
             x0, y0, x1, y1 = _bbox(trajs)
+            # Cell size: the configured one, coarser only if the field would get huge
+            # (long horizons); the exact band widens with it so collision tests stay exact.
+            area = (x1 - x0 + 2 * self.upper) * (y1 - y0 + 2 * self.upper)
+            cell = max(cfg.grid_resolution, math.sqrt(area / MAX_FIELD_CELLS))
+            margin = max(cfg.exact_margin, 2.2 * cell)
             grid = _grid_field(np.array([[x0, y0], [x1, y1]]), obs, self.upper,
-                               cfg.grid_resolution) if obs.shape[0] else None
+                               cell) if obs.shape[0] else None
             if grid is None:     # nothing within reach: a field that is 'upper' everywhere
                 field, lo, near = np.full((2, 2), self.upper), np.zeros(2), np.zeros((0, 2))
             else:
                 field, lo, near = grid
             near = near[np.argsort(near[:, 0], kind='stable')]
             return _arc_terms_nb(trajs, field, float(lo[0]), float(lo[1]),
-                                 float(cfg.grid_resolution), np.ascontiguousarray(near[:, 0]),
+                                 float(cell), np.ascontiguousarray(near[:, 0]),
                                  np.ascontiguousarray(near[:, 1]),
-                                 float(self.r_sum + cfg.exact_margin), float(self.upper),
+                                 float(self.r_sum + margin), float(self.upper),
                                  float(self.r_sum), float(c0), float(goal[0]), float(goal[1]),
                                  float(cfg.dist_cap), cfg.heading_mode != 'end', hs, cs,
                                  float(cfg.goal_radius))
