@@ -496,6 +496,7 @@ class DWAPlanner:
         horizon = self.cfg.predict_time if self.cfg.predict_time is not None else robot.predict_time
         self.steps = max(1, int(round(horizon / self.dt)))
         self.r_sum = robot.radius + self.cfg.obstacle_radius
+        self.v_floor = min(self.cfg.v_floor, robot.v_max)      # look-ahead speed of slow arcs
         # Beyond this clearance neither dist (capped) nor V_a (eq. 9) can change.
         ub = max(self.cfg.dist_cap, robot.v_max ** 2 / (2.0 * robot.acc_v_max),
                  robot.w_max ** 2 / (2.0 * robot.acc_w_max))
@@ -575,18 +576,18 @@ class DWAPlanner:
         ws = sample_axis(w_lo, w_hi, robot.w_resolution)
         samples = np.stack(np.meshgrid(vs, ws, indexing='ij'), axis=-1).reshape(-1, 2)
 
-        # Only obstacles the arcs can come near matter: crop before building the tree.
+        # Only obstacles the arcs can come near matter: crop before building the field.
         if obs.shape[0]:
-            reach = max(abs(v_lo), abs(v_hi), cfg.v_floor) * self.steps * self.dt + self.upper
+            reach = max(abs(v_lo), abs(v_hi), self.v_floor) * self.steps * self.dt + self.upper
             near = ((obs - pose[:2]) ** 2).sum(axis=1) <= reach * reach
             obs = obs[near]
         # Arcs slower than v_floor are also judged on the arc (v_floor, w) - where the robot
         # goes if it speeds up - so creeping or standing still toward an obstacle does not
         # look safer than driving (dist, trajcost, eq. 9); collisions use the real arcs.
         # Both sets are rolled out and scored in one pass over one distance field.
-        slow = np.flatnonzero(samples[:, 0] < cfg.v_floor)
+        slow = np.flatnonzero(samples[:, 0] < self.v_floor)
         geo = samples[slow].copy()
-        geo[:, 0] = cfg.v_floor
+        geo[:, 0] = self.v_floor
         n = len(samples)
         both = self.rollout_samples(pose, np.concatenate((samples, geo)) if slow.size else samples)
         trajs = both[:n]                                                     # (S, T, 3)
@@ -603,7 +604,7 @@ class DWAPlanner:
             ext_hit = all_hit[n:]
             clear[slow] = np.minimum(clear[slow], all_min[n:])
             tc[slow] = all_tc[n:]
-            stop_dist[slow] = np.where(ext_hit >= 0, ext_hit * cfg.v_floor * self.dt, np.inf)
+            stop_dist[slow] = np.where(ext_hit >= 0, ext_hit * self.v_floor * self.dt, np.inf)
         adm = admissible_velocities(samples[:, 0], samples[:, 1], stop_dist, robot) if c0 > 0.0 \
             else np.ones(len(samples), dtype=bool)   # in contact: escaping has priority over eq. 9
         valid = adm & ~colliding                                             # eq. 10
