@@ -408,6 +408,8 @@ def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
     finally:
         stack.close()
     print(format_summary(metrics), file=out, flush=True)
+    if stack.children.log_dir is not None:
+        print(f'node logs in {stack.children.log_dir}', file=out, flush=True)
     if opts.metrics:
         import json
         Path(opts.metrics).parent.mkdir(parents=True, exist_ok=True)
@@ -427,7 +429,8 @@ def format_summary(m: dict) -> str:
              f"collisions     {m['collisions']}"
              + ('' if m.get('min_clearance_m') is None else
                 f" (min clearance {m['min_clearance_m']:.2f} m)"),
-             (f"planning       {1e3 * m['plan_time_s']:.1f} ms search, {m['plan_expanded']} nodes, "
+             (f"planning       {1e3 * m['plan_time_s']:.1f} ms ({1e3 * m['plan_search_s']:.1f} ms "
+              f"search, {m['plan_expanded']} nodes), "
               f"{m['plans']} plan(s), first plan {1e3 * m['plan_latency_s']:.1f} ms after the goal"
               if m.get('plan_time_s') is not None else 'planning       no plan')]
     return '\n'.join(lines)

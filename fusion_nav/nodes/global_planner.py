@@ -9,7 +9,8 @@ path, the last one with the goal's yaw if the goal has one), ``/plan_raw`` (A* c
 
     {"status": "planned" | "failed", "reason": str, "plan_id": int, "trigger": "goal" |
      "blocked_path" | "local_blocked" | "period", "goal": [x, y], "start": [x, y, yaw],
-     "latency_s": goal-to-publish wall time, "stamp": the plan's header stamp [s],
+     "latency_s": goal-to-publish wall time, "plan_wall_s": the plan_path call's wall time,
+     "stamp": the plan's header stamp [s],
      "goal_yaw": [rad] | null, plus the scalar figures of core PlanResult.to_dict()}
 
 Planning runs in a worker thread, never in a subscription callback. A goal with a zero
@@ -326,6 +327,7 @@ class GlobalPlanner(Node):
                       smoothing=self.p['smoothing'], blocked=blocked)
         if self.p['dp_threshold'] >= 0.0:
             kwargs['dp_threshold'] = self.p['dp_threshold']
+        t0 = time.perf_counter()
         try:
             res = plan_path(grid, tuple(pose[:2]), goal['xy'], **kwargs)
         except FusionNavError as exc:
@@ -343,6 +345,7 @@ class GlobalPlanner(Node):
             elif current:
                 self._reject(goal, str(exc), req['trigger'])
             return
+        plan_wall = time.perf_counter() - t0
         with self._lock:
             if self._goal is None or self._goal['id'] != goal['id']:
                 return                                       # superseded while planning
@@ -360,7 +363,7 @@ class GlobalPlanner(Node):
         info = {k: v for k, v in res.to_dict().items() if not isinstance(v, list)}
         info.update(status='planned', reason='', plan_id=plan_id, trigger=req['trigger'],
                     goal=[float(v) for v in goal['xy']], start=[float(v) for v in pose],
-                    latency_s=latency, key_points=len(res.key_points), path_points=len(path),
+                    latency_s=latency, plan_wall_s=plan_wall, key_points=len(res.key_points), path_points=len(path),
                     stamp=time_to_sec(header.stamp), goal_yaw=goal['yaw'])
         self.pub_info.publish(String(data=json.dumps(info)))
         self.get_logger().info(

@@ -189,7 +189,8 @@ class Monitor(Node):
             'turning_angle_deg': turning,
             'rotation_deg': rotation,
             'min_clearance_m': self.min_clearance,
-            'plan_time_s': goal_info.get('search_time_s'),
+            'plan_time_s': goal_info.get('plan_wall_s'),      # as `fusion_nav sim`: the call
+            'plan_search_s': goal_info.get('search_time_s'),
             'plan_latency_s': goal_info.get('latency_s'),
             'plan_expanded': goal_info.get('expanded'),
             'plan_length_m': goal_info.get('length_m'),
