@@ -168,12 +168,15 @@ class GlobalPlanner(Node):
             self._on_scan(scan)
 
     def _pose_at(self, stamp: float) -> np.ndarray | None:
-        """The recorded pose with this stamp (within 5 ms), else None."""
-        for t, pose in reversed(self._poses):
-            if abs(t - stamp) < 5e-3:
-                return pose
-            if t < stamp - 5e-3:
-                break
+        """The recorded pose with this stamp (within 5 ms); once poses newer than the stamp
+        exist (a sparse source such as /amcl_pose), the nearest one within 0.25 s; else None."""
+        if not self._poses:
+            return None
+        times = np.fromiter((t for t, _ in self._poses), float, len(self._poses))
+        k = int(np.argmin(np.abs(times - stamp)))
+        gap = abs(times[k] - stamp)
+        if gap < 5e-3 or (times[-1] > stamp and gap < 0.25):
+            return self._poses[k][1]
         return None
 
     def _on_goal(self, msg: PoseStamped) -> None:
