@@ -269,6 +269,18 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
                            f'{n} obst., {name}: {_time(r)} s, {r["collisions"]} coll.'))
     f = save_runs(out / 'fig15_fusion_vs_baseline.png', panels, ncols=4)
     parts += [f'![fusion vs baseline]({f.name})', '']
+    pairs = [(by[('t4', 'fusion', n, sd)], by[('t4', 'baseline', n, sd)])
+             for n in counts for sd in range(seeds)]
+    both = [(a, b) for a, b in pairs if a['reached'] and b['reached']]
+    if both:
+        dt = np.mean([(b['travel_time_s'] - a['travel_time_s']) / b['travel_time_s'] for a, b in both])
+        da = np.mean([(b['turning_angle_deg'] - a['turning_angle_deg']) / b['turning_angle_deg']
+                      for a, b in both])
+        parts += [f'Over the {len(both)} obstacle draws that both reached, the fusion is '
+                  f'{100 * dt:.1f} % faster and turns {100 * da:.1f} % less than the baseline '
+                  f'(paper: 6.1 % faster, 7-11 % smaller angle); contacts: fusion '
+                  f'{sum(a["collisions"] > 0 for a, _ in pairs)} runs, baseline '
+                  f'{sum(b["collisions"] > 0 for _, b in pairs)} runs of {len(pairs)}.', '']
     mcounts = sorted({k[2] for k in by if k[0] == 'mv'})
     if mcounts:
         rows = []
@@ -347,8 +359,10 @@ def main(argv: list[str] | None = None) -> int:
     report = build_report(res, out, seeds, args.quick)
     sim_s = sum(r['travel_time_s'] for g in res.values() for r in g)
     wall = time.perf_counter() - t0
+    rtf = [r['real_time_factor'] for r in res['table4'] if r['real_time_factor']]
     report += (f'\n{sum(len(g) for g in res.values())} runs, {sim_s:.0f} simulated s in {wall:.0f} s '
-               f'wall with {workers} workers.\n')
+               f'wall with {workers} workers; control loop on the paper map (Table 4 runs): median '
+               f'{np.median(rtf):.0f}x real time (min {min(rtf):.0f}x) per process.\n')
     (out / 'REPORT.md').write_text(report, encoding='utf-8')
     slim = {k: [{kk: vv for kk, vv in r.items() if kk not in ('track', 'plans', 'moving_track')}
                 for r in g]
