@@ -34,6 +34,8 @@ def test_acceleration_and_velocity_limits_are_applied():
     assert math.isclose(sim.velocity[0], 0.92)
     with pytest.raises(ConfigError, match='dt'):
         sim.step(0.0, 0.0, 0.0)
+    with pytest.raises(ConfigError, match='command'):
+        sim.step('fast', 0.0, 0.1)
     assert -math.pi <= sim.pose[2] < math.pi
 
 

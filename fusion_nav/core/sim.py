@@ -106,8 +106,12 @@ class Simulator:
         """The velocity the base reaches within ``dt`` [s] from the current one (eq. 7-8 limits).
         A non-finite command is treated as a stop command."""
         r = self.robot
-        v_cmd = float(v_cmd) if math.isfinite(v_cmd) else 0.0
-        w_cmd = float(w_cmd) if math.isfinite(w_cmd) else 0.0
+        try:
+            v_cmd, w_cmd = float(v_cmd), float(w_cmd)
+        except (TypeError, ValueError):
+            raise ConfigError(f'a command must be two numbers (v, w), got {v_cmd!r}, {w_cmd!r}') from None
+        v_cmd = v_cmd if math.isfinite(v_cmd) else 0.0
+        w_cmd = w_cmd if math.isfinite(w_cmd) else 0.0
         v_lo = min(r.v_min, -r.v_max)
         v = min(max(v_cmd, v_lo), r.v_max)
         w = min(max(w_cmd, -r.w_max), r.w_max)
