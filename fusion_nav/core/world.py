@@ -141,6 +141,8 @@ class World:
 
     ``bounds_are_walls``: the map's outer edge is an obstacle (the lidar sees it, the robot
     collides with it). Moving obstacles keep their current state; ``reset()`` restores it.
+    They bounce off the static obstacles and the map edge but not off each other or the robot
+    (they do not react to it: a disc that runs into the robot is a contact).
     """
 
     def __init__(self, grid: GridMap, circles: Iterable[CircleObstacle] = (),
