@@ -124,6 +124,19 @@ def test_trajcost_term_in_the_planner_favours_the_side_away_from_obstacles():
     assert compared >= 2
 
 
+@pytest.mark.parametrize('length', ['window', 'full'])
+def test_trajcost_length(length):
+    # Straight arcs toward a wall 3.25 m ahead: the fastest gets nearer to it in 3 s.
+    cfg = DWAConfig(trajcost_length=length, max_turn=None)
+    r = DWAPlanner(PAPER, cfg).compute([0, 0, 0], [0.9, 0.0], [10, 0], wall(3.25))
+    straight = np.flatnonzero(np.abs(r.samples[:, 1]) < 1e-9)
+    tc = r.terms['trajcost'][straight]
+    if length == 'full':
+        assert tc[-1] < tc[0] * 0.99                  # the faster arc is marked down
+    else:
+        assert tc[-1] == pytest.approx(tc[0], rel=0.01)   # judged over the same length
+
+
 def test_theta_zero_is_the_traditional_evaluation_eq11():
     cfg = DWAConfig(theta=0.0)
     r = DWAPlanner(PAPER, cfg).compute([0, 0, 0], [0.3, 0.0], [4, 2], wall(3.0))
@@ -203,6 +216,7 @@ def test_grid_clearance_agrees_with_exact_methods():
         assert (out[m].colliding == out['brute'].colliding).all(), m
         np.testing.assert_allclose(out[m].clearance, out['brute'].clearance, atol=0.08)
         np.testing.assert_allclose(out[m].terms['heading'], out['brute'].terms['heading'], rtol=1e-4)
+        np.testing.assert_allclose(out[m].terms['trajcost'], out['brute'].terms['trajcost'], rtol=0.05)
     pts = rng.uniform(-2, 2, (500, 2))
     exact = D.point_clearance(pts, obs, 1.0, 'brute')
     grid = D.point_clearance(pts, obs, 1.0, 'grid', cell=0.05, exact_below=0.3)

@@ -13,8 +13,9 @@ forms of the same equations (and the 'kdtree'/'brute' clearance path uses them).
 Choices beyond the paper (each a DWAConfig field): dist is the arc's clearance capped at
 dist_cap; eq. 9 uses the distance along the arc to its first contact; arcs slower than
 v_floor are also judged on (v_floor, w); trajcost adds heading/180 and clearance/dist_cap
-per point, 0 from the first contact on, and is normalised like eqs. 12-14; loops beyond
-max_turn per horizon are not sampled; heading counts the turn made ('turn' mode).
+per point, 0 from the first contact on, averaged over the same arc length for every
+sample, and is normalised like eqs. 12-14; loops beyond max_turn per horizon are not
+sampled; heading counts the turn made ('turn' mode).
 """
 from __future__ import annotations
 
@@ -34,6 +35,7 @@ _SMOOTHING = ('none', 'fox')
 _CLEARANCE = ('grid', 'kdtree', 'brute')
 _HEADING = ('turn', 'end', 'mean')
 _TRAJCOST = ('paper', 'unit')
+_TRAJCOST_LENGTH = ('window', 'full')
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,10 @@ class DWAConfig:
     trajcost_units: 'unit' (default): per point heading/180 + clearance/dist_cap, both in
     [0, 1] so that neither half swamps the other; 'paper': heading [deg] + clearance [m]
     added raw as in the pseudocode (the heading half then dominates).
+    trajcost_length: 'window' (default): every arc's trajcost averages its points over the
+    same length - that of the slowest arc in the window, at least v_floor * predict_time -
+    so that a faster arc is not marked down merely for reaching farther (toward obstacles
+    and past the goal) in the same time; 'full': each arc's whole rollout, literally.
     v_floor [m/s]: arcs (v, w) slower than this are also judged on the arc (v_floor, w) -
     where the robot goes if it speeds up - for dist, trajcost and eq. 9 (0 disables), so
     that creeping or standing still toward an obstacle does not look safer than driving
@@ -91,6 +97,7 @@ class DWAConfig:
     exact_margin: float = 0.15
     heading_mode: str = 'turn'
     trajcost_units: str = 'unit'
+    trajcost_length: str = 'window'
     v_floor: float = 0.3
     goal_radius: float = 0.2
     max_turn: float | None = math.pi
@@ -109,7 +116,8 @@ class DWAConfig:
                 object.__setattr__(self, name, _check_number(name, getattr(self, name),
                                                              positive=True))
         for name, allowed in (('smoothing', _SMOOTHING), ('clearance_method', _CLEARANCE),
-                              ('heading_mode', _HEADING), ('trajcost_units', _TRAJCOST)):
+                              ('heading_mode', _HEADING), ('trajcost_units', _TRAJCOST),
+                              ('trajcost_length', _TRAJCOST_LENGTH)):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f'{name} must be one of {allowed}, got {getattr(self, name)!r}')
         if self.exact_margin < 2.2 * self.grid_resolution:
@@ -347,7 +355,7 @@ def _atan2(y, x):  # pragma: no cover - jit
 
 @njit(cache=True)
 def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper, r_sum, c0,
-                  gx, gy, dist_cap, unwrap, h_scale, c_scale, goal_radius):  # pragma: no cover
+                  gx, gy, dist_cap, unwrap, h_scale, c_scale, goal_radius, tc_len):  # pragma: no cover
     """Per arc, in one pass over its points (start = index 0, clearance c0): the minimum
     clearance of points 1.. [m], the index of the first point with clearance <= 0 (-1: none),
     heading [deg] at the end and averaged, and trajcost - the formulas of
@@ -404,13 +412,14 @@ def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper
                 e = _atan2(abs(c * uy - sn * ux), c * ux + sn * uy)
             h = 180.0 - e * to_deg
             hsum += h
-            if first_hit[s] < 0:    # points from the first collision on are unreachable: 0
-                tsum += h * h_scale + min(max(cl, 0.0), dist_cap) * c_scale
+            if k <= tc_len[s]:
+                if first_hit[s] < 0:    # points from the first collision on are unreachable: 0
+                    tsum += h * h_scale + min(max(cl, 0.0), dist_cap) * c_scale
             c, sn = c * cd - sn * sd, sn * cd + c * sd
         arc_min[s] = m_arc
         head_end[s] = h
         head_mean[s] = hsum / t
-        tcost[s] = tsum / t
+        tcost[s] = tsum / (min(tc_len[s], t - 1) + 1)
     return arc_min, first_hit, head_end, head_mean, tcost
 
 
@@ -429,19 +438,22 @@ def heading_score(traj: np.ndarray, goal: np.ndarray, yaw0: float | None = None)
 
 
 def trajcost(heading_pts: np.ndarray, clearance: np.ndarray, dist_cap: float,
-             units: str = 'unit', reachable: np.ndarray | None = None) -> np.ndarray:
+             units: str = 'unit', reachable: np.ndarray | None = None,
+             included: np.ndarray | None = None) -> np.ndarray:
     """trajcost (Section 3.2.1 pseudocode): mean over the arc's points of heading + dist.
 
     Per point, heading is heading_score [deg] and dist the clearance [m] capped at dist_cap,
     both larger-is-better, since G is maximised; units 'unit' scales them to [0, 1] first
     (heading/180, dist/dist_cap). Points not ``reachable`` (from the first collision on)
-    add 0. heading_pts, clearance (S, T) -> (S,).
+    add 0; only ``included`` points (default all) are averaged. (S, T) arrays -> (S,).
     """
     hs, cs = _trajcost_scales(units, dist_cap)
     per_point = heading_pts * hs + np.clip(clearance, 0.0, dist_cap) * cs
     if reachable is not None:
         per_point = np.where(reachable, per_point, 0.0)
-    return per_point.mean(axis=-1)
+    if included is None:
+        return per_point.mean(axis=-1)
+    return np.where(included, per_point, 0.0).sum(axis=-1) / np.maximum(included.sum(axis=-1), 1)
 
 
 def _trajcost_scales(units: str, dist_cap: float) -> tuple[float, float]:
@@ -508,12 +520,26 @@ class DWAPlanner:
                            np.ascontiguousarray(samples[:, 0]), np.ascontiguousarray(samples[:, 1]),
                            float(self.dt), int(self.steps))
 
+    def _trajcost_points(self, v: np.ndarray, v_lo: float) -> np.ndarray:
+        """Index of the last arc point trajcost counts, per sample: with trajcost_length
+        'window' every arc is judged over the same length, that of the slowest arc in the
+        window (at least v_floor * predict_time); with 'full' over its whole rollout."""
+        last = np.full(len(v), self.steps, dtype=np.int64)
+        if self.cfg.trajcost_length == 'window':
+            length = max(v_lo, self.v_floor) * self.steps * self.dt
+            moving = np.abs(v) > 1e-9
+            k = np.floor(length / (np.abs(v[moving]) * self.dt) + 1e-9)
+            last[moving] = np.minimum(k, self.steps).astype(np.int64)
+        return last
+
     def _arc_terms(self, trajs: np.ndarray, obs: np.ndarray, goal: np.ndarray,
-                   c0: float) -> tuple[np.ndarray, ...]:
+                   c0: float, tc_len: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """Per arc: min clearance of points 1.. [m], first colliding point index (-1: none),
         heading at the end and mean [deg], trajcost."""
         cfg = self.cfg
         hs, cs = _trajcost_scales(cfg.trajcost_units, cfg.dist_cap)
+        if tc_len is None:
+            tc_len = np.full(trajs.shape[0], trajs.shape[1] - 1, dtype=np.int64)
         if trajs.shape[0] == 0:
             e = np.zeros(0)
             return e, np.zeros(0, dtype=np.int64), e, e, e
@@ -537,7 +563,7 @@ class DWAPlanner:
                                  float(self.r_sum + margin), float(self.upper),
                                  float(self.r_sum), float(c0), float(goal[0]), float(goal[1]),
                                  float(cfg.dist_cap), cfg.heading_mode != 'end', hs, cs,
-                                 float(cfg.goal_radius))
+                                 float(cfg.goal_radius), tc_len)
         clear_pts = point_clearance(trajs[:, 1:, :2], obs, self.upper,
                                     cfg.clearance_method) - self.r_sum
         full = np.concatenate((np.full((trajs.shape[0], 1), c0), clear_pts), axis=1)
@@ -548,8 +574,9 @@ class DWAPlanner:
         first_hit = np.where(hit.any(axis=1), hit.argmax(axis=1) + 1, -1)
         reach = np.concatenate((np.ones((len(trajs), 1), dtype=bool),
                                 ~np.maximum.accumulate(hit, axis=1)), axis=1)
+        included = np.arange(trajs.shape[1])[None, :] <= tc_len[:, None]
         return (clear_pts.min(axis=1), first_hit, head_pts[:, -1], head_pts.mean(axis=1),
-                trajcost(head_pts, full, cfg.dist_cap, cfg.trajcost_units, reach))
+                trajcost(head_pts, full, cfg.dist_cap, cfg.trajcost_units, reach, included))
 
     def compute(self, pose: object, velocity: object, local_goal: object, obstacles: object,
                 *, max_speed: float | None = None, keep_trajectories: bool = False) -> DWAResult:
@@ -592,7 +619,8 @@ class DWAPlanner:
         both = self.rollout_samples(pose, np.concatenate((samples, geo)) if slow.size else samples)
         trajs = both[:n]                                                     # (S, T, 3)
         c0 = float(point_clearance(pose[None, :2], obs, self.upper, 'brute')[0]) - self.r_sum
-        all_min, all_hit, all_head_end, all_head_mean, all_tc = self._arc_terms(both, obs, goal, c0)
+        tc_len = self._trajcost_points(np.concatenate((samples[:, 0], geo[:, 0])), v_lo)
+        all_min, all_hit, all_head_end, all_head_mean, all_tc = self._arc_terms(both, obs, goal, c0, tc_len)
         arc_min, first_hit = all_min[:n], all_hit[:n]
         head_end, head_mean = all_head_end[:n], all_head_mean[:n]
         tc = all_tc[:n].copy()
