@@ -82,8 +82,16 @@ def test_key_point_inside_a_sensed_obstacle_is_skipped():
     out = ctrl.update(0.0, [0, 0, 0], [0, 0], obs)
     assert out.local_goal == pytest.approx([3.0, 0.0])                # too far to judge yet
     out = ctrl.update(0.1, [1.2, 0, 0], [0, 0], obs)
-    assert out.local_goal == pytest.approx([6.0, 0.0]) and 'covered' in out.reason
+    # moved along the path to the first free sample behind the box, not past the next one
+    assert 'covered' in out.reason and out.local_goal[1] == pytest.approx(0.0)
+    assert 3.5 + ROBOT.radius < out.local_goal[0] < 4.5
     ctrl.set_path(kp, polyline(kp))
+    assert kp[1] == pytest.approx([3.0, 0.0])                         # caller's array untouched
+    no_detour = FusionController(ROBOT, DWA, ControllerConfig(detour_search_m=0.0))
+    no_detour.set_path(kp, polyline(kp))
+    no_detour.update(0.0, [0, 0, 0], [0, 0], obs)
+    out = no_detour.update(0.1, [1.2, 0, 0], [0, 0], obs)
+    assert out.local_goal == pytest.approx([6.0, 0.0]) and 'skipped' in out.reason
     out, track, _ = drive(ctrl, obs)
     assert out.status is NavStatus.REACHED and min_gap(track, obs) > ROBOT.radius
 
@@ -123,14 +131,22 @@ def test_goal_behind_a_wall_stops_short_without_collision_and_is_blocked():
     assert not inside.any()                                           # stopped short of the wall
     assert min_gap(track, obs) > ROBOT.radius                         # no collision
     assert np.hypot(*(track[-1, :2] - kp[-1])) > 1.0
-    assert ctrl.recoveries == 2
-    # the recovery rotated, then backed up, before giving up
-    assert any('rotating' in r for r in reasons) and any('backing up' in r for r in reasons)
+    assert ctrl.recoveries <= 2 and out.reason.startswith('blocked')
     # BLOCKED latches until a new path arrives; then it drives again
     assert ctrl.update(99.0, track[-1], [0, 0], obs).status is NavStatus.BLOCKED
     ctrl.set_path(np.array([[0, 0], [-2, 0]], float), polyline([[0, 0], [-2, 0]]))
     again = ctrl.update(100.0, track[-1], [0, 0], obs)
     assert again.status is NavStatus.FOLLOWING
+
+
+def test_driving_around_without_progress_is_blocked_without_recovery():
+    # The goal sits inside a closed box that the robot circles: it moves, but gets no closer.
+    obs = box(5.0, 0.0, 2.0, 2.0)
+    ctrl = FusionController(ROBOT, DWA, ControllerConfig(progress_time=5.0))
+    ctrl.set_path(np.array([[5, 0]], float), polyline([[5, -3], [5, 0]]))
+    out, track, reasons = drive(ctrl, obs, start=(5.0, -3.0, 0.0))
+    assert out.status is NavStatus.BLOCKED and 'moving without' in out.reason
+    assert min_gap(track, obs) > ROBOT.radius
 
 
 def test_progress_checker_starts_recovery_then_blocks():

@@ -44,7 +44,9 @@ class ControllerConfig:
     3.2.3). A key point is skipped when it is covered (an obstacle point within robot +
     obstacle radius of it), or hidden: the robot is within hidden_skip_m [m] (0: never) and
     its line of sight is cut by obstacle points within cover_radius [m] of the key point -
-    the key point lies in or just behind a newly sensed obstacle. mode 'keypoints' |
+    the key point lies in or just behind a newly sensed obstacle. A covered key point is
+    first moved to the first free path sample after it within detour_search_m [m] (0:
+    skip at once), and skipped only if there is none. mode 'keypoints' |
     'lookahead' with lookahead_m [m]. slow_near_goal: cap v at
     sqrt(2 a_v d) so that the robot arrives at the goal slowly. progress_distance [m] /
     progress_time [s]: the progress checker; progress_metric 'goal' (the distance to the
@@ -62,6 +64,7 @@ class ControllerConfig:
     waypoint_tolerance: float = 0.5
     hidden_skip_m: float = 2.0
     cover_radius: float = 0.6
+    detour_search_m: float = 3.0
     mode: str = 'keypoints'
     lookahead_m: float = 1.5
     slow_near_goal: bool = True
@@ -92,7 +95,7 @@ class ControllerConfig:
             elif f.name == 'max_recoveries':
                 if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
                     raise ConfigError(f'max_recoveries must be an integer >= 0, got {value!r}')
-            elif f.name in ('recovery_spin', 'recovery_backup', 'hidden_skip_m'):
+            elif f.name in ('recovery_spin', 'recovery_backup', 'hidden_skip_m', 'detour_search_m'):
                 object.__setattr__(self, f.name, _check_number(f.name, value, non_negative=True))
             else:
                 object.__setattr__(self, f.name, _check_number(f.name, value, positive=True))
@@ -177,7 +180,7 @@ class FusionController:
             goal_yaw = _check_number('goal_yaw', goal_yaw)
         self._clear()
         self.recoveries = 0
-        self.key_points, self.path, self.goal_yaw = kp, pa, goal_yaw
+        self.key_points, self.path, self.goal_yaw = kp.copy(), pa, goal_yaw
         seg = np.sqrt((np.diff(pa, axis=0) ** 2).sum(axis=1))
         self._path_s = np.concatenate(([0.0], np.cumsum(seg)))
         # Arc length of each key point: its nearest path sample, never going backwards.
@@ -220,6 +223,24 @@ class FusionController:
         near = obstacles[((obstacles - p) ** 2).sum(axis=1) <= self.cfg.cover_radius ** 2]
         return near.shape[0] > 0 and not segment_clear(xy, p, near, self.dwa.cfg.obstacle_radius + 0.05)
 
+    def _move_along_path(self, i: int, xy: np.ndarray, obstacles: np.ndarray) -> bool:
+        """Replace key point i, which an obstacle covers, by the first free path sample
+        after it (within detour_search_m [m] and before key point i + 1): the local goal
+        stays near the path instead of jumping to the next key point. False if none."""
+        s0, s1 = self._kp_s[i], min(self._kp_s[i + 1], self._kp_s[i] + self.cfg.detour_search_m)
+        cand = np.flatnonzero((self._path_s > s0 + 1e-9) & (self._path_s < s1 - 1e-9))
+        if cand.size == 0:
+            return False
+        pts = self.path[cand]
+        d2 = ((pts[:, None, :] - obstacles[None, :, :]) ** 2).sum(-1).min(axis=1) \
+            if obstacles.shape[0] else np.full(len(cand), np.inf)
+        for j in np.flatnonzero(d2 >= (self.r_sum + 0.1) ** 2):
+            if not self._kp_hidden(xy, pts[j], obstacles):
+                self.key_points[i] = pts[j]
+                self._kp_s[i] = self._path_s[cand[j]]
+                return True
+        return False
+
     def _advance_keypoints(self, xy: np.ndarray, s_robot: float, obstacles: np.ndarray) -> str:
         last = len(self.key_points) - 1
         why = ''
@@ -228,6 +249,9 @@ class FusionController:
             if np.hypot(*(kp - xy)) <= self.cfg.waypoint_tolerance:
                 why = 'key point reached'
             elif self._kp_blocked(kp, obstacles) or self._kp_hidden(xy, kp, obstacles):
+                if self._move_along_path(self.index, xy, obstacles):
+                    why = 'key point covered by an obstacle, moved along the path'
+                    continue
                 why = 'key point covered by an obstacle, skipped'
             elif (s_robot >= self._kp_s[self.index] or np.hypot(*(nxt - xy)) < np.hypot(*(nxt - kp))) \
                     and segment_clear(xy, nxt, obstacles, self.r_sum):
@@ -309,9 +333,16 @@ class FusionController:
         stuck = ''
         if self._no_adm_since is not None and t - self._no_adm_since >= self.cfg.no_admissible_time:
             stuck = f'no admissible velocity for {t - self._no_adm_since:.1f} s'
-        elif self._no_progress(t, p):
-            stuck = (f'less than {self.cfg.progress_distance:g} m progress in '
-                     f'{self.cfg.progress_time:g} s')
+        else:
+            state = self._progress(t, p)
+            if state == 'detour':       # driving, but not toward the target: replan, no spin
+                self.status = NavStatus.BLOCKED
+                self.reason = (f'blocked: moving without {self.cfg.progress_distance:g} m '
+                               f'progress toward the key point in {self.cfg.progress_time:g} s')
+                return ControlOutput(0.0, self._brake_w(vel), self.status, self.reason)
+            if state == 'stuck':
+                stuck = (f'less than {self.cfg.progress_distance:g} m progress in '
+                         f'{self.cfg.progress_time:g} s')
         if stuck:
             return self._start_recovery(t, p, vel, obs, stuck)
         reason = why or ('following path' if res.admissible else 'no admissible velocity: stop')
@@ -361,16 +392,21 @@ class FusionController:
     def _set_checkpoint(self, t: float, p: np.ndarray) -> None:
         self._checkpoint = (t, p.copy(), self._goal_distance(p[:2]), float(self._path_s[self._prog]))
 
-    def _no_progress(self, t: float, p: np.ndarray) -> bool:
+    def _progress(self, t: float, p: np.ndarray) -> str:
+        """'' while progressing; after progress_time without progress 'stuck' (the robot
+        hardly moved) or 'detour' (it moved, but not toward the target: 'goal' metric)."""
         t0, p0, d0, s0 = self._checkpoint
+        displaced = float(np.hypot(*(p[:2] - p0[:2])))
         if self.cfg.progress_metric == 'displacement':
-            moved = float(np.hypot(*(p[:2] - p0[:2])))
+            moved = displaced
         else:   # closer to the target, or farther along the path
             moved = max(d0 - self._goal_distance(p[:2]), float(self._path_s[self._prog]) - s0)
         if moved >= self.cfg.progress_distance:
             self._set_checkpoint(t, p)
-            return False
-        return t - t0 >= self.cfg.progress_time
+            return ''
+        if t - t0 < self.cfg.progress_time:
+            return ''
+        return 'detour' if displaced >= self.cfg.progress_distance else 'stuck'
 
     def _start_recovery(self, t: float, p: np.ndarray, vel: np.ndarray, obs: np.ndarray,
                         why: str) -> ControlOutput:
