@@ -3,11 +3,14 @@
 The adaptive A* path gives key points (Douglas-Peucker nodes) and smoothed samples. The
 controller hands the next key point to the DWA as its local goal and advances when the robot
 is within ``waypoint_tolerance`` of it (the paper's rule); a lookahead mode (the farthest
-path point within L metres in free line of sight) is the alternative. Key points that a
-newly sensed obstacle covers, or that the robot has already passed along the path, are
-skipped. At the goal it optionally turns to the goal yaw. A progress checker (0.5 m in 10 s
-as Nav2's) starts a recovery - rotate in place, then back up a little - and after
-``max_recoveries`` the outcome is BLOCKED, which a caller uses to replan (``set_path``).
+path point within L metres in free line of sight) is the alternative. A key point that a
+newly sensed obstacle covers moves to the first free path sample after it (or is skipped);
+key points the robot has already passed along the path are skipped. At the goal it
+optionally turns to the goal yaw. A progress checker (0.5 m in 10 s as Nav2's) starts a
+recovery - brake on the current arc, rotate in place, then back up a little - and after
+``max_recoveries`` the outcome is BLOCKED, which a caller uses to replan (``set_path``);
+a robot that drives but gets no closer for that long is BLOCKED at once (a replan helps,
+a spin does not). Every stop brakes along the current arc: the base cannot stop at once.
 """
 from __future__ import annotations
 
