@@ -41,7 +41,7 @@ from fusion_nav.nodes.convert import (array_to_path, laserscan_to_arrays, occupa
                                       pose_to_xyyaw, quaternion_is_zero, quaternion_to_yaw,
                                       time_to_sec)
 from fusion_nav.nodes.obstacle_layer import ObstacleLayer
-from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, SENSOR_QOS, STATUS_QOS
+from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, POSE_QOS, SENSOR_QOS, STATUS_QOS
 
 NAME = 'global_planner'
 PARAMS = {  # name: (default, description)
@@ -128,10 +128,10 @@ class GlobalPlanner(Node):
         self.create_subscription(OccupancyGrid, self.p['map_topic'], self._on_map, MAP_QOS)
         self.create_subscription(PoseStamped, '/goal_pose', self._on_goal, DEFAULT_QOS)
         if self.p['pose_type'] == 'odometry':
-            self.create_subscription(Odometry, self.p['pose_topic'], self._on_pose, DEFAULT_QOS)
+            self.create_subscription(Odometry, self.p['pose_topic'], self._on_pose, POSE_QOS)
         else:
             self.create_subscription(PoseWithCovarianceStamped, self.p['pose_topic'],
-                                     self._on_pose, DEFAULT_QOS)
+                                     self._on_pose, POSE_QOS)
         if self.p['use_scan']:
             self.create_subscription(LaserScan, self.p['scan_topic'], self._on_scan, SENSOR_QOS)
         self.create_subscription(String, '/navigation_status', self._on_status, STATUS_QOS)
@@ -168,16 +168,24 @@ class GlobalPlanner(Node):
             self._on_scan(scan)
 
     def _pose_at(self, stamp: float) -> np.ndarray | None:
-        """The recorded pose with this stamp (within 5 ms); once poses newer than the stamp
-        exist (a sparse source such as /amcl_pose), the nearest one within 0.25 s; else None."""
+        """The robot pose at ``stamp`` [s]: the recorded pose with that stamp (within 1 ms),
+        else interpolated between the poses around it (odometry messages dropped under load,
+        or a sparse source such as /amcl_pose; at most 0.5 s apart); None while no pose
+        newer than the stamp has arrived."""
         if not self._poses:
             return None
         times = np.fromiter((t for t, _ in self._poses), float, len(self._poses))
-        k = int(np.argmin(np.abs(times - stamp)))
-        gap = abs(times[k] - stamp)
-        if gap < 5e-3 or (times[-1] > stamp and gap < 0.25):
+        k = int(np.searchsorted(times, stamp))
+        if k < len(times) and abs(times[k] - stamp) < 1e-3:
             return self._poses[k][1]
-        return None
+        if k > 0 and abs(times[k - 1] - stamp) < 1e-3:
+            return self._poses[k - 1][1]
+        if k == 0 or k == len(times) or times[k] - times[k - 1] > 0.5:
+            return None
+        a, b = self._poses[k - 1][1], self._poses[k][1]
+        f = (stamp - times[k - 1]) / (times[k] - times[k - 1])
+        dyaw = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
+        return np.array([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * dyaw])
 
     def _on_goal(self, msg: PoseStamped) -> None:
         received = time.perf_counter()
@@ -214,6 +222,8 @@ class GlobalPlanner(Node):
             self._pending_scan = None
             if pose is None and self._poses and self._poses[-1][0] < stamp:
                 self._pending_scan = msg                # its odometry is still on the way
+            elif pose is None:
+                return                                  # too old or no pose around it: skip
             if layer is None or pose is None:
                 return
         a = laserscan_to_arrays(msg)

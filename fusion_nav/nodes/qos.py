@@ -25,6 +25,11 @@ SENSOR_QOS = qos_profile_sensor_data
 DEFAULT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
+# the global planner's pose input: deep enough to keep the odometry through a long plan,
+# since every scan is placed with the pose of its stamp
+POSE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 # /clock: rclpy's time source subscribes best effort, depth 1; a reliable publisher matches it.
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                        reliability=ReliabilityPolicy.RELIABLE,
