@@ -3,10 +3,11 @@
 
 1. Table 2 / Figs 11-12: improved DWA on the two DWA maps (start (0, 0), goals (10, 8) and
    (10, 4)), alpha 0.06, beta 0.20, gamma 0.25, theta in {1, 2, 3}: time, collisions, reached.
-   As in the paper this is the DWA alone: the global path is the straight line start -> goal
-   (one key point, the goal), obstacles are sensed by the lidar only.
-2. Figs 13-14: traditional (theta 0) vs improved (theta 2) DWA on both maps: time and
-   smoothness (turning angle of the track, mean |w|, RMS angular acceleration).
+   (a) As in the paper, the DWA alone: the global path is the straight line start -> goal
+   (one key point, the goal); (b) for comparison, the same DWA following the adaptive A*
+   path's key points. Obstacles are sensed by the lidar only.
+2. Figs 13-14: traditional (theta 0) vs improved (theta 2) DWA on both maps, both variants:
+   time and smoothness (turning angle of the track, mean |w|, RMS angular acceleration).
 3. Table 4 / Fig 15: fusion (adaptive A* + improved DWA, theta 2) vs baseline (traditional
    A* + traditional DWA, theta 0) on the 30 x 30 paper map, start (5, 2), goal (23, 25), with
    1-4 random unknown 1 m squares (grid cells), several seeds per row. Both algorithms see the
@@ -88,9 +89,11 @@ def run_all(specs: list[dict], workers: int) -> list[dict]:
 # ----------------------------------------------------------------------------- specs
 
 def table2_specs(thetas) -> list[dict]:
-    return [{'tag': ('dwa', name, th), 'map': path, 'start': (0.0, 0.0, 0.0), 'goal': goal,
-             'theta': float(th), 'weights': WEIGHTS, 'straight': True, 'timeout': 90.0}
-            for name, (path, goal) in DWA_MAPS.items() for th in thetas]
+    """'dwa': the DWA alone toward the goal (straight-line path); 'dwap': the same DWA
+    following the adaptive A* path's key points (the fusion controller's rule)."""
+    return [{'tag': (kind, name, th), 'map': path, 'start': (0.0, 0.0, 0.0), 'goal': goal,
+             'theta': float(th), 'weights': WEIGHTS, 'straight': kind == 'dwa', 'timeout': 90.0}
+            for kind in ('dwa', 'dwap') for name, (path, goal) in DWA_MAPS.items() for th in thetas]
 
 
 def table4_obstacles(n: int, seed: int) -> list[list[float]]:
@@ -185,6 +188,56 @@ def md_table(header: list[str], rows: list[list]) -> str:
     return '\n'.join(lines)
 
 
+def dwa_sections(by: dict, kind: str, label: str, text: str, suffix: str, out: Path,
+                 letter: str) -> list[str]:
+    """Table 2 and the Figs 13-14 comparison for one variant of the DWA runs."""
+    from fusion_nav.sim_plotting import save_runs
+    thetas = sorted({k[2] for k in by if k[0] == kind})
+    if not thetas:
+        return []
+    rows = []
+    for name in DWA_MAPS:
+        for th in thetas:
+            r = by[(kind, name, th)]
+            rows.append([name, f'{th:g}', _time(r), f'{_yes(r["collisions"] > 0)} ({r["collisions"]})',
+                         _yes(r['reached']), f'{r["length_m"]:.2f}', f'{r["turning_angle_deg"]:.0f}',
+                         f'{r["min_clearance_m"]:.3f}' if r['min_clearance_m'] is not None else '-'])
+    parts = [f'## 1{letter}. Table 2: the theta parameter ({label})', '',
+             f'alpha 0.06, beta 0.20, gamma 0.25. {text}', '',
+             md_table(['map', 'theta', 'time (s)', 'collision (count)', 'reached', 'length (m)',
+                       'turning (deg)', 'min clearance (m)'], rows), '',
+             'Paper (Table 2): map 1: 15.33 / 11.51 / 21.19 s (theta 1/2/3, collision only at 3); '
+             'map 2: 19.27 s (collision) / 11.89 s / not reached.', '']
+    for name in DWA_MAPS:
+        panels = [(grid(DWA_MAPS[name][0]), Panel(by[(kind, name, th)]),
+                   f'{name} theta={th:g}: {_time(by[(kind, name, th)])} s') for th in thetas if th > 0]
+        f = save_runs(out / f'fig_theta_{name}{suffix}.png', panels)
+        parts += [f'![theta on {name}]({f.name})', '']
+    if 0.0 in thetas and 2.0 in thetas:
+        rows, gains = [], []
+        for name in DWA_MAPS:
+            for th in (0.0, 2.0):
+                r = by[(kind, name, th)]
+                rows.append([name, 'traditional (theta 0)' if th == 0 else 'improved (theta 2)',
+                             _time(r), r['collisions'], f'{r["length_m"]:.2f}',
+                             f'{r["turning_angle_deg"]:.0f}', f'{r["mean_abs_w"]:.3f}',
+                             f'{r["rms_angular_acc"]:.3f}'])
+            a, b = by[(kind, name, 0.0)], by[(kind, name, 2.0)]
+            if a['reached'] and b['reached']:
+                gains.append(100.0 * (a['travel_time_s'] - b['travel_time_s']) / a['travel_time_s'])
+        gain = f'{np.mean(gains):.1f} %' if gains else 'n/a'
+        parts += [f'## 2{letter}. Figs 13-14: traditional vs improved DWA ({label})', '',
+                  md_table(['map', 'DWA', 'time (s)', 'collisions', 'length (m)', 'turning (deg)',
+                            'mean abs w (rad/s)', 'RMS angular acc (rad/s^2)'], rows), '',
+                  f'Mean time reduction of the improved DWA: {gain} (paper: 6 %).', '']
+        panels = [(grid(DWA_MAPS[n][0]), Panel(by[(kind, n, th)]),
+                   f'{n} {"traditional" if th == 0 else "improved"}: {_time(by[(kind, n, th)])} s')
+                  for n in DWA_MAPS for th in (0.0, 2.0)]
+        f = save_runs(out / f'fig13_14_traditional_vs_improved{suffix}.png', panels, ncols=4)
+        parts += [f'![traditional vs improved]({f.name})', '']
+    return parts
+
+
 def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
     from fusion_nav.sim_plotting import save_bars, save_runs
     by = {tuple(r['tag']): r for group in res.values() for r in group}
@@ -199,48 +252,14 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
              'turning angle are those of the driven track (turning angle = sum of the absolute '
              'heading changes along it, so every wiggle counts; the paper does not define its '
              'measure for tracks).', '']
-    thetas = sorted({k[2] for k in by if k[0] == 'dwa'})
-    rows = []
-    for name in DWA_MAPS:
-        for th in thetas:
-            r = by[('dwa', name, th)]
-            rows.append([name, f'{th:g}', _time(r), f'{_yes(r["collisions"] > 0)} ({r["collisions"]})',
-                         _yes(r['reached']), f'{r["length_m"]:.2f}', f'{r["turning_angle_deg"]:.0f}',
-                         f'{r["min_clearance_m"]:.3f}' if r['min_clearance_m'] is not None else '-'])
-    parts += ['## 1. Table 2: the theta parameter (DWA alone, straight-line global path)', '',
-              'alpha 0.06, beta 0.20, gamma 0.25. The local goal is the final goal (no global planner), '
-              'as in the paper\'s DWA experiments.', '',
-              md_table(['map', 'theta', 'time (s)', 'collision (count)', 'reached', 'length (m)',
-                        'turning (deg)', 'min clearance (m)'], rows), '',
-              'Paper (Table 2): map 1: 15.33 / 11.51 / 21.19 s (theta 1/2/3, collision only at 3); '
-              'map 2: 19.27 s (collision) / 11.89 s / not reached.', '']
-    for name in DWA_MAPS:
-        panels = [(grid(DWA_MAPS[name][0]), Panel(by[('dwa', name, th)]),
-                   f'{name} theta={th:g}: {_time(by[("dwa", name, th)])} s') for th in thetas if th > 0]
-        f = save_runs(out / f'fig_theta_{name}.png', panels)
-        parts += [f'![theta on {name}]({f.name})', '']
-    if 0.0 in thetas and 2.0 in thetas:
-        rows, gains = [], []
-        for name in DWA_MAPS:
-            for th in (0.0, 2.0):
-                r = by[('dwa', name, th)]
-                rows.append([name, 'traditional (theta 0)' if th == 0 else 'improved (theta 2)',
-                             _time(r), r['collisions'], f'{r["length_m"]:.2f}',
-                             f'{r["turning_angle_deg"]:.0f}', f'{r["mean_abs_w"]:.3f}',
-                             f'{r["rms_angular_acc"]:.3f}'])
-            a, b = by[('dwa', name, 0.0)], by[('dwa', name, 2.0)]
-            if a['reached'] and b['reached']:
-                gains.append(100.0 * (a['travel_time_s'] - b['travel_time_s']) / a['travel_time_s'])
-        gain = f'{np.mean(gains):.1f} %' if gains else 'n/a'
-        parts += ['## 2. Figs 13-14: traditional vs improved DWA', '',
-                  md_table(['map', 'DWA', 'time (s)', 'collisions', 'length (m)', 'turning (deg)',
-                            'mean abs w (rad/s)', 'RMS angular acc (rad/s^2)'], rows), '',
-                  f'Mean time reduction of the improved DWA: {gain} (paper: 6 %).', '']
-        panels = [(grid(DWA_MAPS[n][0]), Panel(by[('dwa', n, th)]),
-                   f'{n} {"traditional" if th == 0 else "improved"}: {_time(by[("dwa", n, th)])} s')
-                  for n in DWA_MAPS for th in (0.0, 2.0)]
-        f = save_runs(out / 'fig13_14_traditional_vs_improved.png', panels, ncols=4)
-        parts += [f'![traditional vs improved]({f.name})', '']
+    variants = (('dwa', 'DWA alone: straight-line global path',
+                 'The local goal is the final goal (no global planner), as in the paper\'s DWA '
+                 'experiments.', ''),
+                ('dwap', 'following the adaptive A* path',
+                 'The same DWA driven by the fusion controller along the adaptive A* path (its '
+                 'key points as local goals), for comparison.', '_planned'))
+    for num, (kind, label, text, suffix) in enumerate(variants):
+        parts += dwa_sections(by, kind, label, text, suffix, out, 'a' if num == 0 else 'b')
     counts = sorted({k[2] for k in by if k[0] == 't4'})
     rows = []
     for n in counts:
