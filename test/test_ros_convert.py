@@ -169,3 +169,14 @@ def test_thin_path_keeps_ends_and_spacing():
     assert thin_path(path, 0.0) is path
     coarse = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.5, 0.0]])
     np.testing.assert_allclose(thin_path(coarse, 0.1), coarse)          # already sparser
+
+
+def test_pose_at_matches_stamps_and_interpolates_gaps():
+    from fusion_nav.nodes.obstacle_layer import pose_at
+    poses = [(0.0, (0.0, 0.0, 3.0)), (0.1, (1.0, 0.0, -3.0)), (2.0, (5.0, 5.0, 0.0))]
+    np.testing.assert_allclose(pose_at(poses, 0.1), [1.0, 0.0, -3.0])
+    mid = pose_at(poses, 0.05)                        # yaw interpolated across +-pi
+    assert mid[0] == pytest.approx(0.5) and math.cos(mid[2]) == pytest.approx(-1.0, abs=1e-3)
+    assert pose_at(poses, 1.0) is None                # the poses around it are 1.9 s apart
+    assert pose_at(poses, 2.5) is None                # no newer pose yet
+    assert pose_at([], 0.0) is None

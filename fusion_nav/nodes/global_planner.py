@@ -40,7 +40,7 @@ from fusion_nav.nodes import run_node
 from fusion_nav.nodes.convert import (array_to_path, laserscan_to_arrays, occupancy_grid_to_grid,
                                       pose_to_xyyaw, quaternion_is_zero, quaternion_to_yaw,
                                       time_to_sec)
-from fusion_nav.nodes.obstacle_layer import ObstacleLayer
+from fusion_nav.nodes.obstacle_layer import ObstacleLayer, pose_at
 from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, POSE_QOS, SENSOR_QOS, STATUS_QOS
 
 NAME = 'global_planner'
@@ -168,24 +168,8 @@ class GlobalPlanner(Node):
             self._on_scan(scan)
 
     def _pose_at(self, stamp: float) -> np.ndarray | None:
-        """The robot pose at ``stamp`` [s]: the recorded pose with that stamp (within 1 ms),
-        else interpolated between the poses around it (odometry messages dropped under load,
-        or a sparse source such as /amcl_pose; at most 0.5 s apart); None while no pose
-        newer than the stamp has arrived."""
-        if not self._poses:
-            return None
-        times = np.fromiter((t for t, _ in self._poses), float, len(self._poses))
-        k = int(np.searchsorted(times, stamp))
-        if k < len(times) and abs(times[k] - stamp) < 1e-3:
-            return self._poses[k][1]
-        if k > 0 and abs(times[k - 1] - stamp) < 1e-3:
-            return self._poses[k - 1][1]
-        if k == 0 or k == len(times) or times[k] - times[k - 1] > 0.5:
-            return None
-        a, b = self._poses[k - 1][1], self._poses[k][1]
-        f = (stamp - times[k - 1]) / (times[k] - times[k - 1])
-        dyaw = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
-        return np.array([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * dyaw])
+        """The robot pose at a scan's ``stamp`` [s] (see ``pose_at``)."""
+        return pose_at(self._poses, stamp)
 
     def _on_goal(self, msg: PoseStamped) -> None:
         received = time.perf_counter()

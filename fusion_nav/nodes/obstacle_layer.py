@@ -6,10 +6,32 @@ hit, or up to ``clear_range`` for a beam without return). Static obstacles are n
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy import ndimage
 
 from fusion_nav.core.grid import OCCUPIED, GridMap
+
+
+def pose_at(poses, stamp: float, max_gap: float = 0.5) -> np.ndarray | None:
+    """The pose at ``stamp`` [s] from time-ordered ``(t [s], (x, y, yaw))`` pairs: the one with
+    that stamp (within 1 ms), else interpolated between the two around it (odometry dropped
+    under load, or a sparse source such as /amcl_pose) if they are at most ``max_gap`` [s]
+    apart; None when no pose newer than the stamp exists yet, or the gap is larger."""
+    if not poses:
+        return None
+    times = np.fromiter((t for t, _ in poses), float, len(poses))
+    k = int(np.searchsorted(times, stamp))
+    for j in (k, k - 1):
+        if 0 <= j < len(times) and abs(times[j] - stamp) < 1e-3:
+            return np.asarray(poses[j][1], float)
+    if k == 0 or k == len(times) or times[k] - times[k - 1] > max_gap:
+        return None
+    a, b = np.asarray(poses[k - 1][1], float), np.asarray(poses[k][1], float)
+    f = (stamp - times[k - 1]) / (times[k] - times[k - 1])
+    dyaw = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
+    return np.array([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * dyaw])
 
 
 class ObstacleLayer:
