@@ -288,6 +288,12 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
                            f'{n} obst., {name}: {_time(r)} s, {r["collisions"]} coll.'))
     f = save_runs(out / 'fig15_fusion_vs_baseline.png', panels, ncols=4)
     parts += [f'![fusion vs baseline]({f.name})', '']
+    failed = [r for k, r in sorted(by.items()) if k[0] == 't4' and not r['reached']]
+    if failed:
+        where = ', '.join(f'{r["tag"][1]} {r["tag"][2]}/{r["tag"][3]} {r["status"]} at '
+                          f'({r["track"][-1][0]:.1f}, {r["track"][-1][1]:.1f})' for r in failed)
+        parts += [f'Runs that did not reach the goal (algorithm obstacles/seed, outcome, where the '
+                  f'robot stopped): {where}.', '']
     pairs = [(by[('t4', 'fusion', n, sd)], by[('t4', 'baseline', n, sd)])
              for n in counts for sd in range(seeds)]
     both = [(a, b) for a, b in pairs if a['reached'] and b['reached']]
