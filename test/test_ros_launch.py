@@ -425,3 +425,64 @@ def test_sim_base_stops_without_commands_and_publishes_clock(children, rclpy_con
         executor.shutdown()
         node.destroy_node()
 
+
+
+def test_global_planner_rejects_bad_goals_and_keeps_answering(children, rclpy_context):
+    import json as _json
+
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import String
+
+    from fusion_nav.nodes.qos import DEFAULT_QOS, STATUS_QOS
+
+    children.start('map_loader', node_command('map_loader', None, {'yaml_filename': PAPER}))
+    children.start('sim_base', node_command('sim_base', None, {'map_yaml': PAPER,
+                                                               'initial_pose': [5.0, 2.0, 1.57]}))
+    planner = children.start('global_planner', node_command('global_planner', None,
+                                                            {'use_sim_time': True}))
+    node = rclpy.create_node('goal_sender', context=rclpy_context,
+                             parameter_overrides=[Parameter('use_sim_time', value=True)])
+    infos = []
+    node.create_subscription(String, '/plan_info', lambda m: infos.append(_json.loads(m.data)),
+                             STATUS_QOS)
+    pub = node.create_publisher(PoseStamped, '/goal_pose', DEFAULT_QOS)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(node)
+
+    def spin_until(cond, seconds=60.0):
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline and planner.proc.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+            if cond():
+                return True
+        return False
+
+    def send(x, y, frame='map'):
+        msg = PoseStamped()
+        msg.header.frame_id = frame
+        msg.pose.position.x, msg.pose.position.y = x, y
+        n = len(infos)
+        pub.publish(msg)
+        assert spin_until(lambda: len(infos) > n, 30.0), children.log_tail(planner, 20)
+        return infos[-1]
+
+    try:
+        assert spin_until(lambda: pub.get_subscription_count() > 0), children.log_tail(planner, 20)
+        spin_until(lambda: False, 2.0)
+        cases = [((math.nan, 3.0, 'map'), 'nan'), ((23.0, 25.0, 'base_link'), 'frame'),
+                 ((40.0, 3.0, 'map'), 'outside'), ((25.0, 21.0, 'map'), 'blocked')]
+        for (x, y, frame), word in cases:
+            info = send(x, y, frame)
+            assert info['status'] == 'failed' and word in info['reason'].lower(), info
+        info = send(*GOAL)
+        assert info['status'] == 'planned' and info['expanded'] > 0, info
+        assert planner.proc.poll() is None
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+    log = planner.log_path.read_text()
+    assert log.count('rejected') == len(cases)            # one warning per rejected goal
+    assert 'Traceback' not in log
