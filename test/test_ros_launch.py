@@ -436,13 +436,14 @@ def test_global_planner_rejects_bad_goals_and_keeps_answering(children, rclpy_co
     from rclpy.parameter import Parameter
     from std_msgs.msg import String
 
-    from fusion_nav.nodes.qos import DEFAULT_QOS, STATUS_QOS
+    from nav_msgs.msg import OccupancyGrid
 
-    children.start('map_loader', node_command('map_loader', None, {'yaml_filename': PAPER}))
+    from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, STATUS_QOS
+
     children.start('sim_base', node_command('sim_base', None, {'map_yaml': PAPER,
                                                                'initial_pose': [5.0, 2.0, 1.57]}))
     planner = children.start('global_planner', node_command('global_planner', None,
-                                                            {'use_sim_time': True}))
+                                                            {'use_sim_time': True, 'input_wait': 1.0}))
     node = rclpy.create_node('goal_sender', context=rclpy_context,
                              parameter_overrides=[Parameter('use_sim_time', value=True)])
     infos = []
@@ -471,7 +472,13 @@ def test_global_planner_rejects_bad_goals_and_keeps_answering(children, rclpy_co
 
     try:
         assert spin_until(lambda: pub.get_subscription_count() > 0), children.log_tail(planner, 20)
-        spin_until(lambda: False, 2.0)
+        info = send(*GOAL)                                  # map_loader is not up yet
+        assert info['status'] == 'failed' and 'no map' in info['reason'], info
+        children.start('map_loader', node_command('map_loader', None, {'yaml_filename': PAPER}))
+        maps = []
+        node.create_subscription(OccupancyGrid, '/map', maps.append, MAP_QOS)
+        assert spin_until(lambda: maps)
+        spin_until(lambda: False, 1.0)                      # the planner has it too by now
         cases = [((math.nan, 3.0, 'map'), 'nan'), ((23.0, 25.0, 'base_link'), 'frame'),
                  ((40.0, 3.0, 'map'), 'outside'), ((25.0, 21.0, 'map'), 'blocked')]
         for (x, y, frame), word in cases:
@@ -484,5 +491,5 @@ def test_global_planner_rejects_bad_goals_and_keeps_answering(children, rclpy_co
         executor.shutdown()
         node.destroy_node()
     log = planner.log_path.read_text()
-    assert log.count('rejected') == len(cases)            # one warning per rejected goal
+    assert log.count('rejected') == len(cases) + 1        # one warning per rejected goal
     assert 'Traceback' not in log
