@@ -51,8 +51,9 @@ def ros_env(ros_domain) -> dict:
 def rclpy_context(ros_domain):
     """An initialised rclpy context for in-process nodes, shut down afterwards."""
     rclpy = pytest.importorskip('rclpy')
+    from rclpy.signals import SignalHandlerOptions
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     try:
         yield context
     finally:
