@@ -360,7 +360,8 @@ class GlobalPlanner(Node):
         info = {k: v for k, v in res.to_dict().items() if not isinstance(v, list)}
         info.update(status='planned', reason='', plan_id=plan_id, trigger=req['trigger'],
                     goal=[float(v) for v in goal['xy']], start=[float(v) for v in pose],
-                    latency_s=latency, plan_wall_s=plan_wall, key_points=len(res.key_points), path_points=len(path),
+                    latency_s=latency, plan_wall_s=plan_wall, key_points=len(res.key_points),
+                    path_points=len(path),
                     stamp=time_to_sec(header.stamp), goal_yaw=goal['yaw'])
         self.pub_info.publish(String(data=json.dumps(info)))
         self.get_logger().info(
