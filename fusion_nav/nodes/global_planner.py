@@ -7,13 +7,14 @@ pose (``/odom`` Odometry, or a PoseWithCovarianceStamped topic such as ``/amcl_p
 path, the last one with the goal's yaw if the goal has one), ``/plan_raw`` (A* cells),
 ``/plan_key_points`` (Douglas-Peucker) and ``/plan_info`` (std_msgs/String, JSON, latched):
 
-    {"status": "planned" | "failed", "reason": str, "plan_id": int, "trigger": "goal" |
+    {"status": "ready" | "planned" | "failed", "reason": str, "plan_id": int, "trigger": "goal" |
      "blocked_path" | "local_blocked" | "period", "goal": [x, y], "start": [x, y, yaw],
      "latency_s": goal-to-publish wall time, "plan_wall_s": the plan_path call's wall time,
      "stamp": the plan's header stamp [s],
      "goal_yaw": [rad] | null, plus the scalar figures of core PlanResult.to_dict()}
 
-Planning runs in a worker thread, never in a subscription callback. A goal with a zero
+"ready" is published once, when the planner has loaded its compiled search (numba) and
+takes goals without delay. Planning runs in a worker thread, never in a subscription callback. A goal with a zero
 quaternion (all four components 0) has no goal yaw.
 """
 from __future__ import annotations
@@ -282,6 +283,8 @@ class GlobalPlanner(Node):
 
     def _work(self) -> None:
         self._warm_up()
+        self.pub_info.publish(String(data=json.dumps({'status': 'ready', 'reason': 'planner warmed up',
+                                                      'plan_id': 0})))
         while True:
             with self._lock:
                 while self._request is None and not self._stop:

@@ -74,6 +74,7 @@ class LocalPlanner(Node):
             if not p[name] > 0.0:
                 raise ConfigError(f'parameter {name} must be > 0, got {p[name]!r}')
         self.robot, self.dwa_cfg = load_preset(resolve_preset(p['preset']))
+        self._warm_up()
         self.ctrl = FusionController(self.robot, self.dwa_cfg, _controller_config(p))
         self._candidates = DWAPlanner(self.robot, self.dwa_cfg) if p['publish_candidates'] else None
         self.period = p['control_period'] if p['control_period'] > 0.0 else self.robot.dt
@@ -100,6 +101,13 @@ class LocalPlanner(Node):
         self.create_timer(self.period, self._on_timer)
         self._set_status('idle', 'no plan yet')
         self.get_logger().info(f'{self.robot.name} fusion controller, control period {self.period:g} s')
+
+    def _warm_up(self) -> None:
+        """One throwaway control step, so that the DWA's compiled code (numba) is loaded
+        before the first real one (a first step would otherwise take seconds)."""
+        ctrl = FusionController(self.robot, self.dwa_cfg, _controller_config(self.p))
+        ctrl.set_path(np.array([[0.0, 0.0], [2.0, 0.0]]), np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]))
+        ctrl.update(0.0, np.zeros(3), np.zeros(2), np.array([[1.0, 1.0]]))
 
     # ------------------------------------------------------------------ inputs
     def _now(self) -> float:
