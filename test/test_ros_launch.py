@@ -471,7 +471,8 @@ def test_global_planner_rejects_bad_goals_and_keeps_answering(children, rclpy_co
         return infos[-1]
 
     try:
-        assert spin_until(lambda: pub.get_subscription_count() > 0), children.log_tail(planner, 20)
+        assert spin_until(lambda: pub.get_subscription_count() > 0
+                          and any(i['status'] == 'ready' for i in infos)), children.log_tail(planner, 20)
         info = send(*GOAL)                                  # map_loader is not up yet
         assert info['status'] == 'failed' and 'no map' in info['reason'], info
         children.start('map_loader', node_command('map_loader', None, {'yaml_filename': PAPER}))
