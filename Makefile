@@ -27,6 +27,7 @@ demo: venv
 bench: venv
 	$(BIN)/python scripts/bench_planners.py
 	$(BIN)/python scripts/bench_dwa.py
+	$(BIN)/python scripts/bench_ros.py
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

@@ -114,7 +114,7 @@ def _heap_pop(heap, size):
     return top
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _search(blocked_pad, width_pad, start, goal, adaptive, octile, corner_cutting):
     """Run one search on the flat padded mask; return (parent int32 array, expanded, g_goal [cells]).
 
@@ -178,7 +178,7 @@ def _search(blocked_pad, width_pad, start, goal, adaptive, octile, corner_cuttin
     return parent, expanded, -1.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _trace(parent, start, goal, width_pad):
     """Cells (N, 2) as (col, row) of the unpadded grid from start to goal, following parents."""
     count = 1
