@@ -134,9 +134,15 @@ def _eval_expr(text: str) -> float:
 
 
 def config_dirs() -> list[Path]:
-    """Where presets are looked up: the source tree's ``config/``, then the installed share dir."""
-    return [Path(__file__).resolve().parents[2] / 'config',
-            Path(sys.prefix) / 'share' / 'fusion_nav' / 'config']
+    """Where presets are looked up: the source tree's ``config/``, then the installed share
+    directory of an install prefix above this file (colcon: ``install/fusion_nav``), then
+    ``sys.prefix/share`` (pip)."""
+    here = Path(__file__).resolve()
+    dirs = [here.parents[2] / 'config']
+    dirs += [p / 'share' / 'fusion_nav' / 'config' for p in here.parents[3:]
+             if (p / 'share' / 'fusion_nav' / 'config').is_dir()]
+    dirs.append(Path(sys.prefix) / 'share' / 'fusion_nav' / 'config')
+    return list(dict.fromkeys(dirs))
 
 
 def _resolve_preset(name_or_path: str | Path) -> Path:
