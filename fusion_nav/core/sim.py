@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .astar import warm_up
 from .errors import ConfigError, FusionNavError, NoPathError
 from .grid import OCCUPIED, GridMap
 from .lidar import Lidar, LidarConfig
@@ -375,6 +376,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     kwargs = dict(algorithm=planner, robot_radius=radius, postprocess=planner != 'astar')
     kwargs.update(plan_kwargs or {})
 
+    warm_up()                      # the one-off numba cache load is not planning time
     t0 = time.perf_counter()
     if global_path is None:
         res = plan_path(grid, start[:2], goal, **kwargs)
