@@ -229,3 +229,53 @@ def test_set_path_rejects_bad_paths(kp, path):
 def test_controller_config_validation(kwargs, field):
     with pytest.raises(ConfigError, match=field):
         ControllerConfig(**kwargs)
+
+
+def test_corner_key_point_is_not_skipped_before_the_robot_gets_there():
+    # One key point per cell: the robot beside the corner (1, 1), level with it but not past
+    # it along the path, is nearer that vertex than any other; its projection onto the path
+    # is still on the segment before it, so (1, 1) stays the local goal.
+    kp = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    ctrl = FusionController(ROBOT, DWA)
+    ctrl.set_path(kp, kp)
+    out = ctrl.update(0.0, [1.77, 0.51, 2.36], [0.3, 0.0], None)
+    assert out.local_goal == pytest.approx([1.0, 1.0])
+    out = ctrl.update(0.1, [0.5, 1.05, math.pi], [0.3, 0.0], None)    # past it: advance
+    assert out.local_goal == pytest.approx([0.0, 1.0])
+
+
+# A corridor (2 cells wide) running east that turns north through a 3-cell opening and
+# jogs one cell west around a 1 m gap before it goes on north (1 m cells, top row first).
+S_BEND = [
+    '######################',
+    '#...................##',
+    '#..####.............##',
+    '#..####.............##',
+    '#..####.............##',
+    '#.............###...##',
+    '#.............#####.##',
+    '#.............#####.##',
+    '######...........##.##',
+    '##############...##.##',
+    '#................##.##',
+    '#..............####.##',
+    '##.........########.##',
+    '######################',
+]
+
+
+def test_dense_grid_path_round_a_sharp_corner_with_the_traditional_dwa():
+    # The raw A* path (one key point per cell) driven at the paper preset with theta = 0:
+    # the robot overshoots the corner at 1 m/s; it must still follow the path through the
+    # jog without circling back down the corridor (no BLOCKED, no replan).
+    from fusion_nav.core.grid import GridMap
+    from fusion_nav.core.sim import run_navigation
+
+    data = np.array([[100 if c == '#' else 0 for c in row] for row in S_BEND[::-1]], np.int8)
+    grid = GridMap(data, 1.0, (-0.5, -0.5, 0.0))
+    res = run_navigation(grid, (1.0, 3.0, 0.0), (14.0, 11.0), planner='astar', theta=0.0,
+                         replan=False)
+    assert len(res.key_points[0]) == len(res.plans[0]) > 20                # dense key points
+    assert res.reached, res.reason
+    assert res.collisions == 0 and res.replans == 0
+    assert res.length_m < 1.2 * res.planned_length_m                       # no loop

@@ -5,7 +5,10 @@ controller hands the next key point to the DWA as its local goal and advances wh
 is within ``waypoint_tolerance`` of it (the paper's rule); a lookahead mode (the farthest
 path point within L metres in free line of sight) is the alternative. A key point that a
 newly sensed obstacle covers moves to the first free path sample after it (or is skipped);
-key points the robot has already passed along the path are skipped. At the goal it
+key points the robot has already passed along the path are skipped. Progress along the path
+is the arc length of the robot's projection onto the path polyline (the nearest point it
+sees), so a dense path (one key point per grid cell) is not taken as passed half a cell
+early, nor at a corner it has not turned, nor through a wall. At the goal it
 optionally turns to the goal yaw. A progress checker (0.5 m in 10 s as Nav2's) starts a
 recovery - brake on the current arc, rotate in place, then back up a little - and after
 ``max_recoveries`` the outcome is BLOCKED, which a caller uses to replan (``set_path``);
@@ -53,10 +56,10 @@ class ControllerConfig:
     'lookahead' with lookahead_m [m]. slow_near_goal: cap v at
     sqrt(2 a_v d) so that the robot arrives at the goal slowly. progress_distance [m] /
     progress_time [s]: the progress checker; progress_metric 'goal' (the distance to the
-    current key point - the goal in lookahead mode - must shrink, or the robot must get
-    farther along the path; sliding along a wall is no progress) or 'displacement' (Nav2's:
-    distance from the checkpoint pose). no_admissible_time [s]: nothing admissible
-    this long also counts as stuck. Recovery: rotate recovery_spin [rad] at
+    current key point - the goal in lookahead mode - must shrink, or the robot's projection
+    onto the path must get farther along it; sliding along a wall is no progress) or
+    'displacement' (Nav2's: distance from the checkpoint pose). no_admissible_time [s]:
+    nothing admissible this long also counts as stuck. Recovery: rotate recovery_spin [rad] at
     recovery_spin_speed [rad/s], then back up recovery_backup [m] at recovery_backup_speed
     [m/s] if the space behind is free; each phase ends after recovery_timeout [s] at most.
     """
@@ -138,6 +141,21 @@ def segment_clear(p: np.ndarray, q: np.ndarray, obstacles: np.ndarray, radius: f
     return bool((((obstacles - closest) ** 2).sum(axis=1) >= radius * radius).all())
 
 
+def _visible(p: np.ndarray, targets: np.ndarray, obstacles: np.ndarray, radius: float) -> np.ndarray:
+    """(T,) bool: no obstacle point lies within ``radius`` [m] of the segment p-target."""
+    if obstacles.shape[0] == 0:
+        return np.ones(len(targets), dtype=bool)
+    reach = float(np.sqrt(((targets - p) ** 2).sum(axis=1).max())) + radius
+    obs = obstacles[((obstacles - p) ** 2).sum(axis=1) <= reach * reach]
+    if obs.shape[0] == 0:
+        return np.ones(len(targets), dtype=bool)
+    d = targets - p                                                   # (T, 2)
+    L2 = (d ** 2).sum(axis=1)
+    t = np.clip(((obs - p) @ d.T) / np.where(L2 > 0.0, L2, 1.0), 0.0, 1.0)   # (N, T)
+    gap2 = ((obs[:, None, :] - (p + t[..., None] * d[None])) ** 2).sum(axis=-1)
+    return (gap2 >= radius * radius).all(axis=0)
+
+
 class FusionController:
     """Drive along a global path with the DWA; see the module docstring."""
 
@@ -163,6 +181,7 @@ class FusionController:
         self._path_s = np.zeros(0)
         self._kp_s = np.zeros(0)
         self._prog = 0
+        self._s = 0.0
         self._at_goal = False
         self._recovery: dict | None = None
         self._checkpoint: tuple[float, np.ndarray, float, float] | None = None
@@ -205,14 +224,33 @@ class FusionController:
     def goal(self) -> np.ndarray | None:
         return self.key_points[-1] if self.key_points.shape[0] else None
 
-    def _update_progress_index(self, xy: np.ndarray) -> float:
-        """Arc length [m] of the path point nearest the robot, searched from the last one
-        up to 3 m (plus the lookahead) ahead so that a looping path cannot make it jump."""
-        s0 = self._path_s[self._prog]
-        hi = int(np.searchsorted(self._path_s, s0 + 3.0 + self.cfg.lookahead_m, side='right'))
-        window = self.path[self._prog:max(hi, self._prog + 1)]
-        self._prog += int(np.argmin(((window - xy) ** 2).sum(axis=1)))
-        return float(self._path_s[self._prog])
+    def _update_progress_index(self, xy: np.ndarray, obstacles: np.ndarray) -> float:
+        """Arc length [m] of the robot's projection onto the path polyline: the nearest point
+        of its segments (not its nearest vertex: with one vertex per grid cell the nearest
+        vertex runs up to half a cell ahead of the robot, and at a corner the corner vertex
+        is nearest before the robot has turned) that the robot sees (no sensed obstacle point
+        within 0.1 m of the line of sight: a path behind a wall is no progress). Searched
+        from the current segment up to 3 m (plus the lookahead) ahead so that a looping path
+        cannot make it jump; never decreases. ``_prog``: the segment's first vertex."""
+        if len(self.path) < 2:
+            return 0.0
+        hi = int(np.searchsorted(self._path_s, self._s + 3.0 + self.cfg.lookahead_m, side='right'))
+        hi = min(max(hi, self._prog + 2), len(self.path))
+        a, b = self.path[self._prog:hi - 1], self.path[self._prog + 1:hi]
+        d = b - a
+        L2 = (d ** 2).sum(axis=1)
+        u = np.clip(((xy - a) * d).sum(axis=1) / np.where(L2 > 0.0, L2, 1.0), 0.0, 1.0)
+        q = a + u[:, None] * d
+        dist2 = ((q - xy) ** 2).sum(axis=1)
+        seen = _visible(xy, q, obstacles, 0.1)
+        if not seen.any():
+            return self._s
+        k = int(np.flatnonzero(seen)[np.argmin(dist2[seen])])
+        i = self._prog + k
+        s = float(self._path_s[i] + u[k] * (self._path_s[i + 1] - self._path_s[i]))
+        if s > self._s:
+            self._prog, self._s = i, s
+        return self._s
 
     def _kp_blocked(self, p: np.ndarray, obstacles: np.ndarray) -> bool:
         if obstacles.shape[0] == 0:
@@ -313,7 +351,7 @@ class FusionController:
         if self._recovery is not None:
             return self._recover(t, p, vel, obs)
 
-        s_robot = self._update_progress_index(xy)
+        s_robot = self._update_progress_index(xy, obs)
         before = self.index
         why = ''
         if self.cfg.mode == 'keypoints':
@@ -393,7 +431,7 @@ class FusionController:
         return float(np.hypot(*(target - xy)))
 
     def _set_checkpoint(self, t: float, p: np.ndarray) -> None:
-        self._checkpoint = (t, p.copy(), self._goal_distance(p[:2]), float(self._path_s[self._prog]))
+        self._checkpoint = (t, p.copy(), self._goal_distance(p[:2]), self._s)
 
     def _progress(self, t: float, p: np.ndarray) -> str:
         """'' while progressing; after progress_time without progress 'stuck' (the robot
@@ -403,7 +441,7 @@ class FusionController:
         if self.cfg.progress_metric == 'displacement':
             moved = displaced
         else:   # closer to the target, or farther along the path
-            moved = max(d0 - self._goal_distance(p[:2]), float(self._path_s[self._prog]) - s0)
+            moved = max(d0 - self._goal_distance(p[:2]), self._s - s0)
         if moved >= self.cfg.progress_distance:
             self._set_checkpoint(t, p)
             return ''
