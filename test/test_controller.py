@@ -225,6 +225,7 @@ def test_set_path_rejects_bad_paths(kp, path):
     (dict(xy_goal_tolerance=0.0), 'xy_goal_tolerance'), (dict(mode='carrot'), 'mode'),
     (dict(max_recoveries=-1), 'max_recoveries'), (dict(progress_time=math.nan), 'progress_time'),
     (dict(rotate_to_goal_yaw='yes'), 'rotate_to_goal_yaw'), (dict(progress_metric='x'), 'progress_metric'),
+    (dict(progress_reach=0.0), 'progress_reach'),
 ])
 def test_controller_config_validation(kwargs, field):
     with pytest.raises(ConfigError, match=field):
@@ -243,6 +244,16 @@ def test_corner_key_point_is_not_skipped_before_the_robot_gets_there():
     out = ctrl.update(0.1, [0.5, 1.05, math.pi], [0.3, 0.0], None)    # past it: advance
     assert out.local_goal == pytest.approx([0.0, 1.0])
 
+
+
+def test_passed_key_point_advances_when_the_next_one_is_covered():
+    # The robot went round a box that covers the next key point (2, 0) and is past (1, 0)
+    # along the path: it aims on along the path (3, 0), not back at (1, 0) (a loop).
+    kp = np.array([[0, 0], [1, 0], [2, 0], [3, 0], [4, 0]], float)
+    ctrl = FusionController(ROBOT, DWA)
+    ctrl.set_path(kp, kp)
+    out = ctrl.update(0.0, [1.6, -0.9, 0.3], [1.0, 0.0], box(2.0, 0.0, 0.5, 0.5))
+    assert out.local_goal == pytest.approx([3.0, 0.0])
 
 # A corridor (2 cells wide) running east that turns north through a 3-cell opening and
 # jogs one cell west around a 1 m gap before it goes on north (1 m cells, top row first).

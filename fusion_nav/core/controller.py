@@ -7,8 +7,10 @@ path point within L metres in free line of sight) is the alternative. A key poin
 newly sensed obstacle covers moves to the first free path sample after it (or is skipped);
 key points the robot has already passed along the path are skipped. Progress along the path
 is the arc length of the robot's projection onto the path polyline (the nearest point it
-sees), so a dense path (one key point per grid cell) is not taken as passed half a cell
-early, nor at a corner it has not turned, nor through a wall. At the goal it
+sees within ``progress_reach``), so a dense path (one key point per grid cell) is not taken
+as passed half a cell early, nor at a corner it has not turned, nor through a wall; a key
+point passed along the path is left behind when the next one is in sight or covered by an
+obstacle (no turning back to it). At the goal it
 optionally turns to the goal yaw. A progress checker (0.5 m in 10 s as Nav2's) starts a
 recovery - brake on the current arc, rotate in place, then back up a little - and after
 ``max_recoveries`` the outcome is BLOCKED, which a caller uses to replan (``set_path``);
@@ -58,7 +60,9 @@ class ControllerConfig:
     progress_time [s]: the progress checker; progress_metric 'goal' (the distance to the
     current key point - the goal in lookahead mode - must shrink, or the robot's projection
     onto the path must get farther along it; sliding along a wall is no progress) or
-    'displacement' (Nav2's: distance from the checkpoint pose). no_admissible_time [s]:
+    'displacement' (Nav2's: distance from the checkpoint pose). progress_reach [m]: the
+    robot's progress along the path is its projection onto the path, counted only where that
+    point is this near and in sight (off the path, no progress). no_admissible_time [s]:
     nothing admissible this long also counts as stuck. Recovery: rotate recovery_spin [rad] at
     recovery_spin_speed [rad/s], then back up recovery_backup [m] at recovery_backup_speed
     [m/s] if the space behind is free; each phase ends after recovery_timeout [s] at most.
@@ -75,6 +79,7 @@ class ControllerConfig:
     lookahead_m: float = 1.5
     slow_near_goal: bool = True
     progress_distance: float = 0.5
+    progress_reach: float = 1.5
     progress_time: float = 10.0
     progress_metric: str = 'goal'
     no_admissible_time: float = 3.0
@@ -228,8 +233,9 @@ class FusionController:
         """Arc length [m] of the robot's projection onto the path polyline: the nearest point
         of its segments (not its nearest vertex: with one vertex per grid cell the nearest
         vertex runs up to half a cell ahead of the robot, and at a corner the corner vertex
-        is nearest before the robot has turned) that the robot sees (no sensed obstacle point
-        within 0.1 m of the line of sight: a path behind a wall is no progress). Searched
+        is nearest before the robot has turned) within progress_reach that the robot sees (no
+        sensed obstacle point within 0.1 m of the line of sight: a path behind a wall or an
+        obstacle, or far off, is no progress). Searched
         from the current segment up to 3 m (plus the lookahead) ahead so that a looping path
         cannot make it jump; never decreases. ``_prog``: the segment's first vertex."""
         if len(self.path) < 2:
@@ -242,7 +248,7 @@ class FusionController:
         u = np.clip(((xy - a) * d).sum(axis=1) / np.where(L2 > 0.0, L2, 1.0), 0.0, 1.0)
         q = a + u[:, None] * d
         dist2 = ((q - xy) ** 2).sum(axis=1)
-        seen = _visible(xy, q, obstacles, 0.1)
+        seen = (dist2 <= self.cfg.progress_reach ** 2) & _visible(xy, q, obstacles, 0.1)
         if not seen.any():
             return self._s
         k = int(np.flatnonzero(seen)[np.argmin(dist2[seen])])
@@ -295,7 +301,9 @@ class FusionController:
                     continue
                 why = 'key point covered by an obstacle, skipped'
             elif (s_robot >= self._kp_s[self.index] or np.hypot(*(nxt - xy)) < np.hypot(*(nxt - kp))) \
-                    and segment_clear(xy, nxt, obstacles, self.r_sum):
+                    and (segment_clear(xy, nxt, obstacles, self.r_sum)
+                         or self._kp_blocked(nxt, obstacles) or self._kp_hidden(xy, nxt, obstacles)):
+                # passed; the next one is in sight, or covered (then moved or skipped in turn)
                 why = 'key point passed, skipped'
             else:
                 break
