@@ -260,12 +260,23 @@ def _resolve_preset(preset, theta):
     return robot, dwa_cfg
 
 
-def _sensed_grid(grid: GridMap, points: np.ndarray) -> GridMap:
-    """``grid`` with the cells holding sensed obstacle points marked occupied."""
+def _sensed_grid(grid: GridMap, points: np.ndarray, pose=None, radius: float = 0.0) -> GridMap:
+    """``grid`` with the cells holding sensed obstacle points marked occupied.
+
+    The robot's footprint is cleared, as a Nav2 costmap does: points within ``radius`` of
+    ``pose`` and the robot's own cell are not marked (on a coarse map a point beside the robot
+    would otherwise block the cell it stands in, and every replan would fail at the start)."""
     if len(points) == 0:
         return grid
+    points = np.asarray(points, dtype=float)
+    if pose is not None:
+        near = np.hypot(points[:, 0] - pose[0], points[:, 1] - pose[1]) <= radius
+        points = points[~near]
     cells = grid.world_to_cell(points)
     cells = cells[grid.in_bounds(cells)]
+    if pose is not None:
+        own = grid.world_to_cell(np.asarray(pose[:2], dtype=float))
+        cells = cells[(cells != own).any(axis=1)]
     data = np.array(grid.data)
     data[cells[:, 1], cells[:, 0]] = OCCUPIED
     return grid.with_data(data)
@@ -419,7 +430,8 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
             replans += 1
             try:
                 seen = np.concatenate(list(memory)) if memory else np.zeros((0, 2))
-                res = plan_path(_sensed_grid(grid, seen), pose[:2], goal, **kwargs)
+                res = plan_path(_sensed_grid(grid, seen, pose, robot.radius), pose[:2], goal,
+                                **kwargs)
             except NoPathError as exc:                  # the sensed obstacles close the way
                 status, reason = st.value, f'no path around the sensed obstacles: {exc}'
                 break
