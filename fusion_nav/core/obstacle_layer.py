@@ -11,7 +11,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from fusion_nav.core.grid import OCCUPIED, GridMap
+from .grid import OCCUPIED, GridMap
 
 
 def pose_at(poses, stamp: float, max_gap: float = 0.5) -> np.ndarray | None:
@@ -94,6 +94,13 @@ class ObstacleLayer:
         flat, _ = self._cells(pts)
         flat = np.unique(flat)
         flat = flat[~self.static.ravel()[flat] & ~self.marked.ravel()[flat]]
+        # the robot stands in its own cell: never mark it (a Nav2 costmap clears the footprint),
+        # or on a coarse map a return beside the robot blocks the start of every replan
+        own = self.grid.world_to_cell(np.array([x, y]))
+        if self.grid.in_bounds(own):
+            own_flat = int(own[1]) * self.grid.width + int(own[0])
+            self.marked.ravel()[own_flat] = False
+            flat = flat[flat != own_flat]
         self.marked.ravel()[flat] = True
         j, i = np.divmod(flat, self.grid.width)
         return self.grid.cell_to_world(np.stack([i, j], axis=-1)).reshape(-1, 2)
