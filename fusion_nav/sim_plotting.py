@@ -12,6 +12,16 @@ from typing import Any, Sequence
 import numpy as np
 
 
+def _save(plt, fig, path: str | Path, dpi: int) -> Path:
+    """Lay out, write (creating the folder) and close ``fig``; returns the path."""
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def _pyplot():
     import matplotlib
     matplotlib.use('Agg')
@@ -77,12 +87,7 @@ def save_runs(path: str | Path, panels: Sequence[tuple[Any, Any, str]], ncols: i
         draw_run(ax, grid, result, title)
     for ax in axes.ravel()[n:]:
         ax.axis('off')
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path, dpi)
 
 
 def save_bars(path: str | Path, labels: Sequence[str], series: dict[str, Sequence[float]],
@@ -98,9 +103,4 @@ def save_bars(path: str | Path, labels: Sequence[str], series: dict[str, Sequenc
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path, dpi)
