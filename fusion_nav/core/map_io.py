@@ -75,13 +75,18 @@ def _number(doc: dict, key: str, path: Path) -> float:
     return value
 
 
-def _parse_yaml(path: Path) -> dict:
+def read_text(path: Path, encoding: str = 'utf-8', what: str = 'map file') -> str:
+    """The text of ``path``; a missing or unreadable file is one MapError naming it."""
     try:
-        text = path.read_text(encoding='utf-8')
+        return path.read_text(encoding=encoding)
     except FileNotFoundError:
-        raise MapError(f'{path}: map file not found') from None
+        raise MapError(f'{path}: {what} not found') from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise MapError(f'{path}: cannot read the map file ({exc})') from None
+        raise MapError(f'{path}: cannot read the {what} ({exc})') from None
+
+
+def _parse_yaml(path: Path) -> dict:
+    text = read_text(path)
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -19,6 +19,7 @@ import numpy as np
 
 from .errors import MapError
 from .grid import FREE, OCCUPIED, GridMap
+from .map_io import read_text
 
 PASSABLE = '.GS'
 BLOCKED = '@OTW'
@@ -32,12 +33,7 @@ SCENARIO_DTYPE = np.dtype([
 
 
 def _read_lines(path: Path) -> list[str]:
-    try:
-        text = path.read_text(encoding='ascii')
-    except FileNotFoundError:
-        raise MapError(f'{path}: file not found') from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MapError(f'{path}: cannot read the file ({exc})') from None
+    text = read_text(path, encoding='ascii', what='file')
     return text.splitlines()          # tolerates CRLF and a missing final newline
 
 
