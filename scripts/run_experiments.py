@@ -188,6 +188,27 @@ def md_table(header: list[str], rows: list[list]) -> str:
     return '\n'.join(lines)
 
 
+ALGORITHMS = (('fusion', 'fusion: adaptive A* + improved DWA'),
+              ('baseline', 'baseline: A* + traditional DWA'))
+
+
+def algorithm_rows(by: dict, tag: str, counts, mean_keys, replans: bool) -> list[list]:
+    """Table rows, one per (count, algorithm): reached, the means of ``mean_keys`` over the runs
+    that reached, mean contacts, runs with a contact (and mean replans)."""
+    rows = []
+    for n in counts:
+        for name, label in ALGORITHMS:
+            rs = [r for k, r in by.items() if k[:3] == (tag, name, n)]
+            ok = [r for r in rs if r['reached']]
+            means = [f'{np.mean([r[key] for r in ok]):.2f}' if ok else '-' for key in mean_keys]
+            row = [n, label, f'{len(ok)}/{len(rs)}', *means,
+                   f'{np.mean([r["collisions"] for r in rs]):.2f}', sum(r['collisions'] > 0 for r in rs)]
+            if replans:
+                row.append(f'{np.mean([r["replans"] for r in rs]):.1f}')
+            rows.append(row)
+    return rows
+
+
 def dwa_sections(by: dict, kind: str, label: str, text: str, suffix: str, out: Path,
                  letter: str) -> list[str]:
     """Table 2 and the Figs 13-14 comparison for one variant of the DWA runs."""
@@ -261,16 +282,8 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
     for num, (kind, label, text, suffix) in enumerate(variants):
         parts += dwa_sections(by, kind, label, text, suffix, out, 'a' if num == 0 else 'b')
     counts = sorted({k[2] for k in by if k[0] == 't4'})
-    rows = []
-    for n in counts:
-        for name, label in (('fusion', 'fusion: adaptive A* + improved DWA'),
-                            ('baseline', 'baseline: A* + traditional DWA')):
-            rs = [r for k, r in by.items() if k[:3] == ('t4', name, n)]
-            ok = [r for r in rs if r['reached']]
-            mean = (lambda key: f'{np.mean([r[key] for r in ok]):.2f}') if ok else (lambda key: '-')
-            rows.append([n, label, f'{len(ok)}/{len(rs)}', mean('travel_time_s'), mean('length_m'),
-                         mean('turning_angle_deg'), f'{np.mean([r["collisions"] for r in rs]):.2f}',
-                         sum(r['collisions'] > 0 for r in rs), f'{np.mean([r["replans"] for r in rs]):.1f}'])
+    rows = algorithm_rows(by, 't4', counts, ('travel_time_s', 'length_m', 'turning_angle_deg'),
+                          replans=True)
     parts += ['## 3. Table 4: fusion vs baseline with random unknown obstacles (paper map)', '',
               f'{seeds} seeds per row; means over the runs that reached the goal; collisions: mean '
               'contacts per run and the number of runs with any contact.', '',
@@ -308,16 +321,7 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
                   f'{sum(b["collisions"] > 0 for _, b in pairs)} runs of {len(pairs)}.', '']
     mcounts = sorted({k[2] for k in by if k[0] == 'mv'})
     if mcounts:
-        rows = []
-        for n in mcounts:
-            for name, label in (('fusion', 'fusion: adaptive A* + improved DWA'),
-                                ('baseline', 'baseline: A* + traditional DWA')):
-                rs = [r for k, r in by.items() if k[:3] == ('mv', name, n)]
-                ok = [r for r in rs if r['reached']]
-                mean = (lambda key: f'{np.mean([r[key] for r in ok]):.2f}') if ok else (lambda key: '-')
-                rows.append([n, label, f'{len(ok)}/{len(rs)}', mean('travel_time_s'), mean('length_m'),
-                             f'{np.mean([r["collisions"] for r in rs]):.2f}',
-                             sum(r['collisions'] > 0 for r in rs)])
+        rows = algorithm_rows(by, 'mv', mcounts, ('travel_time_s', 'length_m'), replans=False)
         parts += ['## 4. Moving obstacles (not in the paper: its future work)', '',
                   f'Paper map, discs of radius 0.3 m crossing the adaptive A* path at 0.3 m/s '
                   f'(bouncing off walls), {seeds} seeds per row. The DWA treats the scan points as '
