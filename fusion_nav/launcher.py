@@ -287,7 +287,7 @@ class Stack:
     # ------------------------------------------------------------------ lifecycle
     def start(self, ready_timeout: float = 90.0) -> None:
         from fusion_nav.core.errors import FusionNavError
-        from fusion_nav.core.map_io import load_map
+        from fusion_nav.core.maps.map_io import load_map
         try:
             self.grid = load_map(self.opts.map)
             if self.opts.world:
@@ -415,7 +415,7 @@ def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
         Path(opts.metrics).parent.mkdir(parents=True, exist_ok=True)
         Path(opts.metrics).write_text(json.dumps(metrics, indent=2) + '\n')
     if opts.plot:
-        from fusion_nav.nodes.run_plot import plot_run
+        from fusion_nav.run_plotting import plot_run
         plot_run(stack.grid, metrics, opts.plot)
         print(f'plot written to {opts.plot}', file=out, flush=True)
     return EXIT_REACHED if metrics['reached'] and metrics['collisions'] == 0 else EXIT_NOT_REACHED

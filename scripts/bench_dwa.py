@@ -21,9 +21,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from fusion_nav.core.dwa import DWAConfig, DWAPlanner  # noqa: E402
-from fusion_nav.core.robot import RobotConfig  # noqa: E402
-from fusion_nav.core.scan import scan_to_points  # noqa: E402
+from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner  # noqa: E402
+from fusion_nav.core.control.robot import RobotConfig  # noqa: E402
+from fusion_nav.core.control.scan import scan_to_points  # noqa: E402
 
 ROOM = (-4.0, 8.0, -4.0, 4.0)                     # x_min, x_max, y_min, y_max [m]
 CIRCLES = np.array([[2.0, 0.6, 0.4], [1.5, -1.5, 0.3], [3.0, 1.8, 0.5], [-1.0, 1.2, 0.3],

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from fusion_nav.core.grid import GridMap  # noqa: E402
-from fusion_nav.core.map_io import save_map  # noqa: E402
+from fusion_nav.core.maps.grid import GridMap  # noqa: E402
+from fusion_nav.core.maps.map_io import save_map  # noqa: E402
 
 RESOLUTION = 0.1
 ORIGIN = (-2.0, -3.0, 0.0)

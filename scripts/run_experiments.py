@@ -38,11 +38,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from fusion_nav.core.map_io import load_map  # noqa: E402
-from fusion_nav.core.planner import plan_path  # noqa: E402
-from fusion_nav.core.robot import load_preset  # noqa: E402
-from fusion_nav.core.sim import run_navigation  # noqa: E402
-from fusion_nav.core.world import World, random_moving_obstacles, random_obstacles_on_path  # noqa: E402
+from fusion_nav.core.maps.map_io import load_map  # noqa: E402
+from fusion_nav.core.planning.planner import plan_path  # noqa: E402
+from fusion_nav.core.control.presets import load_preset  # noqa: E402
+from fusion_nav.core.sim.run import run_navigation  # noqa: E402
+from fusion_nav.core.sim.world import World, random_moving_obstacles, random_obstacles_on_path  # noqa: E402
 
 DWA_MAPS = {'map1': ('maps/dwa_map1.yaml', (10.0, 8.0)), 'map2': ('maps/dwa_map2.yaml', (10.0, 4.0))}
 PAPER_MAP = 'maps/paper_30x30.yaml'

@@ -9,7 +9,7 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from fusion_nav.core.astar import (adaptive_cost, adaptive_weight, astar_search,
+from fusion_nav.core.planning.astar import (adaptive_cost, adaptive_weight, astar_search,
                                    euclidean_heuristic, octile_heuristic, traditional_cost)
 from fusion_nav.core.errors import ConfigError, NoPathError
 
@@ -158,7 +158,7 @@ def test_start_equals_goal_and_bad_input():
 
 
 def test_adaptive_expands_fewer_nodes_on_the_paper_map():
-    from fusion_nav.core.map_io import load_map
+    from fusion_nav.core.maps.map_io import load_map
     grid = load_map(PAPER_MAP)
     blocked = grid.blocked_mask(0.3)
     start, goal = tuple(grid.world_to_cell((5.0, 2.0))), tuple(grid.world_to_cell((23.0, 25.0)))

@@ -4,9 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from fusion_nav.core.controller import ControllerConfig, FusionController, NavStatus
+from fusion_nav.core.control.controller import ControllerConfig, FusionController, NavStatus
 from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.robot import load_preset, step
+from fusion_nav.core.control.robot import step
+from fusion_nav.core.control.presets import load_preset
 
 ROBOT, DWA = load_preset('paper')
 SENSOR_RANGE = 8.0
@@ -279,8 +280,8 @@ def test_dense_grid_path_round_a_sharp_corner_with_the_traditional_dwa():
     # The raw A* path (one key point per cell) driven at the paper preset with theta = 0:
     # the robot overshoots the corner at 1 m/s; it must still follow the path through the
     # jog without circling back down the corridor (no BLOCKED, no replan).
-    from fusion_nav.core.grid import GridMap
-    from fusion_nav.core.sim import run_navigation
+    from fusion_nav.core.maps.grid import GridMap
+    from fusion_nav.core.sim.run import run_navigation
 
     data = np.array([[100 if c == '#' else 0 for c in row] for row in S_BEND[::-1]], np.int8)
     grid = GridMap(data, 1.0, (-0.5, -0.5, 0.0))

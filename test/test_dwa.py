@@ -4,10 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from fusion_nav.core import dwa as D
-from fusion_nav.core.dwa import DWAConfig, DWAPlanner
+from fusion_nav.core.control import dwa as D
+from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner
 from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.robot import RobotConfig, load_preset, step
+from fusion_nav.core.control.robot import RobotConfig, step
+from fusion_nav.core.control.presets import load_preset
 
 PAPER, PAPER_DWA = load_preset('paper')
 

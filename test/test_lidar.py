@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.grid import GridMap
-from fusion_nav.core.lidar import Lidar, LidarConfig, cast_rays
-from fusion_nav.core.world import BoxObstacle, CircleObstacle, MovingObstacle, World
+from fusion_nav.core.maps.grid import GridMap
+from fusion_nav.core.sim.lidar import Lidar, LidarConfig, cast_rays
+from fusion_nav.core.sim.world import BoxObstacle, CircleObstacle, MovingObstacle, World
 
 
 def walled(x_wall_col=60):
@@ -91,7 +91,7 @@ def test_noise_is_seeded_and_deterministic():
 
 
 def test_compiled_shape_intersections_match_the_numpy_reference():
-    from fusion_nav.core.lidar import ray_boxes, ray_circles
+    from fusion_nav.core.sim.lidar import ray_boxes, ray_circles
     rng = np.random.default_rng(0)
     grid = GridMap(np.zeros((100, 100), np.int8), 0.1, (-5.0, -5.0, 0.0))
     circles = [CircleObstacle(*rng.uniform(-4, 4, 2), rng.uniform(0.1, 0.8)) for _ in range(5)]

@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from fusion_nav.core import GridMap, MapError, load_map, save_map
-from fusion_nav.core.map_io import read_map
+from fusion_nav.core.maps.map_io import read_map
 
 SHARED = Path(__file__).resolve().parents[1].parent / 'shared'
 ROSMAPS = SHARED / 'benchmarks' / 'rosmaps'

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.metrics import (heading_changes, path_length, path_metrics, turning_angle_deg,
+from fusion_nav.core.planning.metrics import (heading_changes, path_length, path_metrics, turning_angle_deg,
                                      turning_points)
 
 

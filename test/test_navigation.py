@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from fusion_nav.core.errors import InvalidEndpointError
-from fusion_nav.core.grid import GridMap
-from fusion_nav.core.map_io import load_map
-from fusion_nav.core.sim import run_navigation
-from fusion_nav.core.world import BoxObstacle, MovingObstacle, World
+from fusion_nav.core.maps.grid import GridMap
+from fusion_nav.core.maps.map_io import load_map
+from fusion_nav.core.sim.run import run_navigation
+from fusion_nav.core.sim.world import BoxObstacle, MovingObstacle, World
 
 MAPS = Path(__file__).resolve().parents[1] / 'maps'
 
@@ -96,7 +96,7 @@ def test_goal_inside_a_known_obstacle_is_rejected():
 
 
 def test_noisy_lidar_runs_are_deterministic_per_seed():
-    from fusion_nav.core.lidar import LidarConfig
+    from fusion_nav.core.sim.lidar import LidarConfig
     grid = load_map(MAPS / 'dwa_map1.yaml')
     cfg = LidarConfig(noise_std=0.03)
     a = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 8.0), lidar_cfg=cfg, seed=4)

@@ -1,4 +1,4 @@
-"""The global planner's obstacle layer (fusion_nav.core.obstacle_layer): ROS-free."""
+"""The global planner's obstacle layer (fusion_nav.core.navigation.obstacle_layer): ROS-free."""
 from __future__ import annotations
 
 import math
@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from fusion_nav.core.grid import GridMap
+from fusion_nav.core.maps.grid import GridMap
 
 
 def test_obstacle_layer_marks_hits_and_clears_along_beams():
-    from fusion_nav.core.obstacle_layer import ObstacleLayer
+    from fusion_nav.core.navigation.obstacle_layer import ObstacleLayer
     data = np.zeros((20, 20), np.int8)
     data[:, 19] = 100                                  # a static wall at x = 19
     layer = ObstacleLayer(GridMap(data, 1.0, (-0.5, -0.5, 0.0)), mark_range=15.0, clear_range=15.0)
@@ -27,7 +27,7 @@ def test_obstacle_layer_marks_hits_and_clears_along_beams():
 
 
 def test_obstacle_layer_blocked_matches_full_inflation():
-    from fusion_nav.core.obstacle_layer import ObstacleLayer
+    from fusion_nav.core.navigation.obstacle_layer import ObstacleLayer
     rng = np.random.default_rng(5)
     data = np.where(rng.random((40, 50)) < 0.05, 100, 0).astype(np.int8)
     data[3, 4] = -1
@@ -40,7 +40,7 @@ def test_obstacle_layer_blocked_matches_full_inflation():
 
 
 def test_pose_at_matches_stamps_and_interpolates_gaps():
-    from fusion_nav.core.obstacle_layer import pose_at
+    from fusion_nav.core.navigation.obstacle_layer import pose_at
     poses = [(0.0, (0.0, 0.0, 3.0)), (0.1, (1.0, 0.0, -3.0)), (2.0, (5.0, 5.0, 0.0))]
     np.testing.assert_allclose(pose_at(poses, 0.1), [1.0, 0.0, -3.0])
     mid = pose_at(poses, 0.05)                        # yaw interpolated across +-pi
@@ -51,7 +51,7 @@ def test_pose_at_matches_stamps_and_interpolates_gaps():
 
 
 def test_obstacle_layer_never_marks_the_robots_own_cell():
-    from fusion_nav.core.obstacle_layer import ObstacleLayer
+    from fusion_nav.core.navigation.obstacle_layer import ObstacleLayer
     layer = ObstacleLayer(GridMap(np.zeros((10, 10), np.int8), 1.0, (-0.5, -0.5, 0.0)))
     pose = (4.6, 5.0, 0.0)
     # a return 0.25 m ahead lands (nudged 0.2 cell along the beam) in the robot's own 1 m

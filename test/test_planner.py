@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from fusion_nav.core import PlanResult, plan_path
-from fusion_nav.core.douglas_peucker import GridCollision
+from fusion_nav.core.planning.douglas_peucker import GridCollision
 from fusion_nav.core.errors import ConfigError, InvalidEndpointError, NoPathError, PlanningError
-from fusion_nav.core.grid import GridMap
+from fusion_nav.core.maps.grid import GridMap
 
 PAPER_MAP = Path(__file__).resolve().parents[1] / 'maps' / 'paper_30x30.yaml'
 

@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from fusion_nav.core.astar import astar_search
-from fusion_nav.core.bspline import (bspline_basis, bspline_curve, clamped_uniform_knots, densify,
+from fusion_nav.core.planning.astar import astar_search
+from fusion_nav.core.planning.bspline import (bspline_basis, bspline_curve, clamped_uniform_knots, densify,
                                      smooth_path)
-from fusion_nav.core.douglas_peucker import GridCollision, douglas_peucker, douglas_peucker_indices
+from fusion_nav.core.planning.douglas_peucker import GridCollision, douglas_peucker, douglas_peucker_indices
 from fusion_nav.core.errors import ConfigError, NoPathError
-from fusion_nav.core.grid import GridMap
+from fusion_nav.core.maps.grid import GridMap
 
 
 def make_grid(blocked: np.ndarray, resolution: float = 1.0, origin=(0.0, 0.0, 0.0)) -> GridMap:

@@ -10,7 +10,7 @@ pytest.importorskip('rclpy')
 pytestmark = pytest.mark.ros
 
 from fusion_nav.core.errors import MapError  # noqa: E402
-from fusion_nav.core.grid import GridMap  # noqa: E402
+from fusion_nav.core.maps.grid import GridMap  # noqa: E402
 from fusion_nav.nodes import convert  # noqa: E402
 from fusion_nav.launcher import format_param, node_command  # noqa: E402
 

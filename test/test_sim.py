@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 
 from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.grid import GridMap
-from fusion_nav.core.lidar import LidarConfig
-from fusion_nav.core.robot import RobotConfig
-from fusion_nav.core.sim import Simulator
-from fusion_nav.core.world import BoxObstacle, MovingObstacle, World
+from fusion_nav.core.maps.grid import GridMap
+from fusion_nav.core.sim.lidar import LidarConfig
+from fusion_nav.core.control.robot import RobotConfig
+from fusion_nav.core.sim.simulator import Simulator
+from fusion_nav.core.sim.world import BoxObstacle, MovingObstacle, World
 
 ROBOT = RobotConfig(radius=0.25)        # paper limits: v 1 m/s, a_v 0.4 m/s^2, a_w 5 pi rad/s^2
 
@@ -109,7 +109,7 @@ def test_bad_arguments():
 
 
 def test_track_metrics():
-    from fusion_nav.core.sim import track_metrics
+    from fusion_nav.core.sim.run import track_metrics
     # an L: 2 m east, turn 90 deg in place, 1 m north
     xs = np.r_[np.linspace(0.0, 2.0, 21), np.full(10, 2.0)]
     ys = np.r_[np.zeros(21), np.linspace(0.1, 1.0, 10)]
@@ -146,7 +146,7 @@ def test_reset_restarts_everything():
 def test_sensed_obstacles_leave_the_robot_footprint_free():
     """A replan marks sensed points, but never the robot's own cell or its disc (Nav2 clears
     the footprint): on a 1 m grid a point beside the robot would block the start cell."""
-    from fusion_nav.core.sim import _sensed_grid
+    from fusion_nav.core.sim.run import _sensed_grid
     grid = GridMap(np.zeros((10, 10), np.int8), 1.0, (-0.5, -0.5, 0.0))
     pose = np.array([5.3, 5.3, 0.0])
     points = np.array([[5.45, 5.2],     # same cell as the robot

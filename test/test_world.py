@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.grid import GridMap
-from fusion_nav.core.world import (BoxObstacle, CircleObstacle, MovingObstacle, World, as_specs,
+from fusion_nav.core.maps.grid import GridMap
+from fusion_nav.core.sim.world import (BoxObstacle, CircleObstacle, MovingObstacle, World, as_specs,
                                    random_moving_obstacles, random_obstacles_on_path,
                                    start_goal_connected)
 

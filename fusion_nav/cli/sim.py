@@ -58,9 +58,9 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run one simulation; returns the exit status."""
-    from ..core.lidar import LidarConfig
-    from ..core.map_io import load_map
-    from ..core.sim import run_navigation
+    from ..core.sim.lidar import LidarConfig
+    from ..core.maps.map_io import load_map
+    from ..core.sim.run import run_navigation
 
     values = list(args.start) + list(args.goal) + ([args.theta] if args.theta is not None else [])
     if not all(math.isfinite(v) for v in values):

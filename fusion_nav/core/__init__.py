@@ -1,19 +1,26 @@
-"""The ROS-free core: map I/O, grid model, planners, DWA and the simulator.
+"""The ROS-free core: maps, planning, control, navigation and the simulator.
 
-Nothing under this package imports rclpy or any ROS message package.
+Subpackages name the architecture: ``maps`` (grid model, map I/O, MovingAI), ``planning``
+(A*, Douglas-Peucker, B-spline, the planner, path metrics), ``control`` (robot model, DWA,
+fusion controller, scans, presets), ``navigation`` (obstacle layer and the navigator that
+turns goals, maps, poses and scans into plans and commands) and ``sim`` (world, lidar,
+simulator, scenarios, runs). Nothing under this package imports rclpy or any ROS message
+package.
 """
 from .errors import (ConfigError, FusionNavError, InvalidEndpointError, MapError,
                      NoPathError, PlanningError)
-from .grid import FREE, OCCUPIED, UNKNOWN, GridMap
-from .map_io import load_map, save_map
-from .planner import PlanResult, plan_path
-from .robot import RobotConfig, load_preset, step
-from .dwa import DWAConfig, DWAPlanner, DWAResult
-from .scan import scan_to_points
-from .controller import ControllerConfig, ControlOutput, FusionController, NavStatus
-from .world import BoxObstacle, CircleObstacle, MovingObstacle, World
-from .lidar import Lidar, LidarConfig
-from .sim import NavResult, Simulator, run_navigation
+from .maps.grid import FREE, OCCUPIED, UNKNOWN, GridMap
+from .maps.map_io import load_map, save_map
+from .planning.planner import PlanResult, plan_path
+from .control.robot import RobotConfig, step
+from .control.dwa import DWAConfig, DWAPlanner, DWAResult
+from .control.presets import load_preset
+from .control.scan import scan_to_points
+from .control.controller import ControllerConfig, ControlOutput, FusionController, NavStatus
+from .sim.world import BoxObstacle, CircleObstacle, MovingObstacle, World
+from .sim.lidar import Lidar, LidarConfig
+from .sim.simulator import Simulator
+from .sim.run import NavResult, run_navigation
 
 __all__ = [
     'ConfigError', 'FusionNavError', 'InvalidEndpointError', 'MapError', 'NoPathError',

@@ -15,7 +15,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from sensor_msgs.msg import LaserScan
 
 from fusion_nav.core.errors import MapError
-from fusion_nav.core.grid import FREE, OCCUPIED, UNKNOWN, GridMap
+from fusion_nav.core.maps.grid import FREE, OCCUPIED, UNKNOWN, GridMap
 
 
 # ----------------------------------------------------------------------------- time, angles

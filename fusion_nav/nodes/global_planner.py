@@ -35,13 +35,13 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 
 from fusion_nav.core.errors import FusionNavError, MapError, PlanningError
-from fusion_nav.core.grid import GridMap
-from fusion_nav.core.planner import plan_path
+from fusion_nav.core.maps.grid import GridMap
+from fusion_nav.core.planning.planner import plan_path
 from fusion_nav.nodes import run_node
 from fusion_nav.nodes.convert import (array_to_path, laserscan_to_arrays, occupancy_grid_to_grid,
                                       pose_to_xyyaw, quaternion_is_zero, quaternion_to_yaw,
                                       time_to_sec)
-from fusion_nav.core.obstacle_layer import ObstacleLayer, pose_at
+from fusion_nav.core.navigation.obstacle_layer import ObstacleLayer, pose_at
 from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, POSE_QOS, SENSOR_QOS, STATUS_QOS
 
 NAME = 'global_planner'

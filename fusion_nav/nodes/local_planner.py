@@ -27,11 +27,11 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from fusion_nav.core.controller import ControllerConfig, FusionController, NavStatus
-from fusion_nav.core.dwa import DWAPlanner
+from fusion_nav.core.control.controller import ControllerConfig, FusionController, NavStatus
+from fusion_nav.core.control.dwa import DWAPlanner
 from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.robot import load_preset
-from fusion_nav.core.scan import scan_to_points
+from fusion_nav.core.control.presets import load_preset
+from fusion_nav.core.control.scan import scan_to_points
 from fusion_nav.nodes import resolve_preset, run_node
 from fusion_nav.nodes.convert import (array_to_path, laserscan_to_arrays, odometry_to_state,
                                       path_to_array, time_to_sec)

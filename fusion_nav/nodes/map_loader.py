@@ -14,7 +14,7 @@ from rclpy.node import Node
 from nav_msgs.srv import GetMap
 
 from fusion_nav.core.errors import FusionNavError, MapError
-from fusion_nav.core.map_io import load_map
+from fusion_nav.core.maps.map_io import load_map
 from fusion_nav.nodes import resolve_data_file, run_node
 from fusion_nav.nodes.convert import grid_to_occupancy_grid
 from fusion_nav.nodes.qos import MAP_QOS

@@ -165,7 +165,7 @@ class Monitor(Node):
     # ------------------------------------------------------------------ metrics
     def metrics(self, outcome: str, opts=None) -> dict:
         """The run's figures; keys as ``python -m fusion_nav sim --json`` plus ROS extras."""
-        from fusion_nav.core.metrics import path_length, turning_angle_deg
+        from fusion_nav.core.planning.metrics import path_length, turning_angle_deg
         track = np.array(self.track, float).reshape(-1, 4)
         if len(track) > 1:
             # as `fusion_nav sim`: the track sampled at the control period, Table 1 metrics

@@ -34,11 +34,11 @@ from std_msgs.msg import String, UInt32
 from visualization_msgs.msg import Marker, MarkerArray
 
 from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.lidar import LidarConfig
-from fusion_nav.core.map_io import load_map
-from fusion_nav.core.robot import load_preset
-from fusion_nav.core.sim import Simulator
-from fusion_nav.core.world import (World, as_specs, random_moving_obstacles,
+from fusion_nav.core.sim.lidar import LidarConfig
+from fusion_nav.core.maps.map_io import load_map
+from fusion_nav.core.control.presets import load_preset
+from fusion_nav.core.sim.simulator import Simulator
+from fusion_nav.core.sim.world import (World, as_specs, random_moving_obstacles,
                                    random_obstacles_on_path)
 from fusion_nav.nodes import resolve_data_file, resolve_preset, run_node
 from fusion_nav.nodes.convert import (arrays_to_laserscan, sec_to_time, state_to_odometry,
@@ -152,7 +152,7 @@ class SimBase(Node):
         moving = as_specs(_groups(p['moving'], 5, 'moving'), 'moving')
         world = World(grid, circles, boxes, moving)
         if p['random_obstacles'] > 0 or p['random_moving'] > 0:
-            from fusion_nav.core.planner import plan_path
+            from fusion_nav.core.planning.planner import plan_path
             rng = np.random.default_rng(p['seed'])
             path = plan_path(grid, tuple(start[:2]), tuple(p['obstacle_goal'][:2]),
                              robot_radius=robot.radius).path

@@ -27,8 +27,8 @@ from scipy import ndimage
 from .astar import ALGORITHMS, HEURISTICS, astar_search, warm_up
 from .bspline import smooth_path
 from .douglas_peucker import GridCollision, douglas_peucker
-from .errors import ConfigError, InvalidEndpointError, NoPathError
-from .grid import GridMap
+from ..errors import ConfigError, InvalidEndpointError, NoPathError
+from ..maps.grid import GridMap
 from .metrics import path_length, turning_angle_deg, turning_points
 
 DEFAULT_DP_THRESHOLD_CELLS = 1.5  # d_threshold when not given [cells]: removes the

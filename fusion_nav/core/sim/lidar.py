@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .errors import ConfigError
+from ..errors import ConfigError
 from .world import World
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from .douglas_peucker import GridCollision
-from .errors import ConfigError
+from ..errors import ConfigError
 
 DEGREE = 3
 MAX_MULTIPLICITY = 3

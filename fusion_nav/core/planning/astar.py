@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .errors import ConfigError, NoPathError
+from ..errors import ConfigError, NoPathError
 
 SQRT2 = math.sqrt(2.0)
 HEURISTICS = ('euclidean', 'octile')

@@ -34,7 +34,7 @@ import numpy as np
 import yaml
 from PIL import Image, UnidentifiedImageError
 
-from .errors import MapError
+from ..errors import MapError
 from .grid import FREE, OCCUPIED, UNKNOWN, GridMap
 
 MODES = ('trinary', 'scale', 'raw')

@@ -26,7 +26,7 @@ from enum import Enum
 import numpy as np
 
 from .dwa import DWAConfig, DWAPlanner, DWAResult
-from .errors import ConfigError
+from ..errors import ConfigError
 from .robot import RobotConfig, _check_number, wrap_angle
 
 _MODES = ('keypoints', 'lookahead')

@@ -27,7 +27,7 @@ from scipy import ndimage
 from numba import njit
 from scipy.spatial import cKDTree
 
-from .errors import ConfigError
+from ..errors import ConfigError
 from .robot import RobotConfig, _check_number, wrap_angle
 
 MAX_FIELD_CELLS = 250_000      # distance-field size cap (about 5 ms of EDT)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MapError
+from ..errors import MapError
 from .grid import FREE, OCCUPIED, GridMap
 from .map_io import read_text
 

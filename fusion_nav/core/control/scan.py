@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 
 def _finite(name: str, value: Any) -> float:
@@ -78,7 +78,7 @@ def scan_to_points(ranges: Any, angle_min: float, angle_increment: float, range_
 def grid_points(grid: Any, center: Any, radius: float) -> np.ndarray:
     """World centres (N, 2) [m] of the occupied cells of a GridMap within ``radius`` [m] of
     ``center`` (x, y)."""
-    from .grid import OCCUPIED
+    from ..maps.grid import OCCUPIED
 
     c = _vector('center', center, 2)
     rad = _finite('radius', radius)

@@ -16,8 +16,8 @@ import numpy as np
 import numba
 from scipy import ndimage
 
-from .errors import ConfigError
-from .grid import OCCUPIED, GridMap
+from ..errors import ConfigError
+from ..maps.grid import OCCUPIED, GridMap
 
 
 def _finite(name: str, **values: float) -> None:

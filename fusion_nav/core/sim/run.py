@@ -1,11 +1,4 @@
-"""The simulated XQ-5 base: eq. 6 kinematics with limits, odometry, lidar and contacts.
-
-``Simulator`` is the whole physical side (the ROS sim node of issue 4 wraps it): it takes
-(v, w) commands, applies the base's velocity and acceleration limits, integrates eq. 6 in
-sub-steps, moves the world's moving obstacles, detects the robot disc's contacts with the
-world and casts the lidar. ``run_navigation`` drives a full plan -> fusion controller ->
-simulator loop and returns a ``NavResult``.
-"""
+"""One simulated navigation run: plan, drive the fusion controller in the simulator, measure."""
 from __future__ import annotations
 
 import math
@@ -15,153 +8,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .astar import warm_up
-from .errors import ConfigError, FusionNavError, NoPathError
-from .grid import OCCUPIED, GridMap
+from ..control.robot import RobotConfig, wrap_angle
+from ..errors import ConfigError, FusionNavError, NoPathError
+from ..maps.grid import OCCUPIED, GridMap
+from ..planning.astar import warm_up
 from .lidar import Lidar, LidarConfig
-from .robot import RobotConfig, step, wrap_angle
+from .simulator import Simulator
 from .world import World, as_specs, random_moving_obstacles, random_obstacles_on_path
 
-CONTACT_EPS = 1e-6       # [m] a disc this close to an obstacle touches it
-CONTACT_RELEASE = 0.02   # [m] a contact ends once the disc has backed off this far
-
-
-class Simulator:
-    """A differential-drive disc robot in ``world``.
-
-    Commands are clipped to the base's limits: |v| <= v_max (the base can reverse; the DWA's
-    own velocity space is ``robot.v_min``..``v_max``), |w| <= w_max, and changed by at most
-    acc_v_max·dt / acc_w_max·dt per step. ``step`` integrates eq. 6 in sub-steps of at most
-    ``max_substep`` [s]. With ``blocking`` (default) a sub-step that would push the disc into an
-    obstacle keeps the position (the robot may still turn) and zeroes v: the robot stops at
-    the obstacle instead of passing through. A *contact* is counted each time the robot goes
-    from free to touching (blocked or overlapping, e.g. hit by a moving obstacle); it lasts
-    until the disc has moved ``CONTACT_RELEASE`` farther away than it was at the contact, so
-    creeping at a wall is one contact. ``clearance``
-    is the distance from the disc's edge to the nearest obstacle [m]. Odometry is exact and
-    its frame coincides with the map frame. The lidar sits at the robot's centre.
-    """
-
-    def __init__(self, world: World, robot: RobotConfig, lidar_cfg: LidarConfig | None = None,
-                 seed: int = 0, initial_pose=(0.0, 0.0, 0.0), max_substep: float = 0.1,
-                 blocking: bool = True) -> None:
-        if not isinstance(world, World):
-            raise ConfigError(f'world must be a World, got {type(world).__name__}')
-        if not isinstance(robot, RobotConfig):
-            raise ConfigError(f'robot must be a RobotConfig, got {type(robot).__name__}')
-        pose = np.asarray(initial_pose, float).reshape(-1)
-        if pose.shape != (3,) or not np.isfinite(pose).all():
-            raise ConfigError(f'initial_pose must be three finite numbers (x, y, yaw), '
-                              f'got {initial_pose!r}')
-        if not (isinstance(max_substep, (int, float)) and math.isfinite(max_substep)
-                and max_substep > 0.0):
-            raise ConfigError(f'max_substep must be a finite number > 0, got {max_substep!r}')
-        self.world = world
-        self.robot = robot
-        self.seed = int(seed)
-        self._lidar_cfg = lidar_cfg
-        self.max_substep = float(max_substep)
-        self.blocking = bool(blocking)
-        self.reset(pose)
-
-    def reset(self, initial_pose=None) -> None:
-        """Start over: the robot at ``initial_pose`` (default: where it started) at rest, the
-        clock, counters, moving obstacles and the lidar's noise stream as at construction."""
-        if initial_pose is not None:
-            pose = np.asarray(initial_pose, float).reshape(-1)
-            if pose.shape != (3,) or not np.isfinite(pose).all():
-                raise ConfigError(f'initial_pose must be three finite numbers (x, y, yaw), '
-                                  f'got {initial_pose!r}')
-            self.initial_pose = np.array([pose[0], pose[1], float(wrap_angle(pose[2]))])
-        self.world.reset()
-        self.lidar = Lidar(self._lidar_cfg, seed=self.seed)
-        self._pose = self.initial_pose.copy()
-        self._vel = np.zeros(2)
-        self.time = 0.0
-        self.collisions = 0
-        self.steps = 0
-        d = float(self.world.distance(self._pose[:2])[0])
-        self.in_collision = d < self.robot.radius + CONTACT_EPS
-        if self.in_collision:
-            self.collisions = 1
-        self._contact_clearance = d - self.robot.radius
-        self.clearance = d - self.robot.radius
-        self.min_clearance = self.clearance
-
-    @property
-    def lidar_cfg(self) -> LidarConfig:
-        """The lidar's beam layout and limits (for LaserScan messages)."""
-        return self.lidar.cfg
-
-    @property
-    def pose(self) -> np.ndarray:
-        """Odometry pose (x [m], y [m], yaw [rad] in [-pi, pi)) in the map frame."""
-        return self._pose.copy()
-
-    @property
-    def velocity(self) -> np.ndarray:
-        """Odometry velocity (v [m/s], w [rad/s]) actually applied in the last step."""
-        return self._vel.copy()
-
-    def limit(self, v_cmd: float, w_cmd: float, dt: float) -> tuple[float, float]:
-        """The velocity the base reaches within ``dt`` [s] from the current one (eq. 7-8 limits).
-        A non-finite command is treated as a stop command."""
-        r = self.robot
-        try:
-            v_cmd, w_cmd = float(v_cmd), float(w_cmd)
-        except (TypeError, ValueError):
-            raise ConfigError(f'a command must be two numbers (v, w), got {v_cmd!r}, {w_cmd!r}') from None
-        v_cmd = v_cmd if math.isfinite(v_cmd) else 0.0
-        w_cmd = w_cmd if math.isfinite(w_cmd) else 0.0
-        v_lo = min(r.v_min, -r.v_max)
-        v = min(max(v_cmd, v_lo), r.v_max)
-        w = min(max(w_cmd, -r.w_max), r.w_max)
-        v0, w0 = self._vel
-        dv, dw = r.acc_v_max * dt, r.acc_w_max * dt
-        return min(max(v, v0 - dv), v0 + dv), min(max(w, w0 - dw), w0 + dw)
-
-    def step(self, v_cmd: float, w_cmd: float, dt: float) -> None:
-        """Apply the command (v [m/s], w [rad/s]) for ``dt`` [s] and advance the world."""
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
-            raise ConfigError(f'dt must be a finite number > 0, got {dt!r}')
-        v, w = self.limit(v_cmd, w_cmd, dt)
-        n = max(1, math.ceil(dt / self.max_substep - 1e-9))
-        h = dt / n
-        radius = self.robot.radius
-        touching = False
-        d_old = float(self.world.distance(self._pose[:2])[0])
-        for _ in range(n):
-            self.world.advance(h)
-            new = step(self._pose, v, w, h)
-            d_new = float(self.world.distance(new[:2])[0])
-            if self.blocking and d_new < radius + CONTACT_EPS and d_new < d_old:
-                new[:2] = self._pose[:2]                       # blocked: turn only
-                d_new = float(self.world.distance(new[:2])[0])
-                v = 0.0
-                touching = True
-            touching |= d_new < radius + CONTACT_EPS
-            self._pose = np.array([new[0], new[1], float(wrap_angle(new[2]))])
-            d_old = d_new
-            self.clearance = d_new - radius
-            self.min_clearance = min(self.min_clearance, self.clearance)
-        if touching:
-            if not self.in_collision:
-                self.collisions += 1
-                self.in_collision = True
-                self._contact_clearance = self.clearance
-            self._contact_clearance = min(self._contact_clearance, self.clearance)
-        elif self.in_collision and self.clearance > self._contact_clearance + CONTACT_RELEASE:
-            self.in_collision = False
-        self._vel = np.array([v, w])
-        self.time += dt
-        self.steps += 1
-
-    def scan(self) -> np.ndarray:
-        """A lidar scan (B,) [m] from the current pose (+inf no return, -inf too close)."""
-        return self.lidar.scan(self.world, self._pose)
-
-
-# --------------------------------------------------------------------------- navigation
 
 def track_metrics(track: np.ndarray, velocities: np.ndarray, dt: float) -> dict[str, float]:
     """Length [m] and smoothness of a driven track (T, 3) with velocities (T, 2) at period dt [s].
@@ -171,7 +25,7 @@ def track_metrics(track: np.ndarray, velocities: np.ndarray, dt: float) -> dict[
     moving steps); rotation_deg is the robot's total absolute yaw change, turning in place
     included; mean_abs_w [rad/s] and rms_angular_acc [rad/s^2] are of the applied w.
     """
-    from .metrics import path_length, turning_angle_deg
+    from ..planning.metrics import path_length, turning_angle_deg
     track = np.asarray(track, float).reshape(-1, 3)
     if len(track) < 2:
         return {'length_m': 0.0, 'turning_angle_deg': 0.0, 'rotation_deg': 0.0,
@@ -245,8 +99,8 @@ class NavResult:
 
 
 def _resolve_preset(preset, theta):
-    from .dwa import DWAConfig
-    from .robot import load_preset
+    from ..control.dwa import DWAConfig
+    from ..control.presets import load_preset
     if isinstance(preset, RobotConfig):
         robot, dwa_cfg = preset, DWAConfig()
     elif isinstance(preset, tuple) and len(preset) == 2:
@@ -364,10 +218,10 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     (default 3 x planned length / v_max + 30 s), then brakes to a standstill (those steps are
     in the track and the travel time). Raises PlanningError if the first plan fails.
     """
-    from .controller import ControllerConfig, FusionController, NavStatus
-    from .metrics import path_length, turning_angle_deg
-    from .planner import plan_path
-    from .scan import scan_to_points
+    from ..control.controller import ControllerConfig, FusionController, NavStatus
+    from ..planning.metrics import path_length, turning_angle_deg
+    from ..planning.planner import plan_path
+    from ..control.scan import scan_to_points
 
     wall0 = time.perf_counter()
     robot, dwa_cfg = _resolve_preset(preset, theta)

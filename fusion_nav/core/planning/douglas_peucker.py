@@ -23,8 +23,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .errors import ConfigError
-from .grid import GridMap
+from ..errors import ConfigError
+from ..maps.grid import GridMap
 
 
 @njit(cache=True)

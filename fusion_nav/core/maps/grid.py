@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 FREE = 0
 OCCUPIED = 100

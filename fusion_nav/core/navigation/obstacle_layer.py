@@ -11,7 +11,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from .grid import OCCUPIED, GridMap
+from ..maps.grid import OCCUPIED, GridMap
 
 
 def pose_at(poses, stamp: float, max_gap: float = 0.5) -> np.ndarray | None:

@@ -1,0 +1,1 @@
+"""Maps: the occupancy grid model, Nav2 map_server I/O and MovingAI benchmarks."""

@@ -1,0 +1,1 @@
+"""Simulation: the world, the lidar, the simulated base, seeded scenarios and runs."""
