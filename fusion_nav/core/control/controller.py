@@ -11,11 +11,11 @@ sees within ``progress_reach``), so a dense path (one key point per grid cell) i
 as passed half a cell early, nor at a corner it has not turned, nor through a wall; a key
 point passed along the path is left behind when the next one is in sight or covered by an
 obstacle (no turning back to it). At the goal it
-optionally turns to the goal yaw. A progress checker (0.5 m in 10 s as Nav2's) starts a
-recovery - brake on the current arc, rotate in place, then back up a little - and after
-``max_recoveries`` the outcome is BLOCKED, which a caller uses to replan (``set_path``);
-a robot that drives but gets no closer for that long is BLOCKED at once (a replan helps,
-a spin does not). Every stop brakes along the current arc: the base cannot stop at once.
+optionally turns to the goal yaw. A progress checker (0.5 m in 10 s as Nav2's) reports BLOCKED
+with the reason (hardly moved, or moved without getting closer, or nothing admissible for
+``no_admissible_time``); the navigator's supervisor (``core.navigation``) then runs its
+recovery ladder and calls ``set_path`` or ``resume``. Every stop brakes along the current
+arc: the base cannot stop at once.
 """
 from __future__ import annotations
 
@@ -37,9 +37,9 @@ class NavStatus(str, Enum):
     """Outcome of a control step."""
 
     IDLE = 'idle'            # no path
-    FOLLOWING = 'following'  # driving (or recovering, or turning to the goal yaw)
+    FOLLOWING = 'following'  # driving (or turning to the goal yaw)
     REACHED = 'reached'      # within the goal tolerances; command is zero
-    BLOCKED = 'blocked'      # recovery failed or nothing admissible for long: replan
+    BLOCKED = 'blocked'      # no progress, or nothing admissible for long
     FAILED = 'failed'        # this step's input was unusable (NaN pose...); command is zero
 
 
@@ -63,13 +63,11 @@ class ControllerConfig:
     'displacement' (Nav2's: distance from the checkpoint pose). progress_reach [m]: the
     robot's progress along the path is its projection onto the path, counted only where that
     point is this near and in sight (off the path, no progress). no_admissible_time [s]:
-    nothing admissible this long also counts as stuck. Recovery: rotate recovery_spin [rad] at
-    recovery_spin_speed [rad/s], then back up recovery_backup [m] at recovery_backup_speed
-    [m/s] if the space behind is free; each phase ends after recovery_timeout [s] at most.
+    nothing admissible this long also counts as stuck.
     """
 
     xy_goal_tolerance: float = 0.25
-    yaw_goal_tolerance: float = 0.15
+    yaw_goal_tolerance: float = 0.25
     rotate_to_goal_yaw: bool = True
     waypoint_tolerance: float = 0.5
     hidden_skip_m: float = 2.0
@@ -83,12 +81,6 @@ class ControllerConfig:
     progress_time: float = 10.0
     progress_metric: str = 'goal'
     no_admissible_time: float = 3.0
-    recovery_spin: float = math.pi / 2.0
-    recovery_spin_speed: float = 1.0
-    recovery_backup: float = 0.15
-    recovery_backup_speed: float = 0.1
-    recovery_timeout: float = 5.0
-    max_recoveries: int = 2
     yaw_gain: float = 1.5
 
     def __post_init__(self) -> None:
@@ -103,10 +95,7 @@ class ControllerConfig:
             elif f.name == 'progress_metric':
                 if value not in _PROGRESS:
                     raise ConfigError(f'progress_metric must be one of {_PROGRESS}, got {value!r}')
-            elif f.name == 'max_recoveries':
-                if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-                    raise ConfigError(f'max_recoveries must be an integer >= 0, got {value!r}')
-            elif f.name in ('recovery_spin', 'recovery_backup', 'hidden_skip_m', 'detour_search_m'):
+            elif f.name in ('hidden_skip_m', 'detour_search_m'):
                 object.__setattr__(self, f.name, _check_number(f.name, value, non_negative=True))
             else:
                 object.__setattr__(self, f.name, _check_number(f.name, value, positive=True))
@@ -172,7 +161,6 @@ class FusionController:
         if not isinstance(self.cfg, ControllerConfig):
             raise ConfigError(f'ctrl_cfg must be a ControllerConfig, got {type(self.cfg).__name__}')
         self.r_sum = robot.radius + self.dwa.cfg.obstacle_radius
-        self.recoveries = 0
         self._clear()
 
     # --- path handling -----------------------------------------------------------------
@@ -188,7 +176,6 @@ class FusionController:
         self._prog = 0
         self._s = 0.0
         self._at_goal = False
-        self._recovery: dict | None = None
         self._checkpoint: tuple[float, np.ndarray, float, float] | None = None
         self._no_adm_since: float | None = None
 
@@ -206,7 +193,6 @@ class FusionController:
         if goal_yaw is not None:
             goal_yaw = _check_number('goal_yaw', goal_yaw)
         self._clear()
-        self.recoveries = 0
         self.key_points, self.path, self.goal_yaw = kp.copy(), pa, goal_yaw
         seg = np.sqrt((np.diff(pa, axis=0) ** 2).sum(axis=1))
         self._path_s = np.concatenate(([0.0], np.cumsum(seg)))
@@ -222,12 +208,29 @@ class FusionController:
     def cancel(self) -> None:
         """Drop the path; the next update returns IDLE with a zero command."""
         self._clear()
-        self.recoveries = 0
         self.reason = 'cancelled'
+
+    def resume(self) -> None:
+        """Follow the current path again after BLOCKED (a recovery moved the robot): a fresh
+        progress window, the key points and the progress along the path kept."""
+        if self.status is NavStatus.BLOCKED:
+            self.status, self.reason = NavStatus.FOLLOWING, 'following path (resumed)'
+            self._checkpoint = None
+            self._no_adm_since = None
 
     @property
     def goal(self) -> np.ndarray | None:
         return self.key_points[-1] if self.key_points.shape[0] else None
+
+    @property
+    def progress_m(self) -> float:
+        """Arc length [m] of the robot's progress along the current path (never decreases)."""
+        return float(self._s)
+
+    @property
+    def path_length_m(self) -> float:
+        """Length [m] of the current path."""
+        return float(self._path_s[-1]) if len(self._path_s) else 0.0
 
     def _update_progress_index(self, xy: np.ndarray, obstacles: np.ndarray) -> float:
         """Arc length [m] of the robot's projection onto the path polyline: the nearest point
@@ -356,8 +359,6 @@ class FusionController:
             return self._finish(p, vel)
         if self._checkpoint is None:
             self._set_checkpoint(t, p)
-        if self._recovery is not None:
-            return self._recover(t, p, vel, obs)
 
         s_robot = self._update_progress_index(xy, obs)
         before = self.index
@@ -393,12 +394,14 @@ class FusionController:
                 stuck = (f'less than {self.cfg.progress_distance:g} m progress in '
                          f'{self.cfg.progress_time:g} s')
         if stuck:
-            return self._start_recovery(t, p, vel, obs, stuck)
+            self.status = NavStatus.BLOCKED
+            self.reason = f'blocked: {stuck}'
+            return ControlOutput(0.0, self._brake_w(vel), self.status, self.reason)
         reason = why or ('following path' if res.admissible else 'no admissible velocity: stop')
         self.reason = reason
         return ControlOutput(res.v, res.w, NavStatus.FOLLOWING, reason, np.array(local), res)
 
-    # --- goal, progress and recovery ----------------------------------------------------------
+    # --- goal and progress ----------------------------------------------------------
     def _window_w(self, vel: np.ndarray, w: float) -> float:
         dw = self.robot.acc_w_max * self.robot.dt
         return float(np.clip(w, max(-self.robot.w_max, vel[1] - dw), min(self.robot.w_max, vel[1] + dw)))
@@ -456,50 +459,3 @@ class FusionController:
         if t - t0 < self.cfg.progress_time:
             return ''
         return 'detour' if displaced >= self.cfg.progress_distance else 'stuck'
-
-    def _start_recovery(self, t: float, p: np.ndarray, vel: np.ndarray, obs: np.ndarray,
-                        why: str) -> ControlOutput:
-        if self.recoveries >= self.cfg.max_recoveries:
-            self.status = NavStatus.BLOCKED
-            self.reason = f'blocked: {why}, after {self.recoveries} recoveries'
-            return ControlOutput(0.0, self._brake_w(vel), self.status, self.reason)
-        self.recoveries += 1
-        local = self.key_points[self.index]
-        bearing = math.atan2(local[1] - p[1], local[0] - p[0])
-        sign = 1.0 if float(wrap_angle(bearing - p[2])) >= 0.0 else -1.0
-        self._recovery = {'phase': 'spin', 't0': t, 'yaw': float(p[2]), 'turned': 0.0,
-                          'sign': sign, 'xy': p[:2].copy(), 'why': why}
-        return self._recover(t, p, vel, obs)
-
-    def _recover(self, t: float, p: np.ndarray, vel: np.ndarray, obs: np.ndarray) -> ControlOutput:
-        rec = self._recovery
-        if rec['phase'] == 'spin' and self._rolling(vel):      # stop on the current arc first
-            rec.update(t0=t, yaw=float(p[2]))
-            self.reason = f'recovery {self.recoveries}: braking ({rec["why"]})'
-            return ControlOutput(0.0, self._brake_w(vel), NavStatus.FOLLOWING, self.reason)
-        if rec['phase'] == 'spin':
-            rec['turned'] += abs(float(wrap_angle(p[2] - rec['yaw'])))
-            rec['yaw'] = float(p[2])
-            in_contact = obs.shape[0] and \
-                float(((obs - p[:2]) ** 2).sum(axis=1).min()) <= self.robot.radius ** 2
-            if rec['turned'] < self.cfg.recovery_spin and t - rec['t0'] < self.cfg.recovery_timeout \
-                    and not in_contact:
-                w = rec['sign'] * min(self.cfg.recovery_spin_speed, self.robot.w_max)
-                self.reason = f'recovery {self.recoveries}: rotating ({rec["why"]})'
-                return ControlOutput(0.0, self._window_w(vel, w), NavStatus.FOLLOWING, self.reason)
-            rec.update(phase='backup', t0=t, xy=p[:2].copy())
-        if rec['phase'] == 'backup':
-            moved = float(np.hypot(*(p[:2] - rec['xy'])))
-            behind = p[:2] - self.cfg.recovery_backup * np.array([math.cos(p[2]), math.sin(p[2])])
-            free = segment_clear(p[:2], behind, obs, self.r_sum)
-            if moved < self.cfg.recovery_backup and t - rec['t0'] < self.cfg.recovery_timeout and free:
-                self.reason = f'recovery {self.recoveries}: backing up ({rec["why"]})'
-                v = self._window_v(vel, -self.cfg.recovery_backup_speed)
-                return ControlOutput(v, self._window_w(vel, 0.0), NavStatus.FOLLOWING, self.reason)
-        # Recovery over: a fresh progress window, then back to the DWA.
-        self._recovery = None
-        self._no_adm_since = None
-        self._set_checkpoint(t, p)
-        self.reason = f'recovery {self.recoveries} done'
-        return ControlOutput(self._window_v(vel, 0.0), self._window_w(vel, 0.0),
-                             NavStatus.FOLLOWING, self.reason)

@@ -1,8 +1,8 @@
-"""The global planner's obstacle layer: laser hits marked on a copy of the static map.
+"""The obstacle layer: laser hits marked on a copy of the static map, as Nav2's obstacle layer.
 
-ROS-free (numpy only) so that it is tested without DDS. Like Nav2's obstacle layer: each scan
-marks the cells its returns fall in and clears the cells its beams pass through (up to the
-hit, or up to ``clear_range`` for a beam without return). Static obstacles are never cleared.
+Each scan marks the cells its returns fall in and clears the cells its beams pass through;
+marks decay when not seen again, the robot's footprint is kept clear, a new goal resets the
+layer. Settings in ``ObstacleLayerConfig``.
 """
 from __future__ import annotations
 
@@ -11,7 +11,9 @@ import math
 import numpy as np
 from scipy import ndimage
 
+from ..errors import ConfigError
 from ..maps.grid import OCCUPIED, GridMap
+from .config import ObstacleLayerConfig
 
 
 def pose_at(poses, stamp: float, max_gap: float = 0.5) -> np.ndarray | None:
@@ -35,20 +37,30 @@ def pose_at(poses, stamp: float, max_gap: float = 0.5) -> np.ndarray | None:
 
 
 class ObstacleLayer:
-    """Marked cells (H, W) bool over ``grid``; ``combined()`` is the map the planner uses."""
+    """Marked cells (H, W) bool over ``grid``, each with the time it was last seen.
 
-    def __init__(self, grid: GridMap, mark_range: float = 8.0, clear_range: float = 8.0,
-                 static_tolerance: float = 0.05) -> None:
+    ``update`` applies one scan at the caller's time ``t`` [s]: beams clear the cells they pass
+    (up to half a cell before the hit, or ``clear_range`` for a beam without return), returns
+    not explained by the static map mark their cell, marks within ``footprint_radius`` of the
+    robot are cleared, and marks not seen again for ``decay_time`` are forgotten. Static
+    obstacles are never marked nor cleared. ``combined()`` is the map the planner uses,
+    ``blocked(radius)`` its inflated mask (the static part computed once per radius).
+    """
+
+    def __init__(self, grid: GridMap, cfg: ObstacleLayerConfig | None = None) -> None:
         self.grid = grid
-        self.static_tolerance = float(static_tolerance)  # [m] see update()
-        self.mark_range = float(mark_range)      # [m] returns farther than this are not marked
-        self.clear_range = float(clear_range)    # [m] beams clear at most this far
+        self.cfg = cfg if cfg is not None else ObstacleLayerConfig()
+        if not isinstance(self.cfg, ObstacleLayerConfig):
+            raise ConfigError(f'cfg must be an ObstacleLayerConfig, got {type(self.cfg).__name__}')
         self.static = grid.occupied_mask()
         self.marked = np.zeros_like(self.static)
+        self.seen = np.full(self.static.shape, -np.inf)
         self._static_blocked: dict[tuple[float, bool], np.ndarray] = {}
 
     def reset(self) -> None:
+        """Forget every mark (a new goal starts from the static map)."""
         self.marked[:] = False
+        self.seen[:] = -np.inf
 
     def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat indices of the in-bounds cells of world points (N, 2) and the in-bounds mask."""
@@ -56,20 +68,42 @@ class ObstacleLayer:
         ok = self.grid.in_bounds(ij)
         return ij[ok, 1] * self.grid.width + ij[ok, 0], ok
 
-    def update(self, pose, ranges, angles, range_min: float, range_max: float) -> np.ndarray:
-        """Apply one scan taken at ``pose`` (x, y, yaw); ``angles`` (B,) in the sensor frame [rad].
+    def clear_around(self, xy, radius: float) -> int:
+        """Forget the marks whose cell centre lies within ``radius`` [m] of ``xy``; returns how
+        many were forgotten."""
+        if not self.marked.any():
+            return 0
+        j, i = np.nonzero(self.marked)
+        centres = self.grid.cell_to_world(np.stack([i, j], axis=-1)).reshape(-1, 2)
+        near = np.hypot(centres[:, 0] - float(xy[0]), centres[:, 1] - float(xy[1])) <= radius
+        self.marked[j[near], i[near]] = False
+        self.seen[j[near], i[near]] = -np.inf
+        return int(near.sum())
 
-        Returns the world centres (K, 2) of cells that became marked (empty if none).
-        """
+    def decay(self, t: float) -> None:
+        """Forget the marks last seen more than ``decay_time`` before ``t`` [s]."""
+        if self.cfg.decay_time > 0.0 and self.marked.any():
+            old = self.marked & (self.seen < t - self.cfg.decay_time)
+            self.marked[old] = False
+            self.seen[old] = -np.inf
+
+    def update(self, t: float, pose, ranges, angles, range_min: float,
+               range_max: float) -> np.ndarray:
+        """Apply one scan taken at ``pose`` (x, y, yaw) at time ``t`` [s]; ``angles`` (B,) in
+        the sensor frame [rad]. Returns the world centres (K, 2) of newly marked cells."""
         x, y, yaw = (float(v) for v in pose[:3])
         r = np.asarray(ranges, dtype=float)
         a = np.asarray(angles, dtype=float) + yaw
+        if r.shape != a.shape:
+            raise ConfigError(f'a scan needs one angle per range, got {r.shape} and {a.shape}')
         c, s = np.cos(a), np.sin(a)
         res = self.grid.resolution
+        cfg = self.cfg
         hit = np.isfinite(r) & (r >= range_min) & (r <= range_max)
         # clearing: sample every beam at res/2 up to half a cell before its hit
-        reach = np.where(hit, r - 0.5 * res, np.where(np.isposinf(r), min(range_max, self.clear_range), 0.0))
-        reach = np.minimum(reach, self.clear_range)
+        reach = np.where(hit, r - 0.5 * res,
+                         np.where(np.isposinf(r), min(range_max, cfg.clear_range), 0.0))
+        reach = np.minimum(reach, cfg.clear_range)
         steps = np.arange(0.0, max(float(reach.max(initial=0.0)), 0.0), 0.5 * res)
         if steps.size:
             along = steps[None, :] <= reach[:, None]
@@ -80,9 +114,9 @@ class ObstacleLayer:
         # marking: a return within ``static_tolerance`` of a static obstacle cell is that
         # obstacle (a hit on a wall's edge, at a grazing angle, or with range noise); any other
         # return marks its cell, nudged a fifth of a cell along the beam into the obstacle
-        keep = hit & (r <= self.mark_range)
+        keep = hit & (r <= cfg.mark_range)
         hx, hy = x + c[keep] * r[keep], y + s[keep] * r[keep]
-        e = max(self.static_tolerance, 0.1 * res)
+        e = max(cfg.static_tolerance, 0.1 * res)
         static = np.zeros(hx.shape, bool)
         for ex, ey in ((-e, -e), (-e, e), (e, -e), (e, e), (0.0, 0.0)):
             ij = self.grid.world_to_cell(np.stack([hx + ex, hy + ey], axis=-1))
@@ -93,17 +127,35 @@ class ObstacleLayer:
         pts = np.stack([x + c[keep][~static] * d, y + s[keep][~static] * d], axis=-1)
         flat, _ = self._cells(pts)
         flat = np.unique(flat)
-        flat = flat[~self.static.ravel()[flat] & ~self.marked.ravel()[flat]]
-        # the robot stands in its own cell: never mark it (a Nav2 costmap clears the footprint),
-        # or on a coarse map a return beside the robot blocks the start of every replan
-        own = self.grid.world_to_cell(np.array([x, y]))
-        if self.grid.in_bounds(own):
-            own_flat = int(own[1]) * self.grid.width + int(own[0])
-            self.marked.ravel()[own_flat] = False
-            flat = flat[flat != own_flat]
+        flat = flat[~self.static.ravel()[flat]]
+        self.seen.ravel()[flat] = t
+        flat = flat[~self.marked.ravel()[flat]]
         self.marked.ravel()[flat] = True
+        # the robot stands in its footprint: never keep a mark there (a Nav2 costmap clears
+        # the footprint), or a return beside the robot blocks the start of every replan
+        self._clear_footprint(x, y)
+        flat = flat[self.marked.ravel()[flat]]
+        self.decay(t)
         j, i = np.divmod(flat, self.grid.width)
         return self.grid.cell_to_world(np.stack([i, j], axis=-1)).reshape(-1, 2)
+
+    def _clear_footprint(self, x: float, y: float) -> None:
+        own = self.grid.world_to_cell(np.array([x, y]))
+        if self.grid.in_bounds(own):
+            self.marked[int(own[1]), int(own[0])] = False
+        if self.cfg.footprint_radius > 0.0:
+            res = self.grid.resolution
+            n = int(np.ceil(self.cfg.footprint_radius / res)) + 1
+            ci, cj = int(own[0]), int(own[1])
+            i0, i1 = max(ci - n, 0), min(ci + n + 1, self.grid.width)
+            j0, j1 = max(cj - n, 0), min(cj + n + 1, self.grid.height)
+            if i0 >= i1 or j0 >= j1:
+                return
+            ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1))
+            centres = self.grid.cell_to_world(np.stack([ii.ravel(), jj.ravel()], axis=-1))
+            near = (np.hypot(centres[:, 0] - x, centres[:, 1] - y)
+                    <= self.cfg.footprint_radius).reshape(ii.shape)
+            self.marked[j0:j1, i0:i1][near] = False
 
     def marked_points(self) -> np.ndarray:
         """World centres (K, 2) of every marked cell."""

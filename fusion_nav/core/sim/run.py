@@ -1,20 +1,32 @@
-"""One simulated navigation run: plan, drive the fusion controller in the simulator, measure."""
+"""One simulated navigation run: the navigator (both halves) against the simulator, measured.
+
+``run_navigation`` wires the global navigator and the local supervisor of
+``core.navigation`` to the simulator in one process, exchanging the same plans and statuses
+the ROS nodes exchange on topics: the same behaviour, in simulated time, far faster than real
+time. The world comes from the seeded scenario builder (``core.sim.scenario``).
+"""
 from __future__ import annotations
 
 import math
 import time
-from collections import deque
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from ..control.controller import ControllerConfig
 from ..control.robot import RobotConfig, wrap_angle
-from ..errors import ConfigError, FusionNavError, NoPathError
-from ..maps.grid import OCCUPIED, GridMap
+from ..control.scan import scan_to_points
+from ..errors import ConfigError, PlanningError
+from ..maps.grid import GridMap
+from ..navigation.config import (NavigatorConfig, ObstacleLayerConfig, PlannerConfig,
+                                 SupervisorConfig)
+from ..navigation.global_navigator import GlobalNavigator, NavEvent, Plan
+from ..navigation.supervisor import LocalSupervisor
 from ..planning.astar import warm_up
-from .lidar import Lidar, LidarConfig
+from ..planning.metrics import path_length, turning_angle_deg
+from .lidar import LidarConfig
+from .scenario import ScenarioSpec, build_world
 from .simulator import Simulator
-from .world import World, as_specs, random_moving_obstacles, random_obstacles_on_path
 
 
 def track_metrics(track: np.ndarray, velocities: np.ndarray, dt: float) -> dict[str, float]:
@@ -72,6 +84,7 @@ class NavResult:
     key_points: tuple               # their key points (K, 2)
     obstacles: dict                 # circles, boxes, moving (initial state) as lists
     moving_track: np.ndarray        # (T, M, 2) moving obstacle centres
+    recoveries: int = 0             # recovery actions of the supervisor's ladder
 
     @property
     def success(self) -> bool:
@@ -84,6 +97,7 @@ class NavResult:
             'reached', 'status', 'reason', 'collisions', 'travel_time_s', 'length_m',
             'turning_angle_deg', 'rotation_deg', 'mean_abs_w', 'rms_angular_acc', 'min_clearance_m',
             'plan_time_s', 'planned_length_m', 'planned_turning_angle_deg', 'replans', 'steps',
+            'recoveries',
             'wall_time_s', 'real_time_factor', 'planner', 'theta', 'seed')}
         out['start'] = list(self.start)
         out['goal'] = list(self.goal)
@@ -114,59 +128,6 @@ def _resolve_preset(preset, theta):
     return robot, dwa_cfg
 
 
-def _sensed_grid(grid: GridMap, points: np.ndarray, pose=None, radius: float = 0.0) -> GridMap:
-    """``grid`` with the cells holding sensed obstacle points marked occupied.
-
-    The robot's footprint is cleared, as a Nav2 costmap does: points within ``radius`` of
-    ``pose`` and the robot's own cell are not marked (on a coarse map a point beside the robot
-    would otherwise block the cell it stands in, and every replan would fail at the start)."""
-    if len(points) == 0:
-        return grid
-    points = np.asarray(points, dtype=float)
-    if pose is not None:
-        near = np.hypot(points[:, 0] - pose[0], points[:, 1] - pose[1]) <= radius
-        points = points[~near]
-    cells = grid.world_to_cell(points)
-    cells = cells[grid.in_bounds(cells)]
-    if pose is not None:
-        own = grid.world_to_cell(np.asarray(pose[:2], dtype=float))
-        cells = cells[(cells != own).any(axis=1)]
-    data = np.array(grid.data)
-    data[cells[:, 1], cells[:, 0]] = OCCUPIED
-    return grid.with_data(data)
-
-
-def _exact_ends(path: np.ndarray, keys: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The planner ends paths at the goal cell's centre: end them at the requested goal."""
-    path, keys = np.array(path, float), np.array(keys, float)
-    path[-1] = goal
-    keys[-1] = goal
-    return path, keys
-
-
-def _build_world(truth: GridMap, path: np.ndarray, obstacles, moving, rng: np.random.Generator,
-                 robot: RobotConfig, obstacle_size: float | None, wall_gap: float,
-                 moving_radius: float, moving_speed: float) -> World:
-    """The simulated world: ``truth`` plus unknown obstacles (a count drawn on ``path``, or
-    specs) and moving ones (likewise)."""
-    circles, boxes = [], []
-    if isinstance(obstacles, (int, np.integer)):
-        size = obstacle_size if obstacle_size is not None else max(truth.resolution, 0.5)
-        boxes = random_obstacles_on_path(path, int(obstacles), rng, size=size, world=World(truth),
-                                         robot_radius=robot.radius, wall_gap=wall_gap)
-    else:
-        for item in obstacles or ():
-            n = len(item.__dataclass_fields__) if hasattr(item, '__dataclass_fields__') else len(item)
-            (circles if n == 3 else boxes).append(item)
-        circles, boxes = as_specs(circles, 'circle'), as_specs(boxes, 'box')
-    if isinstance(moving, (int, np.integer)):
-        movers = random_moving_obstacles(path, int(moving), rng, radius=moving_radius,
-                                         speed=moving_speed, world=World(truth, circles, boxes))
-    else:
-        movers = as_specs(moving, 'moving')
-    return World(truth, circles, boxes, movers)
-
-
 class _Recorder:
     """Pre-allocated track, velocities and moving-obstacle positions of one run."""
 
@@ -190,39 +151,61 @@ class _Recorder:
         self.n += 1
 
 
+def _deliver(nav: GlobalNavigator, sup: LocalSupervisor, t: float, event: NavEvent | None,
+             plans: list) -> None:
+    """Hand a navigator decision to the supervisor, as the topics do between the nodes."""
+    if event is None:
+        return
+    if event.kind == 'planned':
+        if sup.on_plan(t, event.plan):
+            plans.append(event.plan)
+    elif event.kind == 'failed':
+        sup.on_goal_failed(t, event.reason, event.goal)
+    elif event.kind == 'replan_failed':
+        sup.on_replan_failed(t, event.reason)
+
+
+def _planner_config(planner: str, plan_kwargs: dict | None) -> PlannerConfig:
+    known = {f.name for f in fields(PlannerConfig)}
+    extra = dict(plan_kwargs or {})
+    bad = sorted(set(extra) - known)
+    if bad:
+        raise ConfigError(f'plan_kwargs: unknown setting(s) {", ".join(bad)} '
+                          f'(allowed: {", ".join(sorted(known))})')
+    extra.setdefault('algorithm', planner)
+    return PlannerConfig(**extra)
+
+
 def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive',
-                   preset='paper', theta: float | None = None, obstacles=0, moving=0,
+                   preset='xq5', theta: float | None = None, obstacles=0, moving=0,
                    seed: int = 0, timeout_s: float | None = None, world_grid: GridMap | None = None,
-                   replan: bool = True, max_replans: int = 5, controller_cfg=None,
+                   replan: bool = True, controller_cfg: ControllerConfig | None = None,
                    lidar_cfg: LidarConfig | None = None, obstacle_size: float | None = None,
-                   obstacle_wall_gap: float = 0.0, moving_speed: float = 0.3,
-                   moving_radius: float = 0.3, plan_radius: float | None = None,
-                   global_path=None, goal_yaw: float | None = None, memory_scans: int = 10,
-                   plan_kwargs: dict | None = None) -> NavResult:
-    """Plan on ``grid`` with ``plan_path``, then drive the fusion controller in the simulator.
+                   moving_speed: float = 0.3, moving_radius: float = 0.3,
+                   global_path=None, goal_yaw: float | None = None,
+                   plan_kwargs: dict | None = None, scenario: ScenarioSpec | None = None,
+                   navigator_cfg: NavigatorConfig | None = None,
+                   layer_cfg: ObstacleLayerConfig | None = None,
+                   supervisor_cfg: SupervisorConfig | None = None,
+                   scan_rate: float = 10.0) -> NavResult:
+    """Navigate from ``start_pose`` (x, y, yaw) to ``goal_xy`` in the simulator.
 
-    preset: 'paper', 'xq5', a preset YAML path, a RobotConfig (default DWAConfig) or a
-    (RobotConfig, DWAConfig) pair; ``theta`` overrides the trajcost weight.
-    obstacles / moving: a count (drawn with ``seed`` on or near the planned path: squares of
-    side ``obstacle_size`` [m], default the map resolution but at least 0.5 m, at least
-    ``obstacle_wall_gap`` [m] from the static obstacles and each other; discs of
-    ``moving_radius`` [m] crossing the path at ``moving_speed`` [m/s]) or explicit specs
-    (circles (x, y, r) / boxes (xmin, ymin, xmax, ymax) / moving (x, y, r, vx, vy)).
-    planner 'adaptive' follows the post-processed path (Douglas-Peucker key points + B-spline),
-    'astar' (the traditional baseline) its raw grid path; ``plan_kwargs`` go to ``plan_path``
-    and override both. ``world_grid``: the true static map if it differs from the planner's.
-    ``global_path``: skip planning and follow this (M, 2) polyline (key points = its
-    vertices). On BLOCKED the path is replanned on the map plus the points of the last
-    ``memory_scans`` scans (at most ``max_replans`` times; no path around what is sensed ends
-    the run as 'blocked'). Stops at REACHED, FAILED or after ``timeout_s`` simulated seconds
+    The global navigator plans on ``grid`` (the map the robot knows) and the local supervisor
+    drives the fusion controller, exactly as the ROS nodes do. preset: 'paper', 'xq5', a
+    preset YAML path, a RobotConfig (default DWAConfig) or a (RobotConfig, DWAConfig) pair;
+    ``theta`` overrides the trajcost weight. planner 'adaptive' follows the post-processed
+    path (Douglas-Peucker key points + B-spline), 'astar' (the traditional baseline) its raw
+    grid path; ``plan_kwargs`` override other ``PlannerConfig`` fields. obstacles / moving:
+    counts or explicit specs for the scenario builder (``scenario`` gives the whole spec
+    instead); ``world_grid`` the true static map if it differs from ``grid``. ``global_path``:
+    follow this (M, 2) polyline first (key points = its vertices) instead of planning.
+    ``replan=False`` gives up at the first failure (no recovery). The lidar scans at
+    ``scan_rate`` [Hz] (the obstacle layer's rate) and the supervisor runs every control period
+    (the preset's dt). Stops at reached / failed or after ``timeout_s`` simulated seconds
     (default 3 x planned length / v_max + 30 s), then brakes to a standstill (those steps are
-    in the track and the travel time). Raises PlanningError if the first plan fails.
+    in the track and the travel time). Raises PlanningError if the first plan fails and
+    ScenarioError (a ConfigError) if the scenario cannot be built.
     """
-    from ..control.controller import ControllerConfig, FusionController, NavStatus
-    from ..planning.metrics import path_length, turning_angle_deg
-    from ..planning.planner import plan_path
-    from ..control.scan import scan_to_points
-
     wall0 = time.perf_counter()
     robot, dwa_cfg = _resolve_preset(preset, theta)
     start = np.asarray(start_pose, float).reshape(-1)
@@ -233,92 +216,105 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         raise ConfigError(f'goal_xy must be two finite numbers (x, y), got {goal_xy!r}')
     if timeout_s is not None and not (math.isfinite(timeout_s) and timeout_s > 0.0):
         raise ConfigError(f'timeout_s must be a finite number > 0, got {timeout_s!r}')
-    for name, val, least in (('max_replans', max_replans, 0), ('memory_scans', memory_scans, 1)):
-        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < least:
-            raise ConfigError(f'{name} must be an integer >= {least}, got {val!r}')
-    radius = robot.radius if plan_radius is None else float(plan_radius)
-    # the traditional A* baseline drives its raw grid path; the adaptive A* its smoothed one
-    kwargs = dict(algorithm=planner, robot_radius=radius, postprocess=planner != 'astar')
-    kwargs.update(plan_kwargs or {})
-
-    warm_up()                      # the one-off numba cache load is not planning time
-    t0 = time.perf_counter()
-    if global_path is None:
-        res = plan_path(grid, start[:2], goal, **kwargs)
-        path, keys = _exact_ends(res.path, res.key_points, goal)
-    else:
-        path = np.asarray(global_path, float).reshape(-1, 2)
-        keys = path
-    plan_time = time.perf_counter() - t0
+    if not (math.isfinite(scan_rate) and scan_rate > 0.0):
+        raise ConfigError(f'scan_rate must be a finite number > 0 [Hz], got {scan_rate!r}')
+    pcfg = _planner_config(planner, plan_kwargs)
+    sup_cfg = supervisor_cfg if supervisor_cfg is not None else SupervisorConfig()
+    if not replan:
+        sup_cfg = replace(sup_cfg, recoveries=())
+    nav = GlobalNavigator(robot, pcfg, navigator_cfg, layer_cfg)
+    sup = LocalSupervisor(robot, dwa_cfg, controller_cfg, sup_cfg)
 
     truth = world_grid if world_grid is not None else grid
-    world = _build_world(truth, path, obstacles, moving, np.random.default_rng(seed), robot,
-                         obstacle_size, obstacle_wall_gap, moving_radius, moving_speed)
+    spec = scenario if scenario is not None else ScenarioSpec(
+        obstacles=obstacles, moving=moving, obstacle_size=obstacle_size,
+        moving_radius=moving_radius, moving_speed=moving_speed)
+    world = build_world(truth, start[:2], goal, spec, seed, robot.radius).world
     cfg = lidar_cfg if lidar_cfg is not None else LidarConfig()
     sim = Simulator(world, robot, cfg, seed=seed, initial_pose=start)
-    ctrl = FusionController(robot, dwa_cfg, controller_cfg if controller_cfg is not None
-                            else ControllerConfig())
-    ctrl.set_path(keys, path, goal_yaw)
+    angles = cfg.angle_min + cfg.increment * np.arange(cfg.beams)
+
+    warm_up()                      # the one-off numba cache load is not planning time
+    nav.set_map(grid)
+    nav.set_pose(0.0, start)
+    nav.set_goal(0.0, goal, goal_yaw)
+    plans: list[Plan] = []
+    t0 = time.perf_counter()
+    if global_path is None:
+        first = nav.step(0.0)
+        if first is None or first.kind != 'planned':
+            raise PlanningError(first.reason if first is not None else 'no plan')
+    else:
+        path = np.asarray(global_path, float).reshape(-1, 2)
+        job = nav.take_job(0.0)
+        first = NavEvent('planned', plan=Plan(
+            plan_id=0, goal_id=job.goal_id, stamp=0.0, goal=tuple(goal), goal_yaw=goal_yaw,
+            path=path, key_points=path, raw_path=path, trigger='given', start=tuple(start)))
+        nav.plan = first.plan
+    plan_time = time.perf_counter() - t0
+    _deliver(nav, sup, 0.0, first, plans)
     dt = robot.dt
+    n_sub = max(1, round(dt * scan_rate))
+    h = dt / n_sub
     if timeout_s is None:
-        timeout_s = 3.0 * path_length(path) / robot.v_max + 30.0
-    rec = _Recorder(sim, int(math.ceil(timeout_s / dt - 1e-9)))
-    plans, key_sets = [path], [keys]
-    memory: deque = deque(maxlen=int(memory_scans))
-    status, reason, replans, note = 'timeout', f'no arrival within {timeout_s:g} s', 0, ''
-    loop0 = time.perf_counter()
-    while sim.time < timeout_s - 1e-9:
+        timeout_s = 3.0 * path_length(plans[0].path) / robot.v_max + 30.0
+    rec = _Recorder(sim, int(math.ceil(timeout_s / dt - 1e-9)) * n_sub)
+    status, reason = 'timeout', f'no arrival within {timeout_s:g} s'
+    handled = 0
+
+    def sense() -> np.ndarray:
         pose = sim.pose
-        pts = scan_to_points(sim.scan(), cfg.angle_min, cfg.increment, cfg.range_min,
-                             cfg.range_max, pose)
-        if len(pts):                    # a hair beyond the surface: into the obstacle's cell
-            ray = pts - pose[:2]
-            memory.append(pts + 1e-4 * ray / np.maximum(np.hypot(ray[:, 0], ray[:, 1]), 1e-9)[:, None])
-        out = ctrl.update(sim.time, pose, sim.velocity, pts)
-        st = NavStatus(out.status)
-        if st in (NavStatus.REACHED, NavStatus.FAILED) or \
-                (st is NavStatus.BLOCKED and (not replan or replans >= max_replans)):
-            status, reason = st.value, out.reason
+        ranges = sim.scan()
+        nav.set_pose(sim.time, pose)
+        nav.update_scan(sim.time, pose, ranges, angles, cfg.range_min, cfg.range_max)
+        return ranges
+
+    loop0 = time.perf_counter()
+    ranges = sense()
+    while sim.time < timeout_s - 1e-9:
+        t = sim.time
+        pose = sim.pose
+        sup.set_odom(t, pose, sim.velocity)
+        sup.set_scan(t, scan_to_points(ranges, cfg.angle_min, cfg.increment, cfg.range_min,
+                                       cfg.range_max, pose))
+        cmd = sup.step(t)
+        if cmd.status in ('reached', 'failed'):
+            status, reason = cmd.status, cmd.reason
             break
-        if st is NavStatus.BLOCKED:
-            replans += 1
-            try:
-                seen = np.concatenate(list(memory)) if memory else np.zeros((0, 2))
-                res = plan_path(_sensed_grid(grid, seen, pose, robot.radius), pose[:2], goal,
-                                **kwargs)
-            except NoPathError as exc:                  # the sensed obstacles close the way
-                status, reason = st.value, f'no path around the sensed obstacles: {exc}'
-                break
-            except FusionNavError as exc:               # e.g. the start is inside what is sensed
-                note = f'; last replan failed: {exc}'
-                ctrl.set_path(key_sets[-1], plans[-1], goal_yaw)   # keep trying the last path
-            else:
-                path, keys = _exact_ends(res.path, res.key_points, goal)
-                plans.append(path)
-                key_sets.append(keys)
-                ctrl.set_path(keys, path, goal_yaw)
-        sim.step(out.v, out.w, dt)
-        rec.record()
-    if status != NavStatus.REACHED.value:                # brake to a standstill (recorded)
-        steps = math.ceil(max(robot.v_max / robot.acc_v_max, robot.w_max / robot.acc_w_max) / dt) + 2
+        st = sup.status_dict()
+        if st['request'] is not None and st['request_id'] > handled:
+            handled = st['request_id']
+        nav.on_status(t, st)
+        _deliver(nav, sup, t, nav.step(t), plans)
+        nav.tick(t)
+        for _ in range(n_sub):
+            sim.step(cmd.v, cmd.w, h)
+            rec.record()
+            ranges = sense()
+    if status != 'reached':                          # brake to a standstill (recorded)
+        steps = math.ceil(max(robot.v_max / robot.acc_v_max,
+                              robot.w_max / robot.acc_w_max) / h) + 2
         for _ in range(steps):
             if np.abs(sim.velocity).max() <= 1e-9:
                 break
-            sim.step(0.0, 0.0, dt)
+            sim.step(0.0, 0.0, h)
             rec.record()
     now = time.perf_counter()
     track, vels, mtrack = rec.track[:rec.n], rec.vels[:rec.n], rec.moving[:rec.n]
-    m = track_metrics(track, vels, dt)
+    m = track_metrics(track, vels, h)
+    first_path = plans[0].path
     return NavResult(
-        reached=status == NavStatus.REACHED.value, status=status, reason=reason + note,
+        reached=status == 'reached', status=status, reason=reason,
         collisions=sim.collisions, travel_time_s=sim.time, length_m=m['length_m'],
         turning_angle_deg=m['turning_angle_deg'], rotation_deg=m['rotation_deg'],
         mean_abs_w=m['mean_abs_w'], rms_angular_acc=m['rms_angular_acc'],
         min_clearance_m=float(sim.min_clearance), plan_time_s=plan_time,
-        planned_length_m=path_length(plans[0]), planned_turning_angle_deg=turning_angle_deg(plans[0]),
-        replans=replans, steps=sim.steps, wall_time_s=now - wall0,
+        planned_length_m=path_length(first_path),
+        planned_turning_angle_deg=turning_angle_deg(first_path),
+        replans=len(plans) - 1, steps=sim.steps, wall_time_s=now - wall0,
         real_time_factor=sim.time / (now - loop0) if now > loop0 else math.inf,
         start=tuple(float(v) for v in start), goal=tuple(float(v) for v in goal),
-        planner=planner if global_path is None else 'given', theta=float(dwa_cfg.theta),
-        seed=int(seed), track=track, velocities=vels, plans=tuple(plans),
-        key_points=tuple(key_sets), obstacles=world.describe(), moving_track=mtrack)
+        planner=pcfg.algorithm if global_path is None else 'given', theta=float(dwa_cfg.theta),
+        seed=int(seed), track=track, velocities=vels, plans=tuple(p.path for p in plans),
+        key_points=tuple(p.key_points for p in plans), obstacles=world.describe(),
+        moving_track=mtrack, recoveries=sup.recoveries)

@@ -1,0 +1,177 @@
+"""The navigator's settings: frozen, validated dataclasses, one default per setting.
+
+Every field carries its unit and meaning in ``metadata['doc']``; the ROS nodes declare their
+parameters from these classes (``fusion_nav.nodes.params``), so a default lives only here.
+Each class checks its values in ``__post_init__`` and raises ``ConfigError`` naming the field.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+
+RECOVERIES = ('clear_layer', 'replan', 'backup', 'rotate', 'wait')
+
+
+def doc(default: Any, text: str) -> Any:
+    """A dataclass field with ``default`` whose ``metadata['doc']`` is ``text`` (the ROS
+    parameter description)."""
+    return field(default=default, metadata={'doc': text})
+
+
+def check_fields(obj: Any, *, non_negative: tuple[str, ...] = (), positive: tuple[str, ...] = (),
+                 integers: tuple[str, ...] = (), flags: tuple[str, ...] = (),
+                 choices: dict[str, tuple[str, ...]] | None = None) -> None:
+    """Validate and normalise the named fields of a frozen dataclass instance in place."""
+    name = type(obj).__name__
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if f.name in flags:
+            if not isinstance(value, (bool, np.bool_)):
+                raise ConfigError(f'{name}.{f.name} must be true or false, got {value!r}')
+            object.__setattr__(obj, f.name, bool(value))
+        elif f.name in integers:
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise ConfigError(f'{name}.{f.name} must be an integer >= 0, got {value!r}')
+            object.__setattr__(obj, f.name, int(value))
+        elif choices and f.name in choices:
+            if value not in choices[f.name]:
+                raise ConfigError(f'{name}.{f.name} must be one of {", ".join(choices[f.name])}, '
+                                  f'got {value!r}')
+        elif f.name in non_negative or f.name in positive:
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer,
+                                                                 np.floating)):
+                raise ConfigError(f'{name}.{f.name} must be a number, got {value!r}')
+            value = float(value)
+            if not math.isfinite(value) or value < 0.0 or (f.name in positive and value == 0.0):
+                bound = '> 0' if f.name in positive else '>= 0'
+                raise ConfigError(f'{name}.{f.name} must be a finite number {bound}, '
+                                  f'got {value!r}')
+            object.__setattr__(obj, f.name, value)
+
+
+@dataclass(frozen=True)
+class ObstacleLayerConfig:
+    """The sensed-obstacle layer over the static map (Nav2's obstacle layer)."""
+
+    mark_range: float = doc(6.0, 'laser returns closer than this are marked [m]')
+    clear_range: float = doc(8.0, 'beams clear marked cells up to this far [m]')
+    static_tolerance: float = doc(0.05, 'returns this close to a map obstacle are that '
+                                        'obstacle, not a new one [m]')
+    decay_time: float = doc(15.0, 'a mark not seen again for this long is forgotten [s]; '
+                                  '0: marks stay until cleared by a beam')
+    footprint_radius: float = doc(0.35, 'marks within this distance of the robot centre are '
+                                        'cleared, as a costmap clears the footprint [m]')
+    clear_around_radius: float = doc(2.0, 'the clear_layer recovery forgets marks within this '
+                                          'distance of the robot [m]')
+
+    def __post_init__(self) -> None:
+        check_fields(self, non_negative=('static_tolerance', 'decay_time', 'footprint_radius',
+                                         'clear_around_radius'),
+                     positive=('mark_range', 'clear_range'))
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """How the global navigator calls ``plan_path``."""
+
+    algorithm: str = doc('adaptive', 'adaptive (the paper) | astar (traditional baseline: '
+                                     'follows the raw grid path)')
+    heuristic: str = doc('euclidean', 'euclidean (the paper) | octile')
+    corner_cutting: bool = doc(False, 'allow diagonal steps past a blocked corner')
+    inflation: float = doc(0.05, 'clearance added to the robot radius for planning [m]')
+    allow_unknown: bool = doc(False, 'plan through unknown (-1) cells')
+    dp_threshold: float = doc(-1.0, 'Douglas-Peucker threshold [m]; < 0: the core default')
+    smoothing: bool = doc(True, 'cubic B-spline smoothing of the key points (adaptive)')
+    goal_tolerance: float = doc(0.5, 'an occupied goal moves to the nearest free cell within '
+                                     'this [m]')
+    plan_spacing: float = doc(0.1, 'the followed path keeps about one point per this many '
+                                   'metres (0: every sample) [m]')
+
+    def __post_init__(self) -> None:
+        from ..planning.astar import ALGORITHMS, HEURISTICS
+        check_fields(self, flags=('corner_cutting', 'allow_unknown', 'smoothing'),
+                     non_negative=('inflation', 'goal_tolerance', 'plan_spacing'),
+                     choices={'algorithm': tuple(ALGORITHMS), 'heuristic': tuple(HEURISTICS)})
+        if isinstance(self.dp_threshold, bool) or not isinstance(
+                self.dp_threshold, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(self.dp_threshold):
+            raise ConfigError(f'PlannerConfig.dp_threshold must be a finite number, '
+                              f'got {self.dp_threshold!r}')
+        object.__setattr__(self, 'dp_threshold', float(self.dp_threshold))
+
+
+@dataclass(frozen=True)
+class NavigatorConfig:
+    """When the global navigator plans, replans and gives up."""
+
+    replan_period: float = doc(0.0, 'replan every this many seconds while a goal is active; '
+                                    '0: never [s]')
+    replan_min_interval: float = doc(2.0, 'at least this long between replans triggered by '
+                                          'sensed obstacles on the path [s]')
+    path_check_distance: float = doc(4.0, 'a sensed obstacle this far ahead along the plan '
+                                          'triggers a replan [m]')
+    max_replan_failures: int = doc(3, 'failed replans in a row (keeping the old plan) before '
+                                      'the goal is given up')
+    input_wait: float = doc(5.0, 'a goal waits this long for the map and the first pose [s]')
+
+    def __post_init__(self) -> None:
+        check_fields(self, non_negative=('replan_period', 'replan_min_interval',
+                                         'input_wait'),
+                     positive=('path_check_distance',), integers=('max_replan_failures',))
+
+
+@dataclass(frozen=True)
+class SupervisorConfig:
+    """The local supervisor: plan activation, staleness, progress and the recovery ladder.
+
+    Recovery runs the ``recoveries`` in order, one per failure (Nav2's order): forget the
+    sensed layer around the robot and replan, replan, back up, rotate in place toward the
+    path, wait; then the goal is given up with the last reason. Real progress (``reset_distance``
+    along a plan) starts the ladder over.
+    """
+
+    recoveries: tuple = doc(RECOVERIES, 'recovery actions in order (clear_layer, replan, '
+                                        'backup, rotate, wait)')
+    odom_timeout: float = doc(0.5, 'stop when the pose is older than this [s]')
+    scan_timeout: float = doc(1.0, 'stop when the scan is older than this [s]')
+    plan_wait: float = doc(10.0, 'a requested plan that has not come after this long counts '
+                                 'as a failed recovery [s]')
+    progress_window: float = doc(30.0, 'no progress (progress_distance toward the goal or '
+                                       'along a plan) for this long is a failure [s]')
+    progress_distance: float = doc(0.5, 'progress means at least this far [m]')
+    circling_angle: float = doc(2.0 * math.pi, 'turning this much without progress is '
+                                               'circling [rad]')
+    circling_window: float = doc(15.0, 'the window in which circling is judged [s]')
+    reset_distance: float = doc(1.0, 'this much progress along a plan resets the recovery '
+                                     'ladder [m]')
+    backup_distance: float = doc(0.3, 'the backup recovery drives back this far [m]')
+    backup_speed: float = doc(0.1, 'at this speed [m/s]')
+    rotate_tolerance: float = doc(0.3, 'the rotate recovery turns until the path direction is '
+                                       'within this [rad]')
+    wait_time: float = doc(3.0, 'the wait recovery stands still this long [s]')
+    recovery_timeout: float = doc(8.0, 'a backup or rotate recovery ends after this long [s]')
+
+    def __post_init__(self) -> None:
+        rec = self.recoveries
+        if isinstance(rec, str):
+            rec = tuple(r.strip() for r in rec.split(',') if r.strip())
+        try:
+            rec = tuple(rec)
+        except TypeError:
+            raise ConfigError(f'SupervisorConfig.recoveries must be a list of names, '
+                              f'got {self.recoveries!r}') from None
+        for name in rec:
+            if name not in RECOVERIES:
+                raise ConfigError(f'SupervisorConfig.recoveries: unknown recovery {name!r} '
+                                  f'(allowed: {", ".join(RECOVERIES)})')
+        object.__setattr__(self, 'recoveries', rec)
+        check_fields(self, positive=('odom_timeout', 'scan_timeout', 'plan_wait',
+                                     'progress_window', 'progress_distance', 'circling_angle',
+                                     'circling_window', 'backup_speed', 'rotate_tolerance',
+                                     'recovery_timeout'),
+                     non_negative=('reset_distance', 'backup_distance', 'wait_time'))

@@ -1,0 +1,348 @@
+"""The global half of the navigator: goal, map, pose and scans in; plans out.
+
+``GlobalNavigator`` owns the obstacle layer and decides when to plan: on a new goal, when a
+sensed obstacle covers the plan ahead, on a request of the local supervisor (its recovery
+ladder: ``clear_layer``, ``replan``), and every ``replan_period``. Planning runs on a
+snapshot (``take_job`` under the lock, ``search`` outside it, ``finish`` under it again), so a
+thread can search while callbacks go on feeding scans and poses. Every method takes the
+caller's time ``t`` [s] (simulated time under ``use_sim_time``); nothing here reads a clock
+except ``plan``'s wall-time figures. The ROS node ``global_planner`` and the ROS-free
+``run_navigation`` drive the same object.
+"""
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..control.robot import RobotConfig
+from ..errors import ConfigError, FusionNavError, NoPathError
+from ..maps.grid import GridMap
+from ..planning.planner import PlanResult, plan_path
+from .config import NavigatorConfig, ObstacleLayerConfig, PlannerConfig
+from .obstacle_layer import ObstacleLayer
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A plan the local supervisor follows: ``path`` (M, 2) and ``key_points`` (K, 2) [m]
+    ending at the requested goal, ``raw_path`` the grid search's cells."""
+
+    plan_id: int
+    goal_id: int
+    stamp: float
+    goal: tuple[float, float]
+    goal_yaw: float | None
+    path: np.ndarray
+    key_points: np.ndarray
+    raw_path: np.ndarray
+    trigger: str
+    start: tuple[float, float, float]
+    result: PlanResult | None = None
+    info: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PlanJob:
+    """A planning request frozen with its inputs (a snapshot: the layer may change meanwhile)."""
+
+    goal_id: int
+    goal: tuple[float, float]
+    goal_yaw: float | None
+    trigger: str
+    grid: GridMap
+    blocked: np.ndarray
+    fallback_blocked: np.ndarray | None   # the static map alone, if the layer has marks
+    pose: np.ndarray
+    requested: float
+
+
+@dataclass(frozen=True)
+class NavEvent:
+    """What ``finish`` or ``take_job`` decided: 'planned' (with ``plan``), 'failed' (the goal is
+    given up: ``reason``) or 'replan_failed' (the current plan is kept: ``reason``)."""
+
+    kind: str
+    reason: str = ''
+    plan: Plan | None = None
+    goal: tuple[float, float] | None = None
+    trigger: str = ''
+
+
+def thin_path(path: np.ndarray, spacing: float) -> np.ndarray:
+    """``path`` (M, 2) with one point per ``spacing`` [m] of arc length (the first sample of
+    each stretch), always with the first and the last point."""
+    if spacing <= 0.0 or len(path) < 3:
+        return path
+    seg = np.hypot(*np.diff(path, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    bucket = np.floor(s / spacing + 1e-9)
+    keep = np.flatnonzero(np.diff(bucket, prepend=-1.0) > 0)
+    if keep[-1] != len(path) - 1:
+        keep = np.append(keep, len(path) - 1)
+    return path[keep]
+
+
+def exact_goal_end(points: np.ndarray, goal: np.ndarray, resolution: float) -> np.ndarray:
+    """The planner ends paths at the goal cell's centre: end them at the requested goal when
+    that lies in the same cell (a goal moved off an obstacle keeps the free end)."""
+    out = np.array(points, float)
+    if len(out) and np.hypot(*(out[-1] - goal)) <= 0.71 * resolution:
+        out[-1] = goal
+    return out
+
+
+class GlobalNavigator:
+    """See the module docstring. ``robot`` gives the radius (planning radius = robot radius +
+    ``planner.inflation``)."""
+
+    def __init__(self, robot: RobotConfig, planner: PlannerConfig | None = None,
+                 nav: NavigatorConfig | None = None,
+                 layer: ObstacleLayerConfig | None = None) -> None:
+        if not isinstance(robot, RobotConfig):
+            raise ConfigError(f'robot must be a RobotConfig, got {type(robot).__name__}')
+        self.robot = robot
+        self.planner = planner if planner is not None else PlannerConfig()
+        self.cfg = nav if nav is not None else NavigatorConfig()
+        self.layer_cfg = layer if layer is not None else ObstacleLayerConfig()
+        self.radius = robot.radius + self.planner.inflation
+        self._lock = threading.RLock()
+        self.layer: ObstacleLayer | None = None
+        self.pose: np.ndarray | None = None
+        self.goal: dict | None = None        # {'id', 'xy', 'yaw', 't'}
+        self.plan: Plan | None = None
+        self._request: dict | None = None    # latest wins
+        self._goal_id = 0
+        self._plan_id = 0
+        self._failures = 0
+        self._last_plan_t = -math.inf
+        self._last_period_t = -math.inf
+        self._handled_request = 0
+        self.replans = 0
+
+    # ------------------------------------------------------------------ inputs
+    def set_map(self, grid: GridMap) -> None:
+        """A new static map: a fresh layer (inflation of the static part computed here, once)."""
+        layer = ObstacleLayer(grid, self.layer_cfg)
+        layer.blocked(self.radius, self.planner.allow_unknown)
+        with self._lock:
+            self.layer = layer
+            if self.goal is not None and self.plan is not None:
+                self._ask('map', 0.0, self.goal.get('t', 0.0), force=True)
+
+    def set_pose(self, t: float, pose) -> None:  # noqa: ARG002 - t kept for symmetry
+        p = np.asarray(pose, float).reshape(-1)
+        if p.shape != (3,) or not np.isfinite(p).all():
+            raise ConfigError(f'pose must be three finite numbers, got {pose!r}')
+        with self._lock:
+            self.pose = p
+
+    def set_goal(self, t: float, xy, yaw: float | None = None) -> int:
+        """A new goal replaces the old one: the layer is reset and a plan requested. Returns the
+        goal id. Raises ConfigError for a non-finite goal."""
+        g = np.asarray(xy, float).reshape(-1)
+        if g.shape != (2,) or not np.isfinite(g).all():
+            raise ConfigError(f'goal must be two finite numbers (x, y), got {xy!r}')
+        if yaw is not None and not math.isfinite(float(yaw)):
+            raise ConfigError(f'goal yaw must be finite, got {yaw!r}')
+        with self._lock:
+            self._goal_id += 1
+            self.goal = {'id': self._goal_id, 'xy': (float(g[0]), float(g[1])),
+                         'yaw': None if yaw is None else float(yaw), 't': t}
+            self.plan = None
+            self._failures = 0
+            self.replans = 0
+            if self.layer is not None:
+                self.layer.reset()
+            self._request = {'trigger': 'goal', 't': t, 'goal_id': self._goal_id}
+            return self._goal_id
+
+    def cancel(self) -> None:
+        with self._lock:
+            self.goal, self.plan, self._request = None, None, None
+
+    def update_scan(self, t: float, pose, ranges, angles, range_min: float,
+                    range_max: float) -> bool:
+        """Apply a scan taken at ``pose``; True when it asked for a replan (a sensed obstacle
+        covers the plan ahead)."""
+        with self._lock:
+            if self.layer is None:
+                return False
+            new = self.layer.update(t, pose, ranges, angles, range_min, range_max)
+            if len(new) and self.plan is not None and self._plan_blocked(np.asarray(pose, float)):
+                return self._ask('blocked_path', self.cfg.replan_min_interval, t)
+            return False
+
+    def on_status(self, t: float, status: dict) -> bool:
+        """The local supervisor's status: its requests (``clear_layer``, ``replan``) and the
+        goal's end (reached / failed). True when a plan was requested."""
+        kind, request = status.get('status'), status.get('request')
+        with self._lock:
+            if self.goal is None or status.get('goal_id', self.goal['id']) != self.goal['id']:
+                return False                  # about a goal that is no longer active
+            rid = status.get('request_id', 0)
+            if request is not None and rid <= self._handled_request:
+                return False                  # the same request published again
+            if request is not None:
+                self._handled_request = rid
+            if kind in ('reached', 'failed'):
+                if self._request is None or self._request['trigger'] != 'goal':
+                    self.goal, self.plan, self._request = None, None, None
+                return False
+            if request == 'clear_layer' and self.layer is not None and self.pose is not None:
+                self.layer.clear_around(self.pose[:2], self.layer_cfg.clear_around_radius)
+            if request in ('clear_layer', 'replan'):
+                return self._ask(f'recovery_{request}', 0.0, t, force=True)
+            return False
+
+    def tick(self, t: float) -> bool:
+        """Periodic replanning (``replan_period`` > 0); True when a plan was requested."""
+        if self.cfg.replan_period <= 0.0:
+            return False
+        with self._lock:
+            if t - self._last_period_t < self.cfg.replan_period:
+                return False
+            self._last_period_t = t
+            return self._ask('period', 0.0, t)
+
+    # ------------------------------------------------------------------ planning
+    def take_job(self, t: float) -> PlanJob | NavEvent | None:
+        """The pending request as a snapshot to ``search`` (the request is taken), a 'failed'
+        event when the map or the pose did not come within ``input_wait``, or None (nothing
+        to do, or still waiting for inputs)."""
+        with self._lock:
+            req = self._request
+            if req is None or self.goal is None or req['goal_id'] != self.goal['id']:
+                self._request = None
+                return None
+            if self.layer is None or self.pose is None:
+                if t - req['t'] < self.cfg.input_wait:
+                    return None
+                self._request = None
+                goal = self.goal['xy']
+                self.goal = None
+                missing = 'no map received' if self.layer is None else 'no robot pose received'
+                return NavEvent('failed', f'{missing} within {self.cfg.input_wait:g} s',
+                                goal=goal, trigger=req['trigger'])
+            self._request = None
+            blocked = self.layer.blocked(self.radius, self.planner.allow_unknown)
+            fallback = None
+            if self.layer.marked.any():
+                fallback = self.layer._static_blocked[(float(self.radius),
+                                                       bool(self.planner.allow_unknown))]
+            return PlanJob(goal_id=self.goal['id'], goal=self.goal['xy'], goal_yaw=self.goal['yaw'],
+                           trigger=req['trigger'], grid=self.layer.grid, blocked=blocked,
+                           fallback_blocked=fallback, pose=self.pose.copy(), requested=req['t'])
+
+    def search(self, job: PlanJob) -> PlanResult | FusionNavError:
+        """Search on the job's snapshot (no lock held, no shared state). When the sensed
+        obstacles close every way, the static map alone is tried: the layer may hold stale
+        marks, and the local planner still sees what is really there."""
+        pc = self.planner
+        kwargs = dict(algorithm=pc.algorithm, heuristic=pc.heuristic,
+                      corner_cutting=pc.corner_cutting, robot_radius=self.radius,
+                      goal_tolerance=pc.goal_tolerance, allow_unknown=pc.allow_unknown,
+                      smoothing=pc.smoothing, postprocess=pc.algorithm != 'astar')
+        if pc.dp_threshold >= 0.0:
+            kwargs['dp_threshold'] = pc.dp_threshold
+        try:
+            return plan_path(job.grid, job.pose[:2], job.goal, blocked=job.blocked, **kwargs)
+        except NoPathError as exc:
+            if job.fallback_blocked is None:
+                return exc
+            try:
+                res = plan_path(job.grid, job.pose[:2], job.goal, blocked=job.fallback_blocked,
+                                **kwargs)
+            except FusionNavError:
+                return exc
+            return _Fallback(res)
+        except FusionNavError as exc:
+            return exc
+
+    def finish(self, t: float, job: PlanJob, outcome) -> NavEvent | None:
+        """Turn a search outcome into the navigator's decision (None: the goal changed while
+        planning, the outcome is dropped)."""
+        with self._lock:
+            if self.goal is None or self.goal['id'] != job.goal_id:
+                return None
+            self._last_plan_t = t
+            if isinstance(outcome, FusionNavError):
+                first = job.trigger == 'goal' or self.plan is None
+                self._failures += 1
+                if first or self._failures >= self.cfg.max_replan_failures:
+                    goal = self.goal['xy']
+                    self.goal, self.plan = None, None
+                    why = str(outcome) if first else (
+                        f'{self._failures} replans failed in a row: {outcome}')
+                    return NavEvent('failed', why, goal=goal, trigger=job.trigger)
+                return NavEvent('replan_failed', str(outcome), goal=self.goal['xy'],
+                                trigger=job.trigger)
+            note = ''
+            if isinstance(outcome, _Fallback):
+                outcome, note = outcome.result, 'sensed obstacles close every way: static map'
+            self._failures = 0
+            self._plan_id += 1
+            if job.trigger != 'goal':
+                self.replans += 1
+            self.plan = self._make_plan(t, job, outcome, note)
+            return NavEvent('planned', plan=self.plan, goal=job.goal, trigger=job.trigger)
+
+    def _make_plan(self, t: float, job: PlanJob, res: PlanResult, note: str) -> Plan:
+        goal = np.asarray(job.goal, float)
+        res_m = job.grid.resolution
+        follow = res.raw_path if self.planner.algorithm == 'astar' else res.path
+        path = exact_goal_end(thin_path(np.asarray(follow, float), self.planner.plan_spacing),
+                              goal, res_m)
+        keys = res.raw_path if self.planner.algorithm == 'astar' else res.key_points
+        keys = exact_goal_end(np.asarray(keys, float), goal, res_m)
+        info = {k: v for k, v in res.to_dict().items() if not isinstance(v, list)}
+        info.update(plan_id=self._plan_id, trigger=job.trigger, note=note,
+                    goal=[float(v) for v in job.goal], start=[float(v) for v in job.pose],
+                    goal_yaw=job.goal_yaw, key_points=len(keys), path_points=len(path))
+        return Plan(plan_id=self._plan_id, goal_id=job.goal_id, stamp=t, goal=job.goal,
+                    goal_yaw=job.goal_yaw, path=path, key_points=keys,
+                    raw_path=np.asarray(res.raw_path, float), trigger=job.trigger,
+                    start=tuple(float(v) for v in job.pose), result=res, info=info)
+
+    def step(self, t: float) -> NavEvent | None:
+        """Plan the pending request now, in the caller's thread (the ROS-free loop)."""
+        job = self.take_job(t)
+        if job is None or isinstance(job, NavEvent):
+            return job
+        return self.finish(t, job, self.search(job))
+
+    # ------------------------------------------------------------------ helpers
+    def _ask(self, trigger: str, min_interval: float, t: float, force: bool = False) -> bool:
+        if self.goal is None or (self._request is not None and not force):
+            return False
+        if t - self._last_plan_t < min_interval:
+            return False
+        self._request = {'trigger': trigger, 't': t, 'goal_id': self.goal['id']}
+        return True
+
+    def _plan_blocked(self, pose: np.ndarray) -> bool:
+        """True when a marked cell lies within the planning radius of the plan ahead."""
+        marked = self.layer.marked_points()
+        plan = self.plan.path
+        if not len(marked) or len(plan) == 0:
+            return False
+        k = int(np.argmin(np.hypot(*(plan - pose[:2]).T)))
+        seg = np.diff(plan[k:], axis=0)
+        ahead = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
+        pts = plan[k:][ahead <= self.cfg.path_check_distance]
+        near = marked[np.hypot(marked[:, 0] - pose[0], marked[:, 1] - pose[1])
+                      <= self.cfg.path_check_distance + self.radius + 1.0]
+        if not len(near) or not len(pts):
+            return False
+        radius = self.radius + 0.5 * self.layer.grid.resolution
+        d2 = ((pts[:, None, :] - near[None, :, :]) ** 2).sum(axis=-1)
+        return bool(d2.min() < radius * radius)
+
+
+@dataclass(frozen=True, eq=False)
+class _Fallback:
+    """A plan found on the static map alone after the sensed layer closed every way."""
+
+    result: PlanResult

@@ -1,0 +1,315 @@
+"""The local half of the navigator: the fusion controller with plan activation, staleness,
+progress monitoring and the recovery ladder.
+
+``LocalSupervisor`` takes plans from the global navigator (``on_plan``), odometry and scans
+with their stamps, and once per control period ``step(t)`` returns a command and a status.
+Failures (the controller's progress checker, or the track: circling or no progress across
+replans) climb the recovery ladder of ``SupervisorConfig.recoveries`` in order: ask the global
+side to clear the sensed layer around the robot and replan, ask for a replan, back up, rotate
+in place toward the path, wait; after the last one the goal is given up with the reason.
+Real progress starts the ladder over. Every method takes the caller's time [s]; the ROS node
+``local_planner`` and the ROS-free ``run_navigation`` drive the same object.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..control.controller import (ControllerConfig, ControlOutput, FusionController, NavStatus,
+                                  segment_clear)
+from ..control.dwa import DWAConfig, DWAResult
+from ..control.robot import RobotConfig, wrap_angle
+from .config import SupervisorConfig
+from .global_navigator import Plan
+
+
+@dataclass
+class Command:
+    """One control period's decision: (v [m/s], w [rad/s]) and the status to publish."""
+
+    v: float
+    w: float
+    status: str                 # idle | following | recovering | blocked | reached | failed
+    reason: str
+    dwa: DWAResult | None = None
+
+
+class TrackMonitor:
+    """Progress judged from the driven track, across replans: the best distance to the goal so
+    far and the progress along the current plan. Circling (``circling_angle`` of turning
+    without ``progress_distance`` of progress) and no progress for ``progress_window`` are
+    failures; the controller's own checker cannot see them when replans keep resetting it."""
+
+    def __init__(self, cfg: SupervisorConfig) -> None:
+        self.cfg = cfg
+        self.restart(0.0)
+
+    def restart(self, t: float) -> None:
+        self.t_progress = t
+        self.turned = 0.0
+        self.best_goal = math.inf
+        self.plan_mark = 0.0
+        self.yaw: float | None = None
+        self.gained = 0.0          # progress since the last failure [m]
+
+    def new_plan(self) -> None:
+        self.plan_mark = 0.0
+
+    def update(self, t: float, pose: np.ndarray, goal_dist: float, plan_progress: float) -> str:
+        """Record one step; '' while fine, else the failure reason."""
+        if self.yaw is not None:
+            self.turned += abs(float(wrap_angle(pose[2] - self.yaw)))
+        self.yaw = float(pose[2])
+        d = self.cfg.progress_distance
+        gain = 0.0
+        if goal_dist <= self.best_goal - d or not math.isfinite(self.best_goal):
+            gain = 0.0 if not math.isfinite(self.best_goal) else self.best_goal - goal_dist
+            self.best_goal = goal_dist
+        if plan_progress >= self.plan_mark + d:
+            gain = max(gain, plan_progress - self.plan_mark)
+            self.plan_mark = plan_progress
+        if gain > 0.0:
+            self.gained += gain
+            self.t_progress, self.turned = t, 0.0
+            return ''
+        if self.turned >= self.cfg.circling_angle and t - self.t_progress <= self.cfg.circling_window:
+            return (f'circling: turned {math.degrees(self.turned):.0f} deg without '
+                    f'{d:g} m of progress')
+        if t - self.t_progress >= self.cfg.progress_window:
+            return f'no progress of {d:g} m toward the goal in {self.cfg.progress_window:g} s'
+        if self.turned >= self.cfg.circling_angle:
+            return (f'circling: turned {math.degrees(self.turned):.0f} deg in '
+                    f'{t - self.t_progress:.0f} s without {d:g} m of progress')
+        return ''
+
+
+class LocalSupervisor:
+    """See the module docstring."""
+
+    def __init__(self, robot: RobotConfig, dwa_cfg: DWAConfig | None = None,
+                 ctrl_cfg: ControllerConfig | None = None,
+                 cfg: SupervisorConfig | None = None) -> None:
+        self.robot = robot
+        self.cfg = cfg if cfg is not None else SupervisorConfig()
+        self.ctrl = FusionController(robot, dwa_cfg, ctrl_cfg)
+        self.monitor = TrackMonitor(self.cfg)
+        self.odom: tuple[float, np.ndarray, np.ndarray] | None = None
+        self.scan: tuple[float, np.ndarray] | None = None
+        self.plan: Plan | None = None
+        self.phase = 'idle'              # idle | follow | wait_plan | backup | rotate | wait | done
+        self.status = 'idle'
+        self.reason = 'no plan yet'
+        self.goal: tuple[float, float] | None = None
+        self.goal_id = 0
+        self.request: str | None = None
+        self.request_id = 0
+        self.recovery: str | None = None
+        self.recoveries = 0              # recovery actions taken for this goal
+        self._rung = 0
+        self._phase_t = 0.0
+        self._phase_xy = np.zeros(2)
+        self._last_failure = ''
+        self._done_goal = 0
+
+    # ------------------------------------------------------------------ inputs
+    def set_odom(self, stamp: float, pose, velocity) -> None:
+        p = np.asarray(pose, float).reshape(-1)
+        v = np.asarray(velocity, float).reshape(-1)
+        if p.shape == (3,) and v.shape == (2,) and np.isfinite(np.r_[p, v]).all():
+            self.odom = (float(stamp), p, v)
+
+    def set_scan(self, stamp: float, points) -> None:
+        pts = np.asarray(points, float).reshape(-1, 2)
+        self.scan = (float(stamp), pts[np.isfinite(pts).all(axis=1)])
+
+    def on_plan(self, t: float, plan: Plan) -> bool:
+        """Follow ``plan`` (a new goal's first plan, or a replan); False when it belongs to a
+        goal that has already ended."""
+        if plan.goal_id <= self._done_goal or plan.goal_id < self.goal_id:
+            return False
+        new_goal = plan.goal_id != self.goal_id
+        self.plan = plan
+        self.goal, self.goal_id = tuple(plan.goal), plan.goal_id
+        self.ctrl.set_path(plan.key_points, plan.path, plan.goal_yaw)
+        if new_goal:
+            self._rung, self.recoveries, self._last_failure = 0, 0, ''
+            self.monitor.restart(t)
+        self.monitor.new_plan()
+        self.request, self.recovery = None, None
+        self.phase = 'follow'
+        self._set('following', f'plan {plan.plan_id} ({plan.trigger})')
+        return True
+
+    def on_goal_failed(self, t: float, reason: str, goal=None) -> None:  # noqa: ARG002
+        """The global side gave the goal up (no path, no map...): stop with its reason."""
+        if goal is not None:
+            self.goal = tuple(goal)
+        self._end('failed', reason)
+
+    def on_replan_failed(self, t: float, reason: str) -> None:
+        """A requested replan found nothing (the old plan is kept): the next recovery."""
+        if self.phase == 'wait_plan':
+            self.ctrl.resume()
+            self._fail(t, f'replan failed: {reason}')
+
+    def cancel(self, reason: str = 'cancelled') -> None:
+        self.ctrl.cancel()
+        self.plan = None
+        self.phase = 'idle'
+        self.request, self.recovery = None, None
+        self._set('idle', reason)
+
+    # ------------------------------------------------------------------ the control step
+    def step(self, t: float) -> Command:
+        """One control period at time ``t`` [s]."""
+        if self.phase in ('idle', 'done'):
+            return self._stop(self.status, self.reason)
+        stale = []
+        if self.odom is None or t - self.odom[0] > self.cfg.odom_timeout:
+            stale.append('pose')
+        if self.scan is None or t - self.scan[0] > self.cfg.scan_timeout:
+            stale.append('scan')
+        if stale:
+            return self._stop(self.status, f"{' and '.join(stale)} stale: stopped", zero=True)
+        _, pose, vel = self.odom
+        pts = self.scan[1]
+        if self.phase == 'wait_plan':
+            if t - self._phase_t > self.cfg.plan_wait:
+                self.ctrl.resume()
+                self._fail(t, f'no plan within {self.cfg.plan_wait:g} s')
+            return self._brake(vel)
+        if self.phase in ('backup', 'rotate', 'wait'):
+            return self._recover(t, pose, vel, pts)
+        out = self.ctrl.update(t, pose, vel, pts)
+        if out.status is NavStatus.REACHED:
+            self._end('reached', out.reason)
+            return Command(0.0, 0.0, 'reached', out.reason)
+        if out.status is NavStatus.FAILED:            # unusable input this step: stop, go on
+            return Command(0.0, 0.0, self.status, out.reason)
+        goal_dist = float(np.hypot(*(np.asarray(self.goal) - pose[:2])))
+        why = ''
+        if out.status is NavStatus.BLOCKED:
+            why = out.reason
+        elif not self.ctrl._at_goal:
+            why = self.monitor.update(t, pose, goal_dist, self.ctrl.progress_m)
+            if self.monitor.gained >= self.cfg.reset_distance and self._rung:
+                self._rung, self._last_failure = 0, ''
+        if why:
+            self._fail(t, why)
+            return self._brake(vel)
+        self._set('following', out.reason)
+        return Command(out.v, out.w, 'following', out.reason, out.dwa)
+
+    # ------------------------------------------------------------------ recovery
+    def _fail(self, t: float, why: str) -> None:
+        """One failure: the next rung of the ladder, or give up."""
+        self._last_failure = why
+        self.monitor.restart(t)
+        rec = self.cfg.recoveries
+        if self._rung >= len(rec):
+            self._end('failed', f'gave up after {self.recoveries} recoveries: {why}')
+            return
+        action = rec[self._rung]
+        self._rung += 1
+        self.recoveries += 1
+        self.recovery = action
+        self._phase_t = t
+        if self.odom is not None:
+            self._phase_xy = self.odom[1][:2].copy()
+        if action in ('clear_layer', 'replan'):
+            self.phase = 'wait_plan'
+            self.request = action
+            self.request_id += 1
+            self._set('blocked', f'{why}; recovery {self.recoveries}: {action}')
+        else:
+            self.phase = action
+            self._set('recovering', f'{why}; recovery {self.recoveries}: {action}')
+
+    def _recover(self, t: float, pose: np.ndarray, vel: np.ndarray, pts: np.ndarray) -> Command:
+        cfg, r = self.cfg, self.robot
+        elapsed = t - self._phase_t
+        reason = self.reason
+        if self._rolling(vel) and self.phase != 'backup':
+            return self._brake(vel, status='recovering')
+        if self.phase == 'backup':
+            moved = float(np.hypot(*(pose[:2] - self._phase_xy)))
+            behind = pose[:2] - cfg.backup_distance * np.array([math.cos(pose[2]),
+                                                                math.sin(pose[2])])
+            free = segment_clear(pose[:2], behind, pts, r.radius + 0.05)
+            if moved < cfg.backup_distance and elapsed < cfg.recovery_timeout and free:
+                dv = r.acc_v_max * r.dt
+                v = float(np.clip(-cfg.backup_speed, vel[0] - dv, vel[0] + dv))
+                return Command(v, self._window_w(vel, 0.0), 'recovering', reason)
+        elif self.phase == 'rotate':
+            err = float(wrap_angle(self._path_heading(pose) - pose[2]))
+            if abs(err) > cfg.rotate_tolerance and elapsed < cfg.recovery_timeout:
+                w = math.copysign(max(min(abs(1.5 * err), r.w_max), 0.1), err)
+                return Command(0.0, self._window_w(vel, w), 'recovering', reason)
+        elif self.phase == 'wait':
+            if elapsed < cfg.wait_time:
+                return Command(0.0, 0.0, 'recovering', reason)
+        # the recovery is over: follow the current plan again with a fresh progress window
+        self.ctrl.resume()
+        self.monitor.restart(t)
+        self.phase, self.recovery = 'follow', None
+        self._set('following', f'recovery {self.recoveries} ({self._rung_name()}) done')
+        return self._brake(vel, status='following')
+
+    def _rung_name(self) -> str:
+        rec = self.cfg.recoveries
+        return rec[self._rung - 1] if 0 < self._rung <= len(rec) else ''
+
+    def _path_heading(self, pose: np.ndarray) -> float:
+        """Bearing [rad] from the robot to the path 1 m ahead of its progress point."""
+        path = self.ctrl.path
+        if len(path) == 0:
+            return float(pose[2])
+        seg = np.hypot(*np.diff(path, axis=0).T) if len(path) > 1 else np.zeros(0)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        k = min(int(np.searchsorted(s, self.ctrl.progress_m + 1.0)), len(path) - 1)
+        d = path[k] - pose[:2]
+        return math.atan2(d[1], d[0]) if np.hypot(*d) > 1e-6 else float(pose[2])
+
+    # ------------------------------------------------------------------ helpers
+    def _rolling(self, vel: np.ndarray) -> bool:
+        return abs(float(vel[0])) > self.robot.acc_v_max * self.robot.dt
+
+    def _window_w(self, vel: np.ndarray, w: float) -> float:
+        dw = self.robot.acc_w_max * self.robot.dt
+        return float(np.clip(w, max(-self.robot.w_max, vel[1] - dw),
+                             min(self.robot.w_max, vel[1] + dw)))
+
+    def _brake(self, vel: np.ndarray, status: str | None = None) -> Command:
+        """Stop on the current arc (the base cannot stop at once)."""
+        v0, dv = abs(float(vel[0])), self.robot.acc_v_max * self.robot.dt
+        w = float(vel[1]) * (v0 - dv) / v0 if v0 > dv else 0.0
+        return Command(0.0, w, status or self.status, self.reason)
+
+    def _stop(self, status: str, reason: str, zero: bool = False) -> Command:
+        if zero or self.odom is None:
+            return Command(0.0, 0.0, status, reason)
+        return self._brake(self.odom[2], status)
+
+    def _end(self, status: str, reason: str) -> None:
+        self.ctrl.cancel()
+        self.phase = 'done'
+        self._done_goal = max(self._done_goal, self.goal_id)
+        self.request, self.recovery = None, None
+        self._set(status, reason)
+
+    def _set(self, status: str, reason: str) -> None:
+        self.status, self.reason = status, reason
+
+    def status_dict(self) -> dict:
+        """The status as the ROS node publishes it (JSON on ``navigation_status``)."""
+        return {'status': self.status, 'reason': self.reason,
+                'goal': None if self.goal is None else [float(v) for v in self.goal],
+                'goal_id': self.goal_id, 'request': self.request,
+                'request_id': self.request_id, 'recovery': self.recovery,
+                'recoveries': self.recoveries,
+                'plan_id': None if self.plan is None else self.plan.plan_id}
+
+
+__all__ = ['Command', 'ControlOutput', 'LocalSupervisor', 'TrackMonitor']
