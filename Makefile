@@ -6,7 +6,7 @@ STAMP := $(VENV)/.fusion_nav-installed
 # Simulations never talk to the network unless the caller says otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: venv test demo bench clean
+.PHONY: venv test demo bench campaign clean
 
 venv: $(STAMP)
 
@@ -28,6 +28,10 @@ bench: venv
 	$(BIN)/python scripts/bench_planners.py
 	$(BIN)/python scripts/bench_dwa.py
 	$(BIN)/python scripts/bench_ros.py
+
+# seeded scenarios on every map, one table; e.g. make campaign ARGS='--runs 12 --moving 0'
+campaign: venv
+	$(BIN)/python scripts/campaign.py $(ARGS)
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info
