@@ -8,8 +8,8 @@ map_loader:
   ros__parameters:
     yaml_filename: "maps/paper_30x30.yaml"  # Nav2 map YAML; set at run time to reload the map
     frame_id: "map"                         # frame of the published OccupancyGrid
-    topic_name: "/map"                      # latched (reliable + transient local, depth 1)
-    service_name: "/map_server/map"         # nav_msgs/srv/GetMap, as Nav2's map_server
+    topic_name: "map"                      # latched (reliable + transient local, depth 1)
+    service_name: "map_server/map"         # nav_msgs/srv/GetMap, as Nav2's map_server
 
 sim_base:
   ros__parameters:
@@ -21,7 +21,7 @@ sim_base:
     random_obstacles: 0                # unknown squares dropped on the path to obstacle_goal (Table 4)
     random_moving: 0                   # moving discs crossing that path
     obstacle_goal: [23.0, 25.0]        # the goal whose planned path the random obstacles go on
-    obstacle_size: 1.0                 # side of a random square [m]
+    obstacle_size: 0.0                 # side of a random square [m]; 0: the core default (map resolution, at least 0.5 m)
     moving_speed: 0.3                  # [m/s]
     moving_radius: 0.3                 # [m]
     seed: 0                            # random obstacles and lidar noise
@@ -40,46 +40,25 @@ sim_base:
     base_frame: "base_link"
     scan_frame: "base_scan"            # the lidar sits at the robot centre
 
+# global_planner and local_planner declare one parameter per field of the core's config
+# dataclasses, with the defaults and descriptions given there (one default, one place):
+#   global_planner: fusion_nav/core/navigation/config.py PlannerConfig, NavigatorConfig and
+#                   ObstacleLayerConfig (prefix obstacle_), plus NODE_PARAMS in
+#                   fusion_nav/nodes/global_planner.py (preset, robot_radius, frames, topics)
+#   local_planner:  fusion_nav/core/control/controller.py ControllerConfig,
+#                   fusion_nav/core/navigation/config.py SupervisorConfig, plus NODE_PARAMS in
+#                   fusion_nav/nodes/local_planner.py (preset, control_period, topics)
+# Set any of them here to override the default; invalid values are refused at start-up and on
+# `ros2 param set` with the reason.
 global_planner:
   ros__parameters:
+    preset: "xq5"                      # the robot radius comes from the preset (XQ-5: 0.25 m)
     algorithm: "adaptive"              # adaptive (the paper's A*, eq. 3-5) | astar (eq. 1-2)
-    heuristic: "euclidean"             # euclidean (the paper's) | octile
-    corner_cutting: false              # diagonal steps past a blocked corner
-    robot_radius: 0.25                 # [m] (XQ-5 disc)
-    inflation: 0.05                    # extra clearance on top of robot_radius [m]
-    allow_unknown: false               # plan through unknown cells
-    dp_threshold: -1.0                 # Douglas-Peucker threshold [m]; < 0: the core default
-    smoothing: true                    # cubic B-spline smoothing (eq. 16-17)
-    goal_tolerance: 0.5                # occupied goal -> nearest free cell within this [m]
-    plan_spacing: 0.1                  # /plan point spacing [m] (rclpy is slow with long Paths); 0: every B-spline sample
-    replan_period: 0.0                 # periodic replanning [s]; 0: only on events
-    replan_min_interval: 1.0           # at least this long between obstacle replans [s]
-    max_replan_failures: 3             # failed replans (old plan kept) before the goal fails
-    input_wait: 5.0                    # a goal waits this long for the map and the first pose [s, wall]
-    global_frame: "map"
-    map_topic: "/map"
-    map_occupied_threshold: 65         # OccupancyGrid values >= this are obstacles
-    pose_topic: "/odom"                # robot pose source
-    pose_type: "odometry"              # odometry | pose_with_covariance (e.g. /amcl_pose)
-    use_scan: true                     # obstacle layer from /scan (mark hits, clear beams)
-    scan_topic: "/scan"
-    obstacle_mark_range: 6.0           # [m]
-    obstacle_clear_range: 8.0          # [m]
-    obstacle_static_tolerance: 0.05    # returns this close to a map obstacle are that obstacle [m]
-    path_check_distance: 6.0           # look this far ahead on the plan for new obstacles [m]
+    pose_topic: "odom"                 # robot pose source (the local planner uses the same)
+    pose_type: "odometry"              # odometry | pose_with_covariance (e.g. amcl_pose)
 
 local_planner:
   ros__parameters:
     preset: "xq5"                      # robot + DWA preset: paper | xq5 | path (alpha, beta, gamma, theta...)
-    control_period: 0.0                # [s]; <= 0: the preset's dt (Table 3: 0.1 s, XQ-5: 0.3 s)
-    odom_timeout: 0.5                  # zero velocity when /odom is older [s]
-    scan_timeout: 1.0                  # zero velocity when /scan is older [s]
-    xy_goal_tolerance: 0.25            # [m]
-    yaw_goal_tolerance: 0.25           # [rad], when the goal has a yaw
-    use_goal_yaw: true                 # turn to the goal's yaw at the end
-    cmd_vel_stamped: false             # TwistStamped instead of Twist
-    blocked_timeout: 30.0              # blocked this long without a new plan: failed [s]
-    publish_candidates: false          # DWA arcs as MarkerArray on /local_plan_candidates
-    max_candidates: 40
-    base_frame: "base_link"
-    global_frame: "map"
+    pose_topic: "odom"
+    pose_type: "odometry"

@@ -243,7 +243,7 @@ def node_overrides(opts: LaunchOptions) -> dict[str, dict]:
     """The ``-p`` parameters of every node for one run."""
     goal = list(opts.goal[:2]) if opts.goal else list(opts.start[:2])
     out = {
-        'map_loader': {'yaml_filename': str(Path(opts.map).resolve())},
+        'map_loader': {'yaml_filename': str(Path(opts.map).resolve()), 'use_sim_time': True},
         'sim_base': {'map_yaml': str(Path(opts.world or opts.map).resolve()),
                      'initial_pose': [float(v) for v in opts.start],
                      'random_obstacles': int(opts.obstacles), 'random_moving': int(opts.moving),

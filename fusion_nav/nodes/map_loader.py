@@ -31,9 +31,9 @@ class MapLoader(Node):
             description='Nav2 map YAML to load; set at run time to reload'))
         self.declare_parameter('frame_id', 'map', ParameterDescriptor(
             description='frame of the published map'))
-        self.declare_parameter('topic_name', '/map', ParameterDescriptor(
+        self.declare_parameter('topic_name', 'map', ParameterDescriptor(
             description='topic of the latched OccupancyGrid', read_only=True))
-        self.declare_parameter('service_name', '/map_server/map', ParameterDescriptor(
+        self.declare_parameter('service_name', 'map_server/map', ParameterDescriptor(
             description='nav_msgs/srv/GetMap service', read_only=True))
         self._frame = self.get_parameter('frame_id').value
         self._msg = self._load(self.get_parameter('yaml_filename').value)

@@ -141,9 +141,9 @@ class SupervisorConfig:
     scan_timeout: float = doc(1.0, 'stop when the scan is older than this [s]')
     plan_wait: float = doc(10.0, 'a requested plan that has not come after this long counts '
                                  'as a failed recovery [s]')
-    progress_window: float = doc(30.0, 'no progress (progress_distance toward the goal or '
+    progress_window: float = doc(30.0, 'no progress (progress_step toward the goal or '
                                        'along a plan) for this long is a failure [s]')
-    progress_distance: float = doc(0.5, 'progress means at least this far [m]')
+    progress_step: float = doc(0.5, 'progress means at least this far toward the goal or along a plan [m]')
     circling_angle: float = doc(2.0 * math.pi, 'turning this much without progress is '
                                                'circling [rad]')
     circling_window: float = doc(15.0, 'the window in which circling is judged [s]')
@@ -171,7 +171,7 @@ class SupervisorConfig:
                                   f'(allowed: {", ".join(RECOVERIES)})')
         object.__setattr__(self, 'recoveries', rec)
         check_fields(self, positive=('odom_timeout', 'scan_timeout', 'plan_wait',
-                                     'progress_window', 'progress_distance', 'circling_angle',
+                                     'progress_window', 'progress_step', 'circling_angle',
                                      'circling_window', 'backup_speed', 'rotate_tolerance',
                                      'recovery_timeout'),
                      non_negative=('reset_distance', 'backup_distance', 'wait_time'))

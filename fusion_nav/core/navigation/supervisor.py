@@ -39,7 +39,7 @@ class Command:
 class TrackMonitor:
     """Progress judged from the driven track, across replans: the best distance to the goal so
     far and the progress along the current plan. Circling (``circling_angle`` of turning
-    without ``progress_distance`` of progress) and no progress for ``progress_window`` are
+    without ``progress_step`` of progress) and no progress for ``progress_window`` are
     failures; the controller's own checker cannot see them when replans keep resetting it."""
 
     def __init__(self, cfg: SupervisorConfig) -> None:
@@ -62,7 +62,7 @@ class TrackMonitor:
         if self.yaw is not None:
             self.turned += abs(float(wrap_angle(pose[2] - self.yaw)))
         self.yaw = float(pose[2])
-        d = self.cfg.progress_distance
+        d = self.cfg.progress_step
         gain = 0.0
         if goal_dist <= self.best_goal - d or not math.isfinite(self.best_goal):
             gain = 0.0 if not math.isfinite(self.best_goal) else self.best_goal - goal_dist

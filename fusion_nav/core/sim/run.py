@@ -85,6 +85,7 @@ class NavResult:
     obstacles: dict                 # circles, boxes, moving (initial state) as lists
     moving_track: np.ndarray        # (T, M, 2) moving obstacle centres
     recoveries: int = 0             # recovery actions of the supervisor's ladder
+    events: tuple = ()              # (t [s], status, reason) at every change
 
     @property
     def success(self) -> bool:
@@ -261,6 +262,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     rec = _Recorder(sim, int(math.ceil(timeout_s / dt - 1e-9)) * n_sub)
     status, reason = 'timeout', f'no arrival within {timeout_s:g} s'
     handled = 0
+    events: list[tuple[float, str, str]] = []
 
     def sense() -> np.ndarray:
         pose = sim.pose
@@ -278,6 +280,8 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         sup.set_scan(t, scan_to_points(ranges, cfg.angle_min, cfg.increment, cfg.range_min,
                                        cfg.range_max, pose))
         cmd = sup.step(t)
+        if not events or events[-1][1:] != (cmd.status, sup.reason):
+            events.append((round(t, 2), cmd.status, sup.reason))
         if cmd.status in ('reached', 'failed'):
             status, reason = cmd.status, cmd.reason
             break
@@ -317,4 +321,4 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         planner=pcfg.algorithm if global_path is None else 'given', theta=float(dwa_cfg.theta),
         seed=int(seed), track=track, velocities=vels, plans=tuple(p.path for p in plans),
         key_points=tuple(p.key_points for p in plans), obstacles=world.describe(),
-        moving_track=mtrack, recoveries=sup.recoveries)
+        moving_track=mtrack, recoveries=sup.recoveries, events=tuple(events))
