@@ -10,13 +10,15 @@
    time and smoothness (turning angle of the track, mean |w|, RMS angular acceleration).
 3. Table 4 / Fig 15: fusion (adaptive A* + improved DWA, theta 2) vs baseline (traditional
    A* + traditional DWA, theta 0) on the 30 x 30 paper map, start (5, 2), goal (23, 25), with
-   1-4 random unknown 1 m squares (grid cells), several seeds per row. Both algorithms see the
-   same obstacles: per seed, half of them (rounded alternately up/down) are dropped on the
-   adaptive A* path (smoothed), the rest on the traditional A* path (raw grid path, which the
-   baseline drives), at least 1 m (one free cell) from every wall and from each other, so that
-   no doorway is closed or narrowed.
+   1-4 random unknown 1 m squares (grid cells), several seeds per row. The obstacles come from
+   ``core.sim.scenario.build_world`` (seed = the run's seed): squares on the builder's
+   reference path (traditional A* raw grid path on the static map), at least 1 m (one free
+   cell) from every wall and from each other, so that no doorway is closed or narrowed. Both
+   algorithms see the same obstacles per seed. The reference path is the path the baseline
+   plans on the static map, so the baseline meets every square head-on while the fusion's
+   smoothed path may pass some of them.
 4. Not in the paper (its future work): the same two algorithms on the paper map with 1 and 3
-   moving discs crossing the adaptive A* path.
+   moving discs crossing the reference path (``build_world`` again, the same for both).
 ``--sweep`` adds the alpha/gamma (beta 0.3) and beta (alpha 0.06) sweeps of Figs 9-10 on both
 DWA maps (theta 0 there: the three original terms are tuned first, as in the paper's order).
 
@@ -39,10 +41,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from fusion_nav.core.maps.map_io import load_map  # noqa: E402
-from fusion_nav.core.planning.planner import plan_path  # noqa: E402
 from fusion_nav.core.control.presets import load_preset  # noqa: E402
 from fusion_nav.core.sim.run import run_navigation  # noqa: E402
-from fusion_nav.core.sim.world import World, random_moving_obstacles, random_obstacles_on_path  # noqa: E402
+from fusion_nav.core.sim.scenario import ScenarioError, ScenarioSpec, build_world  # noqa: E402
 
 DWA_MAPS = {'map1': ('maps/dwa_map1.yaml', (10.0, 8.0)), 'map2': ('maps/dwa_map2.yaml', (10.0, 4.0))}
 PAPER_MAP = 'maps/paper_30x30.yaml'
@@ -97,27 +98,24 @@ def table2_specs(thetas) -> list[dict]:
 
 
 def table4_obstacles(n: int, seed: int) -> list[list[float]]:
-    """The same unknown squares for both algorithms (see the module docstring)."""
-    g = grid(PAPER_MAP)
+    """The unknown squares of one Table 4 row and seed, the same for both algorithms."""
     robot, _ = load_preset('paper')
-    rng = np.random.default_rng(1000 * n + seed)
-    paths = [plan_path(g, PAPER_START, PAPER_GOAL, algorithm=a, robot_radius=robot.radius,
-                       postprocess=a == 'adaptive').path for a in ('adaptive', 'astar')]
-    counts = [(n + 1 - seed % 2) // 2, (n + seed % 2) // 2]
-    boxes: list = []
-    for path, count in zip(paths, counts):
-        world = World(g, boxes=boxes)
-        boxes += random_obstacles_on_path(path, count, rng, size=1.0, world=world, snap=True,
-                                          robot_radius=robot.radius, clear_radius=2.5, lateral=0.0,
-                                          wall_gap=1.0)
-    return [[b.xmin, b.ymin, b.xmax, b.ymax] for b in boxes]
+    spec = ScenarioSpec(obstacles=n, obstacle_size=1.0, snap=True, lateral=0.0, wall_gap=1.0,
+                        end_clearance=2.5)
+    world = build_world(grid(PAPER_MAP), PAPER_START, PAPER_GOAL, spec, seed, robot.radius).world
+    return world.describe()['boxes']
 
 
 def table4_specs(counts, seeds: int) -> list[dict]:
     specs = []
     for n in counts:
         for seed in range(seeds):
-            boxes = table4_obstacles(n, seed)
+            try:
+                boxes = table4_obstacles(n, seed)
+            except ScenarioError as exc:
+                print(f'skipped Table 4 scenario {n} obstacles, seed {seed}: {exc}',
+                      file=sys.stderr)
+                continue
             for name, planner, theta in (('fusion', 'adaptive', 2.0), ('baseline', 'astar', 0.0)):
                 specs.append({'tag': ('t4', name, n, seed), 'map': PAPER_MAP,
                               'start': (*PAPER_START, math.pi / 2), 'goal': PAPER_GOAL,
@@ -127,16 +125,19 @@ def table4_specs(counts, seeds: int) -> list[dict]:
 
 
 def moving_specs(counts, seeds: int) -> list[dict]:
-    """Moving discs (r 0.3 m, 0.3 m/s) crossing the adaptive A* path; not in the paper."""
-    g = grid(PAPER_MAP)
+    """Moving discs (r 0.3 m, 0.3 m/s) crossing the reference path; not in the paper."""
     robot, _ = load_preset('paper')
-    path = plan_path(g, PAPER_START, PAPER_GOAL, robot_radius=robot.radius).path
     specs = []
     for n in counts:
         for seed in range(seeds):
-            movers = random_moving_obstacles(path, n, np.random.default_rng(5000 + 100 * n + seed),
-                                             world=World(g))
-            moving = [[m.x, m.y, m.r, m.vx, m.vy] for m in movers]
+            try:
+                world = build_world(grid(PAPER_MAP), PAPER_START, PAPER_GOAL,
+                                    ScenarioSpec(moving=n, moving_radius=0.3, moving_speed=0.3),
+                                    seed, robot.radius).world
+            except ScenarioError as exc:
+                print(f'skipped moving scenario {n} discs, seed {seed}: {exc}', file=sys.stderr)
+                continue
+            moving = world.describe()['moving']
             for name, planner, theta in (('fusion', 'adaptive', 2.0), ('baseline', 'astar', 0.0)):
                 specs.append({'tag': ('mv', name, n, seed), 'map': PAPER_MAP,
                               'start': (*PAPER_START, math.pi / 2), 'goal': PAPER_GOAL,
@@ -295,8 +296,9 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
               'the paper\'s simulated times are ~4x longer than a 1 m/s robot needs for a 30 m path.', '']
     panels = []
     for n in counts:
+        first = min(k[3] for k in by if k[:3] == ('t4', 'fusion', n))    # skipped seeds are absent
         for name in ('fusion', 'baseline'):
-            r = by[('t4', name, n, 0)]
+            r = by[('t4', name, n, first)]
             panels.append((grid(PAPER_MAP), Panel(r),
                            f'{n} obst., {name}: {_time(r)} s, {r["collisions"]} coll.'))
     f = save_runs(out / 'fig15_fusion_vs_baseline.png', panels, ncols=4)
@@ -308,7 +310,7 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
         parts += [f'Runs that did not reach the goal (algorithm obstacles/seed, outcome, where the '
                   f'robot stopped): {where}.', '']
     pairs = [(by[('t4', 'fusion', n, sd)], by[('t4', 'baseline', n, sd)])
-             for n in counts for sd in range(seeds)]
+             for n in counts for sd in range(seeds) if ('t4', 'fusion', n, sd) in by]
     both = [(a, b) for a, b in pairs if a['reached'] and b['reached']]
     if both:
         dt = np.mean([(b['travel_time_s'] - a['travel_time_s']) / b['travel_time_s'] for a, b in both])
@@ -323,15 +325,16 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
     if mcounts:
         rows = algorithm_rows(by, 'mv', mcounts, ('travel_time_s', 'length_m'), replans=False)
         parts += ['## 4. Moving obstacles (not in the paper: its future work)', '',
-                  f'Paper map, discs of radius 0.3 m crossing the adaptive A* path at 0.3 m/s '
+                  f'Paper map, discs of radius 0.3 m crossing the A* reference path at 0.3 m/s '
                   f'(bouncing off walls), {seeds} seeds per row. The DWA treats the scan points as '
                   'static, so a disc that cuts in from the side can still hit the robot.', '',
                   md_table(['moving', 'algorithm', 'reached', 'travel time (s)', 'length (m)',
                             'collisions (mean)', 'runs with collision'], rows), '']
         panels = []
         for n in mcounts:
+            first = min(k[3] for k in by if k[:3] == ('mv', 'fusion', n))
             for name in ('fusion', 'baseline'):
-                r = by[('mv', name, n, 0)]
+                r = by[('mv', name, n, first)]
                 p = Panel(r)
                 p.moving_track = np.array(r['moving_track']).reshape(len(r['moving_track']), -1, 2) \
                     if r.get('moving_track') else None

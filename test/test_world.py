@@ -6,9 +6,9 @@ import pytest
 
 from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.maps.grid import GridMap
-from fusion_nav.core.sim.world import (BoxObstacle, CircleObstacle, MovingObstacle, World, as_specs,
-                                   random_moving_obstacles, random_obstacles_on_path,
-                                   start_goal_connected)
+from fusion_nav.core.sim.world import (BoxObstacle, CircleObstacle, MovingObstacle, PassageCheck,
+                                       World, as_specs, random_moving_obstacles,
+                                       random_obstacles_on_path, start_goal_connected)
 
 
 def open_grid(w=100, h=60, res=0.1, origin=(-1.0, -3.0, 0.0)):
@@ -146,3 +146,19 @@ def test_random_moving_obstacles_start_clear_of_walls():
     mov = random_moving_obstacles(path, 6, np.random.default_rng(2), radius=0.3, world=w)
     for m in mov:
         assert m.y < 0.0 and w.static_distance(np.array([[m.x, m.y]]))[0] > 0.3
+
+
+def test_passage_check_is_conservative_at_the_gap_width():
+    data = np.full((30, 140), 100, np.int8)
+    data[12:18, :] = 0                               # a 0.6 m corridor along y = 0
+    w = World(GridMap(data, 0.1, (-1.0, -1.5, 0.0)))
+    ends = (0.0, 0.0), (12.0, 0.0)
+    assert PassageCheck(w, *ends, 0.2).connected()         # 0.06 m of slack: conservative
+    assert not PassageCheck(w, *ends, 0.3).connected()        # the disc is as wide as the gap
+    check = PassageCheck(w, *ends, 0.2)
+    free = check.free.copy()
+    check.carve(free, BoxObstacle(5.0, -0.3, 5.1, -0.05))     # leaves a 0.35 m gap above it
+    assert not check.connected(free) and check.connected()
+    assert PassageCheck(w, (0.0, 0.2), ends[1], 0.0).end_is_free(0)
+    assert not PassageCheck(w, (0.0, 0.2), ends[1], 0.1).end_is_free(0)
+    assert not PassageCheck(w, (50.0, 0.0), ends[1], 0.0).end_is_free(0)    # off the map

@@ -20,6 +20,7 @@ from .control.controller import ControllerConfig, ControlOutput, FusionControlle
 from .sim.world import BoxObstacle, CircleObstacle, MovingObstacle, World
 from .sim.lidar import Lidar, LidarConfig
 from .sim.simulator import Simulator
+from .sim.scenario import Scenario, ScenarioError, ScenarioSpec, build_world
 from .sim.run import NavResult, run_navigation
 
 __all__ = [
@@ -29,5 +30,6 @@ __all__ = [
     'RobotConfig', 'load_preset', 'step', 'DWAConfig', 'DWAPlanner', 'DWAResult',
     'scan_to_points', 'ControllerConfig', 'ControlOutput', 'FusionController', 'NavStatus',
     'BoxObstacle', 'CircleObstacle', 'MovingObstacle', 'World', 'Lidar', 'LidarConfig',
-    'NavResult', 'Simulator', 'run_navigation',
+    'NavResult', 'Simulator', 'run_navigation', 'Scenario', 'ScenarioError', 'ScenarioSpec',
+    'build_world',
 ]

@@ -38,8 +38,7 @@ from fusion_nav.core.sim.lidar import LidarConfig
 from fusion_nav.core.maps.map_io import load_map
 from fusion_nav.core.control.presets import load_preset
 from fusion_nav.core.sim.simulator import Simulator
-from fusion_nav.core.sim.world import (World, as_specs, random_moving_obstacles,
-                                   random_obstacles_on_path)
+from fusion_nav.core.sim.scenario import ScenarioSpec, build_world
 from fusion_nav.nodes import resolve_data_file, resolve_preset, run_node
 from fusion_nav.nodes.convert import (arrays_to_laserscan, sec_to_time, state_to_odometry,
                                       xyyaw_to_pose)
@@ -53,7 +52,10 @@ PARAMS = {  # name: (default, description)
     'random_obstacles': (0, 'unknown square obstacles dropped on the path to obstacle_goal (Table 4)'),
     'random_moving': (0, 'moving discs crossing the path to obstacle_goal'),
     'obstacle_goal': ([0.0, 0.0], 'goal whose planned path the random obstacles are put on'),
-    'obstacle_size': (1.0, 'side of a random square obstacle [m]'),
+    'obstacle_size': (1.0, 'side of a random square obstacle [m]; 0.0: the map resolution, '
+                           'at least 0.5 m'),
+    'passage_margin': (0.15, 'random squares leave a passage for a disc of robot radius + '
+                             'this [m]'),
     'moving_speed': (0.3, 'speed of a random moving disc [m/s]'),
     'moving_radius': (0.3, 'radius of a random moving disc [m]'),
     'seed': (0, 'seed of the random obstacles and of the lidar noise'),
@@ -147,20 +149,20 @@ class SimBase(Node):
         start = np.asarray(p['initial_pose'], float)
         if start.shape != (3,):
             raise ConfigError(f"parameter initial_pose needs x, y, yaw, got {p['initial_pose']!r}")
-        circles = as_specs(_groups(p['circles'], 3, 'circles'), 'circle')
-        boxes = as_specs(_groups(p['boxes'], 4, 'boxes'), 'box')
-        moving = as_specs(_groups(p['moving'], 5, 'moving'), 'moving')
-        world = World(grid, circles, boxes, moving)
-        if p['random_obstacles'] > 0 or p['random_moving'] > 0:
-            from fusion_nav.core.planning.planner import plan_path
-            rng = np.random.default_rng(p['seed'])
-            path = plan_path(grid, tuple(start[:2]), tuple(p['obstacle_goal'][:2]),
-                             robot_radius=robot.radius).path
-            boxes += random_obstacles_on_path(path, p['random_obstacles'], rng, p['obstacle_size'],
-                                              world=world, robot_radius=robot.radius)
-            moving += random_moving_obstacles(path, p['random_moving'], rng, p['moving_radius'],
-                                              p['moving_speed'])
-            world = World(grid, circles, boxes, moving)
+        static = _groups(p['circles'], 3, 'circles') + _groups(p['boxes'], 4, 'boxes')
+        moving = _groups(p['moving'], 5, 'moving')
+        for count, given, names in (('random_obstacles', static, 'circles/boxes'),
+                                    ('random_moving', moving, 'moving')):
+            if p[count] != 0 and given:
+                raise ConfigError(f'parameters {count} and {names} exclude each other: give a '
+                                  f'count or explicit obstacles')
+        size = p['obstacle_size'] if p['obstacle_size'] != 0.0 else None
+        spec = ScenarioSpec(obstacles=static or p['random_obstacles'],
+                            moving=moving or p['random_moving'], obstacle_size=size,
+                            moving_radius=p['moving_radius'], moving_speed=p['moving_speed'],
+                            passage_margin=p['passage_margin'])
+        world = build_world(grid, start[:2], p['obstacle_goal'][:2], spec, p['seed'],
+                            robot.radius).world
         lidar = LidarConfig(beams=int(p['lidar_beams']), range_min=p['lidar_range_min'],
                             range_max=p['lidar_range_max'], rate_hz=p['scan_rate'],
                             noise_std=p['range_noise'], seed=int(p['seed']))

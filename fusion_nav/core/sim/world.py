@@ -4,7 +4,9 @@
 free here), unknown static obstacles (circles and axis-aligned boxes, in the world frame) and
 moving circles with constant velocity that bounce off the map bounds and every static
 obstacle. It answers the exact distance from points to everything (collision, clearance) and
-rasterises everything to a grid. ``random_obstacles_on_path`` draws Table 4's unknown obstacles.
+rasterises everything to a grid. ``random_obstacles_on_path`` and ``random_moving_obstacles``
+place random obstacles along a path (``scenario.build_world`` is their caller); ``PassageCheck``
+tells whether a disc still gets from start to goal.
 """
 from __future__ import annotations
 
@@ -317,105 +319,255 @@ def start_goal_connected(world: World, start_xy, goal_xy, robot_radius: float = 
     return bool(a and a == b)
 
 
+class ScenarioError(ConfigError):
+    """A scenario cannot be built: start or goal unusable, no passage even without the random
+    obstacles, a path too short for them, or obstacles that cannot be placed."""
+
+
+class PassageCheck:
+    """Whether a disc of ``radius`` [m] can travel from start to goal among the static
+    obstacles of ``world`` (its grid, circles and boxes, and the map edge when
+    ``bounds_are_walls``) plus boxes carved into a free mask one by one.
+
+    The check is conservative: it never reports a passage that does not exist. The map is
+    sampled on a lattice of ``spacing`` [m] or finer (each map cell split k x k, so occupied
+    cells are exact unions of lattice cells). A lattice centre is free when a lower bound of
+    its distance to every obstacle exceeds ``radius + spacing / 2``: along a step of one
+    lattice spacing to a 4-neighbour the distance then stays above ``radius``. Distances to
+    occupied cells come from a Euclidean distance transform between lattice centres, minus
+    half a lattice diagonal; distances to circles and boxes are exact. Start and goal are
+    joined to the lattice cells that hold them.
+    """
+
+    def __init__(self, world: World, start_xy, goal_xy, radius: float,
+                 spacing: float = 0.05) -> None:
+        if not (math.isfinite(radius) and radius >= 0.0):
+            raise ConfigError(f'passage radius must be a finite number >= 0, got {radius!r}')
+        if not (math.isfinite(spacing) and spacing > 0.0):
+            raise ConfigError(f'passage spacing must be a finite number > 0, got {spacing!r}')
+        g = world.grid
+        self.world = world
+        self.k = max(1, int(math.ceil(g.resolution / spacing - 1e-9)))
+        self.h = g.resolution / self.k
+        self.pad = 1 if world.bounds_are_walls else 0
+        self.threshold = float(radius) + 0.5 * self.h
+        occ = np.repeat(np.repeat(world.occupied, self.k, axis=0), self.k, axis=1)
+        if self.pad:
+            occ = np.pad(occ, 1, constant_values=True)
+        if occ.any():
+            lower = ndimage.distance_transform_edt(~occ) * self.h - self.h * math.sqrt(0.5)
+        else:
+            lower = np.full(occ.shape, np.inf)
+        if len(world.circle_array) or len(world.box_array):
+            jj, ii = np.mgrid[0:occ.shape[0], 0:occ.shape[1]]
+            centres = self._centres(ii.ravel(), jj.ravel())
+            exact = np.minimum(circle_distance(centres, world.circle_array),
+                               box_distance(centres, world.box_array))
+            lower = np.minimum(lower, exact.reshape(occ.shape))
+        self.free = lower > self.threshold
+        self.free.setflags(write=False)
+        self.ends = [self._cell(xy) for xy in (start_xy, goal_xy)]
+
+    def _centres(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+        """World coordinates (N, 2) of the lattice cells (column ii, row jj), padding included."""
+        local = np.stack([(ii - self.pad + 0.5) * self.h, (jj - self.pad + 0.5) * self.h], axis=1)
+        ox, oy, yaw = self.world.grid.origin
+        if yaw != 0.0:
+            c, s = math.cos(yaw), math.sin(yaw)
+            local = np.stack([c * local[:, 0] - s * local[:, 1],
+                              s * local[:, 0] + c * local[:, 1]], axis=1)
+        return local + (ox, oy)
+
+    def _cell(self, xy) -> tuple[int, int] | None:
+        """(row, column) of the lattice cell holding the world point ``xy``; None off the map."""
+        p = self.world._to_map(np.asarray(xy, float).reshape(1, 2))[0]
+        i, j = (int(math.floor(v / self.h)) + self.pad for v in p)
+        if not (0 <= j < self.free.shape[0] and 0 <= i < self.free.shape[1]):
+            return None
+        return j, i
+
+    def end_is_free(self, which: int) -> bool:
+        """True when start (0) or goal (1) lies on the map in a free lattice cell."""
+        cell = self.ends[which]
+        return cell is not None and bool(self.free[cell])
+
+    def carve(self, free: np.ndarray, box: BoxObstacle) -> None:
+        """Mark the lattice cells of ``free`` too close to ``box`` as not free (in place)."""
+        corners = self.world._to_map(np.array([[box.xmin, box.ymin], [box.xmax, box.ymin],
+                                               [box.xmin, box.ymax], [box.xmax, box.ymax]]))
+        reach = self.threshold + self.h
+        lo = np.floor((corners.min(axis=0) - reach) / self.h).astype(int) + self.pad
+        hi = np.ceil((corners.max(axis=0) + reach) / self.h).astype(int) + self.pad
+        i0, j0 = max(lo[0], 0), max(lo[1], 0)
+        i1, j1 = min(hi[0], free.shape[1]), min(hi[1], free.shape[0])
+        if i0 >= i1 or j0 >= j1:
+            return
+        jj, ii = np.mgrid[j0:j1, i0:i1]
+        d = box_distance(self._centres(ii.ravel(), jj.ravel()),
+                         np.array([[box.xmin, box.ymin, box.xmax, box.ymax]]))
+        free[j0:j1, i0:i1] &= (d > self.threshold).reshape(jj.shape)
+
+    def connected(self, free: np.ndarray | None = None) -> bool:
+        """True when start and goal lie in one 4-connected region of ``free`` (default: the
+        static free mask)."""
+        free = self.free if free is None else free
+        a, b = self.ends
+        if a is None or b is None or not (free[a] and free[b]):
+            return False
+        labels, _ = ndimage.label(free)
+        return bool(labels[a] == labels[b])
+
+
+def _arc_lengths(path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    path = np.asarray(path, float)
+    if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2 or not np.isfinite(path).all():
+        raise ConfigError(f'path must be a finite (M>=2, 2) array, got shape {path.shape}')
+    seg = np.diff(path, axis=0)
+    return seg, np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
+
+
+def _point_at(path: np.ndarray, seg: np.ndarray, s: np.ndarray,
+              at: float) -> tuple[np.ndarray, np.ndarray]:
+    """The point at arc length ``at`` on ``path`` and the path's unit normal there."""
+    k = int(np.clip(np.searchsorted(s, at) - 1, 0, len(seg) - 1))
+    t = seg[k] / max(float(np.hypot(*seg[k])), 1e-12)
+    pt = np.array([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])])
+    return pt, np.array([-t[1], t[0]])
+
+
+def _box_gap(box: BoxObstacle, boxes: Sequence[BoxObstacle]) -> float:
+    """Gap [m] between ``box`` and the nearest of ``boxes`` (inf when there are none)."""
+    if not boxes:
+        return math.inf
+    b = np.array([(o.xmin, o.ymin, o.xmax, o.ymax) for o in boxes])
+    dx = np.maximum(np.maximum(box.xmin - b[:, 2], b[:, 0] - box.xmax), 0.0)
+    dy = np.maximum(np.maximum(box.ymin - b[:, 3], b[:, 1] - box.ymax), 0.0)
+    return float(np.hypot(dx, dy).min())
+
+
 def random_obstacles_on_path(path: np.ndarray, n: int, rng: np.random.Generator,
                              size: float = 1.0, world: World | None = None,
                              clear_radius: float = 2.0, lateral: float = 0.3,
                              robot_radius: float = 0.0, snap: bool = False,
-                             wall_gap: float = 0.0, max_tries: int = 200) -> list[BoxObstacle]:
+                             wall_gap: float = 0.0, max_tries: int = 200,
+                             passage_radius: float | None = None, start_xy=None,
+                             goal_xy=None) -> list[BoxObstacle]:
     """``n`` square obstacles of side ``size`` [m] on or near ``path`` (M, 2) [m] (Table 4).
 
     The squares are placed one after another on the path (minus ``clear_radius`` [m] plus half
-    the size at each end, so start and goal stay free), shifted sideways by up to ``lateral``
-    [m]: square k at a random arc length in the k-th of ``n`` equal stretches of the path, or,
-    after ``max_tries // 2`` rejected draws, anywhere along it. ``snap`` centres a square on
-    the map cell it falls in. With ``world`` given, a draw is rejected when it touches start or
-    goal (within ``robot_radius``), leaves less than ``wall_gap`` [m] to the static obstacles
-    and the squares already placed (so that it does not narrow a passage), or disconnects
-    start and goal; after ``max_tries`` rejections of one square: ConfigError.
+    the diagonal at each end, so start and goal stay free), shifted sideways by up to
+    ``lateral`` [m]: square k at a random arc length in the k-th of ``n`` equal stretches of
+    the path, or, after ``max_tries // 2`` rejected draws, anywhere along it. ``snap`` centres
+    a square on the map cell it falls in. Start and goal are ``start_xy`` / ``goal_xy``
+    (default the path's ends). With ``world`` given, a draw is rejected when it comes within
+    ``robot_radius`` + 0.05 m of start or goal, leaves less than ``wall_gap`` [m] to the static
+    obstacles and the squares already placed (so that it does not narrow a passage), or leaves
+    no passage from start to goal for a disc of ``passage_radius`` [m] (default
+    ``robot_radius``; see ``PassageCheck``). Raises ScenarioError when the path is too short,
+    when start and goal have no such passage even without the squares, or after ``max_tries``
+    rejections of one square.
     """
     path = np.asarray(path, float)
-    if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2 or not np.isfinite(path).all():
-        raise ConfigError(f'path must be a finite (M>=2, 2) array, got shape {path.shape}')
-    if not (isinstance(n, (int, np.integer)) and n >= 0):
+    seg, s = _arc_lengths(path)
+    if isinstance(n, bool) or not (isinstance(n, (int, np.integer)) and n >= 0):
         raise ConfigError(f'n must be an integer >= 0, got {n!r}')
+    passage = robot_radius if passage_radius is None else passage_radius
     for name, val in (('size', size), ('clear_radius', clear_radius), ('lateral', lateral),
-                      ('robot_radius', robot_radius), ('wall_gap', wall_gap)):
+                      ('robot_radius', robot_radius), ('wall_gap', wall_gap),
+                      ('passage_radius', passage)):
         if not math.isfinite(val) or val < 0.0 or (name == 'size' and val == 0.0):
             raise ConfigError(f'{name} must be a finite number >= 0 (size > 0), got {val!r}')
     if n == 0:
         return []
-    seg = np.diff(path, axis=0)
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
     margin = clear_radius + 0.5 * size * math.sqrt(2.0)
     lo, hi = margin, s[-1] - margin
     if hi <= lo:
-        raise ConfigError(f'path of {s[-1]:.2f} m is too short for obstacles clear of start and goal')
+        raise ScenarioError(f'path of {s[-1]:.2f} m is too short for obstacles {margin:.2f} m '
+                            f'clear of start and goal')
+    ends = np.array([path[0] if start_xy is None else start_xy,
+                     path[-1] if goal_xy is None else goal_xy], float).reshape(2, 2)
+    check = free = None
+    if world is not None:
+        check = PassageCheck(world, ends[0], ends[1], passage)
+        if not check.connected():
+            raise ScenarioError(f'start {tuple(ends[0])} and goal {tuple(ends[1])} are not '
+                                f'connected for a disc of radius {passage:g} m even without '
+                                f'the random obstacles')
+        free = check.free.copy()
     edges = np.linspace(lo, hi, n + 1)
-    ends = np.array([path[0], path[-1]])
     placed: list[BoxObstacle] = []
     for i in range(n):
         for attempt in range(max_tries):
             a, b = (edges[i], edges[i + 1]) if attempt < max_tries // 2 else (lo, hi)
-            at = rng.uniform(a, b)
-            k = int(np.clip(np.searchsorted(s, at) - 1, 0, len(seg) - 1))
-            t = seg[k] / max(float(np.hypot(*seg[k])), 1e-12)
-            pt = np.array([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])])
-            pt = pt + np.array([-t[1], t[0]]) * rng.uniform(-lateral, lateral)
+            pt, normal = _point_at(path, seg, s, rng.uniform(a, b))
+            pt = pt + normal * rng.uniform(-lateral, lateral)
             if snap and world is not None:
                 pt = world.grid.cell_to_world(world.grid.world_to_cell(pt))
             box = BoxObstacle.square(float(pt[0]), float(pt[1]), size)
             if world is None:
                 break
-            others = World(world.grid, world.circles, tuple(world.boxes) + tuple(placed), (),
-                           world.bounds_are_walls)
-            if wall_gap > 0.0 and others.box_clearance(box) < wall_gap:
+            if wall_gap > 0.0 and min(world.box_clearance(box), _box_gap(box, placed)) < wall_gap:
                 continue
             if (box_distance(ends, np.array([[box.xmin, box.ymin, box.xmax, box.ymax]]))
                     <= robot_radius + 0.05).any():
                 continue
-            trial = World(world.grid, world.circles, others.boxes + (box,), (), world.bounds_are_walls)
-            if start_goal_connected(trial, path[0], path[-1], robot_radius):
+            trial = free.copy()
+            check.carve(trial, box)
+            if check.connected(trial):
+                free = trial
                 break
         else:
-            raise ConfigError(f'could not place obstacle {i + 1} of {n} on the path clear of start, '
-                              f'goal and walls without blocking it in {max_tries} tries')
+            raise ScenarioError(f'could not place obstacle {i + 1} of {n} on the path clear of '
+                                f'start, goal and walls without blocking it in {max_tries} tries')
         placed.append(box)
     return placed
 
 
 def random_moving_obstacles(path: np.ndarray, n: int, rng: np.random.Generator,
                             radius: float = 0.3, speed: float = 0.3, clear_radius: float = 2.5,
-                            world: World | None = None, max_tries: int = 200) -> list[MovingObstacle]:
+                            world: World | None = None, max_tries: int = 200,
+                            start_xy=None, goal_xy=None, robot_radius: float = 0.0,
+                            margin: float = 0.05,
+                            end_margin: float | None = None) -> list[MovingObstacle]:
     """``n`` moving discs of ``radius`` [m] that start 1-2 m beside ``path`` (M, 2) [m], at
     least ``clear_radius`` [m] along it from either end, and head across it at ``speed`` [m/s].
-    With ``world`` given, a start that touches a static obstacle is redrawn (ConfigError after
-    ``max_tries``)."""
+
+    A start is redrawn when it lies within ``robot_radius + radius + end_margin`` [m] (default
+    ``margin``) of start or goal (``start_xy`` / ``goal_xy``, default the path's ends) or,
+    with ``world`` given, off
+    the map or within ``radius + margin`` of a static obstacle (the grid, the map edge, the
+    world's circles and boxes). ScenarioError when the path is too short or after
+    ``max_tries`` draws of one disc."""
     path = np.asarray(path, float)
-    if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2 or not np.isfinite(path).all():
-        raise ConfigError(f'path must be a finite (M>=2, 2) array, got shape {path.shape}')
-    for name, val in (('radius', radius), ('speed', speed), ('clear_radius', clear_radius)):
+    seg, s = _arc_lengths(path)
+    if isinstance(n, bool) or not (isinstance(n, (int, np.integer)) and n >= 0):
+        raise ConfigError(f'n must be an integer >= 0, got {n!r}')
+    end_margin = margin if end_margin is None else end_margin
+    for name, val in (('radius', radius), ('speed', speed), ('clear_radius', clear_radius),
+                      ('robot_radius', robot_radius), ('margin', margin),
+                      ('end_margin', end_margin)):
         if not math.isfinite(val) or val < 0.0 or (name == 'radius' and val == 0.0):
             raise ConfigError(f'{name} must be a finite number >= 0 (radius > 0), got {val!r}')
-    seg = np.diff(path, axis=0)
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
     if n and s[-1] <= 2 * clear_radius:
-        raise ConfigError(f'path of {s[-1]:.2f} m is too short for moving obstacles')
+        raise ScenarioError(f'path of {s[-1]:.2f} m is too short for moving obstacles '
+                            f'{clear_radius:g} m along it from start and goal')
+    ends = np.array([path[0] if start_xy is None else start_xy,
+                     path[-1] if goal_xy is None else goal_xy], float).reshape(2, 2)
     out: list[MovingObstacle] = []
     for i in range(n):
         for _ in range(max_tries):
-            at = rng.uniform(clear_radius, s[-1] - clear_radius)
-            k = int(np.clip(np.searchsorted(s, at) - 1, 0, len(seg) - 1))
-            t = seg[k] / max(float(np.hypot(*seg[k])), 1e-12)
-            normal = np.array([-t[1], t[0]]) * rng.choice([-1.0, 1.0])
-            base = np.array([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])])
+            base, normal = _point_at(path, seg, s, rng.uniform(clear_radius, s[-1] - clear_radius))
+            normal = normal * rng.choice([-1.0, 1.0])
             p0 = base + normal * rng.uniform(1.0, 2.0)
+            if np.hypot(*(ends - p0).T).min() <= robot_radius + radius + end_margin:
+                continue
             if world is None or (world.contains_point(p0)
-                                 and world.static_distance(p0[None])[0] > radius + 0.05):
+                                 and world.static_distance(p0[None])[0] > radius + margin):
                 break
         else:
-            raise ConfigError(f'could not place moving obstacle {i + 1} of {n} clear of the '
-                              f'static obstacles in {max_tries} tries')
-        v = -normal * speed
+            raise ScenarioError(f'could not place moving obstacle {i + 1} of {n} clear of the '
+                                f'static obstacles, start and goal in {max_tries} tries')
+        v = -normal * speed + 0.0                      # + 0.0: no -0.0 in describe()
         out.append(MovingObstacle(float(p0[0]), float(p0[1]), radius, float(v[0]), float(v[1])))
     return out
 
