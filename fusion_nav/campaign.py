@@ -320,7 +320,8 @@ def run_sim(sc: Scenario, preset: str, v_max: float) -> dict:
                travel_time_s=float(res.travel_time_s),
                planned_length_m=float(res.planned_length_m),
                efficiency=efficiency(res.planned_length_m, res.travel_time_s, v_max, res.reached),
-               replans=int(res.replans), plan_time_s=float(res.plan_time_s),
+               replans=int(res.replans), recoveries=int(getattr(res, 'recoveries', 0)),
+               plan_time_s=float(res.plan_time_s),
                step_time_s=(float(res.wall_time_s - res.plan_time_s) / res.steps
                             if res.steps else None),
                wall_time_s=float(res.wall_time_s))
@@ -638,11 +639,13 @@ def save_sheet(path: str | Path, rows: Sequence[dict], grids: dict[str, Any],
                np.asarray(r['goal'], float).reshape(1, 2)]
         pts += [a.reshape(-1, 2) for a in [result.track[:, :2], *result.plans] if a.size]
         pts = np.vstack(pts)
-        lo, hi = pts.min(axis=0) - 2.0, pts.max(axis=0) + 2.0
-        half = max(hi - lo) / 2.0
-        mid = (lo + hi) / 2.0
-        ax.set_xlim(mid[0] - half, mid[0] + half)
-        ax.set_ylim(mid[1] - half, mid[1] + half)
+        grid = grids[r['map_path']]
+        ox, oy, _ = grid.origin
+        w, h = grid.size_m
+        lo = np.maximum(pts.min(axis=0) - 2.0, (ox, oy))        # the run's region of the map
+        hi = np.minimum(pts.max(axis=0) + 2.0, (ox + w, oy + h))
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
     for ax in axes.ravel()[len(failed):]:
         ax.axis('off')
     return _save(plt, fig, path, 100)
@@ -713,6 +716,16 @@ def _check_out(path: str | None, what: str, suffix: str | None = None) -> None:
         raise CampaignError(f'{what}: {p.parent} is not writable')
 
 
+def _cap(name: str) -> int | None:
+    """The scenario builder's cap on a random obstacle count, where it has one."""
+    try:
+        from fusion_nav.core.sim import scenario
+    except ImportError:
+        return None
+    value = getattr(scenario, name, None)
+    return int(value) if isinstance(value, int) else None
+
+
 def parse_settings(argv: Sequence[str] | None) -> Settings:
     """Parse and check everything (maps loaded, preset read) before any run."""
     from fusion_nav.core import FusionNavError, load_preset
@@ -723,10 +736,11 @@ def parse_settings(argv: Sequence[str] | None) -> Settings:
         raise CampaignError(f'--workers must be >= 1, got {args.workers}')
     if args.seed < 0:
         raise CampaignError(f'--seed must be >= 0, got {args.seed}')
-    for name in ('obstacles', 'moving'):
-        bad = [n for n in getattr(args, name) if n < 0]
+    for name, cap in (('obstacles', _cap('MAX_OBSTACLES')), ('moving', _cap('MAX_MOVING'))):
+        bad = [n for n in getattr(args, name) if n < 0 or (cap is not None and n > cap)]
         if bad:
-            raise CampaignError(f'--{name} counts must be >= 0, got {bad[0]}')
+            top = '' if cap is None else f' and <= {cap}'
+            raise CampaignError(f'--{name} counts must be >= 0{top}, got {bad[0]}')
     if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0.0):
         raise CampaignError(
             f'--timeout must be a finite number of seconds > 0, got {args.timeout}')
