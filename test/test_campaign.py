@@ -189,8 +189,8 @@ def bad_yaml(tmp_path):
 
 @pytest.mark.parametrize('args', [
     ['--runs', '0'], ['--runs', '-3'], ['--runs', 'many'], ['--workers', '0'],
-    ['--obstacles', '-1'], ['--moving', '0', '-2'], ['--obstacles', '100000'], ['--seed', '-1'], ['--timeout', 'nan'],
-    ['--timeout', '0'], ['--rtf', '0'], ['--rtf', 'inf'], ['--mode', 'fly'],
+    ['--obstacles', '-1'], ['--moving', '0', '-2'], ['--obstacles', '100000'], ['--seed', '-1'],
+    ['--timeout', 'nan'], ['--timeout', '0'], ['--rtf', '0'], ['--rtf', 'inf'], ['--mode', 'fly'],
     ['--sheet', 'out.jpg'], ['--preset', 'no_such_preset'], ['--maps', 'no/such/map.yaml'],
     ['--maps', 'BAD'], ['--maps'], ['--bogus'],
 ])
