@@ -123,7 +123,7 @@ def test_goal_yaw_rotation(rotate):
 def test_goal_behind_a_wall_stops_short_without_collision_and_is_blocked():
     obs = box(5.0, 0.0, 2.0, 2.0)                                     # goal walled in
     kp = np.array([[0, 0], [5, 0]], float)
-    cfg = ControllerConfig(progress_time=4.0, max_recoveries=2)
+    cfg = ControllerConfig(progress_time=4.0)
     ctrl = FusionController(ROBOT, DWA, cfg)
     ctrl.set_path(kp, polyline(kp))
     out, track, reasons = drive(ctrl, obs)
@@ -132,7 +132,7 @@ def test_goal_behind_a_wall_stops_short_without_collision_and_is_blocked():
     assert not inside.any()                                           # stopped short of the wall
     assert min_gap(track, obs) > ROBOT.radius                         # no collision
     assert np.hypot(*(track[-1, :2] - kp[-1])) > 1.0
-    assert ctrl.recoveries <= 2 and out.reason.startswith('blocked')
+    assert out.reason.startswith('blocked')
     # BLOCKED latches until a new path arrives; then it drives again
     assert ctrl.update(99.0, track[-1], [0, 0], obs).status is NavStatus.BLOCKED
     ctrl.set_path(np.array([[0, 0], [-2, 0]], float), polyline([[0, 0], [-2, 0]]))
@@ -150,10 +150,10 @@ def test_driving_around_without_progress_is_blocked_without_recovery():
     assert min_gap(track, obs) > ROBOT.radius
 
 
-def test_progress_checker_starts_recovery_then_blocks():
-    # A robot that never moves (the commands are ignored) makes no progress.
-    cfg = ControllerConfig(progress_time=2.0, max_recoveries=1, recovery_timeout=1.0)
-    ctrl = FusionController(ROBOT, DWA, cfg)
+def test_progress_checker_blocks_after_progress_time():
+    # A robot that never moves (the commands are ignored) makes no progress: BLOCKED once
+    # progress_time has passed, not before (recovery is the supervisor's, not the controller's).
+    ctrl = FusionController(ROBOT, DWA, ControllerConfig(progress_time=2.0))
     ctrl.set_path(np.array([[5, 0]], float), polyline([[0, 0], [5, 0]]))
     statuses, reasons = [], []
     for k in range(100):
@@ -162,10 +162,12 @@ def test_progress_checker_starts_recovery_then_blocks():
         reasons.append(out.reason)
         if out.status is NavStatus.BLOCKED:
             break
-    assert statuses[-1] is NavStatus.BLOCKED and 'after 1 recoveries' in reasons[-1]
-    first = next(i for i, r in enumerate(reasons) if r.startswith('recovery'))
-    assert 1.9 <= first * 0.1 <= 2.2                                  # after progress_time
-    assert 'rotating' in reasons[first]
+    assert statuses[-1] is NavStatus.BLOCKED and 'less than 0.5 m progress' in reasons[-1]
+    assert 1.95 <= (len(statuses) - 1) * 0.1 <= 2.05                 # at progress_time
+    ctrl.resume()                                                     # a fresh window
+    assert ctrl.update(10.0, [0, 0, 0], [0, 0], None).status is NavStatus.FOLLOWING
+    assert ctrl.update(11.9, [0, 0, 0], [0, 0], None).status is NavStatus.FOLLOWING
+    assert ctrl.update(12.1, [0, 0, 0], [0, 0], None).status is NavStatus.BLOCKED
 
 
 def test_lookahead_mode_reaches_the_goal():
@@ -185,8 +187,8 @@ def test_a_long_winding_path_needs_no_recovery(mode):
     ctrl = FusionController(ROBOT, DWA, ControllerConfig(mode=mode))
     ctrl.set_path(kp, polyline(kp))
     out, track, reasons = drive(ctrl, np.zeros((0, 2)), t_max=200.0)
-    assert out.status is NavStatus.REACHED and ctrl.recoveries == 0
-    assert not any(r.startswith('recovery') for r in reasons)
+    assert out.status is NavStatus.REACHED
+    assert not any(r.startswith('blocked') for r in reasons)
 
 
 def test_deterministic_tracks():
@@ -224,7 +226,7 @@ def test_set_path_rejects_bad_paths(kp, path):
 
 @pytest.mark.parametrize('kwargs, field', [
     (dict(xy_goal_tolerance=0.0), 'xy_goal_tolerance'), (dict(mode='carrot'), 'mode'),
-    (dict(max_recoveries=-1), 'max_recoveries'), (dict(progress_time=math.nan), 'progress_time'),
+    (dict(no_admissible_time=-1.0), 'no_admissible_time'), (dict(progress_time=math.nan), 'progress_time'),
     (dict(rotate_to_goal_yaw='yes'), 'rotate_to_goal_yaw'), (dict(progress_metric='x'), 'progress_metric'),
     (dict(progress_reach=0.0), 'progress_reach'),
 ])

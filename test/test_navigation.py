@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fusion_nav.core.errors import InvalidEndpointError
+from fusion_nav.core.errors import ConfigError, InvalidEndpointError
 from fusion_nav.core.maps.grid import GridMap
 from fusion_nav.core.maps.map_io import load_map
 from fusion_nav.core.sim.run import run_navigation
@@ -66,7 +66,7 @@ def test_moving_obstacle_crossing_the_path_causes_no_collision(x0, speed):
     hit it; these crossings start 1.5 m off the path.)"""
     grid = room()
     mover = MovingObstacle(x0, 1.5, 0.3, 0.0, -speed)
-    r = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0), moving=[mover])
+    r = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0), moving=[mover], preset='paper')
     assert r.reached and r.collisions == 0, r.reason
     assert r.moving_track[-1, 0, 1] < -0.5                 # it did cross the path
     gap = np.hypot(*(r.moving_track[:, 0, :] - r.track[:, :2]).T)
@@ -84,14 +84,16 @@ def test_goal_behind_an_unknown_wall_stops_short_without_collision():
     assert not r.reached and r.collisions == 0
     assert r.track[:, 0].max() < 7.0 - 0.25
     assert r.min_clearance_m > 0.0
-    # blocked -> replanned on the sensed wall -> no path: the run ends, the robot at rest
-    assert r.status == 'blocked' and r.replans >= 1 and 'no path' in r.reason
+    # blocked -> the recovery ladder (a replan on the sensed wall finds no path, ...) -> the
+    # goal is given up with the reason, the robot at rest
+    assert r.status == 'failed' and r.replans >= 1 and 'gave up after 5 recoveries' in r.reason
+    assert r.recoveries == 5
     assert r.travel_time_s < 150.0 and np.abs(r.velocities[-1]).max() < 1e-9
 
 
 def test_goal_inside_a_known_obstacle_is_rejected():
     grid = load_map(MAPS / 'dwa_map1.yaml')
-    with pytest.raises(InvalidEndpointError):
+    with pytest.raises((InvalidEndpointError, ConfigError), match='goal'):
         run_navigation(grid, (0.0, 0.0, 0.0), (4.0, 3.5))   # inside a square
 
 

@@ -7,21 +7,23 @@ import numpy as np
 import pytest
 
 from fusion_nav.core.maps.grid import GridMap
+from fusion_nav.core.navigation.config import ObstacleLayerConfig
 
 
 def test_obstacle_layer_marks_hits_and_clears_along_beams():
     from fusion_nav.core.navigation.obstacle_layer import ObstacleLayer
     data = np.zeros((20, 20), np.int8)
     data[:, 19] = 100                                  # a static wall at x = 19
-    layer = ObstacleLayer(GridMap(data, 1.0, (-0.5, -0.5, 0.0)), mark_range=15.0, clear_range=15.0)
+    layer = ObstacleLayer(GridMap(data, 1.0, (-0.5, -0.5, 0.0)),
+                          ObstacleLayerConfig(mark_range=15.0, clear_range=15.0))
     pose = (2.0, 10.0, 0.0)
     angles = np.array([0.0, np.pi / 2])
-    new = layer.update(pose, [5.5, np.inf], angles, 0.1, 15.0)   # a return at x = 7.5 ahead
+    new = layer.update(0.0, pose, [5.5, np.inf], angles, 0.1, 15.0)   # a return at x = 7.5 ahead
     np.testing.assert_allclose(new, [[8.0, 10.0]])                # nudged into the cell behind the edge
     assert layer.combined().data[10, 8] == 100
-    assert layer.update(pose, [5.5, np.inf], angles, 0.1, 15.0).shape == (0, 2)  # not new again
+    assert layer.update(0.0, pose, [5.5, np.inf], angles, 0.1, 15.0).shape == (0, 2)  # not new again
     # the obstacle went away: a longer beam clears it; static walls are never marked nor cleared
-    assert layer.update(pose, [16.5, np.inf], angles, 0.1, 17.0).shape == (0, 2)
+    assert layer.update(0.0, pose, [16.5, np.inf], angles, 0.1, 17.0).shape == (0, 2)
     assert not layer.marked.any()
     assert layer.combined().data[10, 19] == 100
 
@@ -52,11 +54,12 @@ def test_pose_at_matches_stamps_and_interpolates_gaps():
 
 def test_obstacle_layer_never_marks_the_robots_own_cell():
     from fusion_nav.core.navigation.obstacle_layer import ObstacleLayer
-    layer = ObstacleLayer(GridMap(np.zeros((10, 10), np.int8), 1.0, (-0.5, -0.5, 0.0)))
+    layer = ObstacleLayer(GridMap(np.zeros((10, 10), np.int8), 1.0, (-0.5, -0.5, 0.0)),
+                          ObstacleLayerConfig(footprint_radius=0.0))
     pose = (4.6, 5.0, 0.0)
     # a return 0.25 m ahead lands (nudged 0.2 cell along the beam) in the robot's own 1 m
     # cell; one 2 m to the side does not
-    layer.update(pose, [0.25, 2.0], np.array([0.0, np.pi / 2]), 0.1, 12.0)
+    layer.update(0.0, pose, [0.25, 2.0], np.array([0.0, np.pi / 2]), 0.1, 12.0)
     assert not layer.marked[5, 5]
     assert layer.marked[7, 5]
     assert not layer.blocked(0.25)[5, 5]

@@ -141,20 +141,3 @@ def test_reset_restarts_everything():
     np.testing.assert_allclose(sim.pose, [1.0, -1.0, 4.0 - 2 * math.pi])
     with pytest.raises(ConfigError, match='initial_pose'):
         sim.reset((1.0, 2.0))
-
-
-def test_sensed_obstacles_leave_the_robot_footprint_free():
-    """A replan marks sensed points, but never the robot's own cell or its disc (Nav2 clears
-    the footprint): on a 1 m grid a point beside the robot would block the start cell."""
-    from fusion_nav.core.sim.run import _sensed_grid
-    grid = GridMap(np.zeros((10, 10), np.int8), 1.0, (-0.5, -0.5, 0.0))
-    pose = np.array([5.3, 5.3, 0.0])
-    points = np.array([[5.45, 5.2],     # same cell as the robot
-                       [5.0, 5.6],      # within the robot radius, next cell
-                       [7.0, 5.0]])     # a real obstacle ahead
-    marked = _sensed_grid(grid, points, pose, radius=0.5)
-    assert marked.data[5, 5] == 0 and marked.data[6, 5] == 0
-    assert marked.data[5, 7] == 100
-    assert (marked.data == 100).sum() == 1
-    # without a pose every point is marked
-    assert (_sensed_grid(grid, points).data == 100).sum() == 3

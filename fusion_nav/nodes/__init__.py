@@ -69,7 +69,7 @@ def run_node(factory: Callable[[], object], name: str, args: list[str] | None = 
     return status
 
 
-def share_dir() -> 'Path | None':
+def share_dir():
     """This package's installed share directory (``<prefix>/share/fusion_nav``), found through
     the ament index or next to a colcon/pip install of this module; None in a source tree
     without install."""

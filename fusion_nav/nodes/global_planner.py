@@ -240,14 +240,13 @@ class GlobalPlanner(Node):
         self.pub_raw.publish(array_to_path(plan.raw_path, stamp, frame))
         self.pub_keys.publish(array_to_path(plan.key_points, stamp, frame))
         info = dict(plan.info)
-        info.update(status='planned', reason='', goal_id=plan.goal_id, stamp=plan.stamp,
+        info.update(status='planned', reason='', goal_id=plan.goal_id, stamp=time_to_sec(stamp),
                     latency_s=latency, plan_wall_s=plan_wall)
         self.pub_info.publish(String(data=json.dumps(info)))
         res = plan.result
         self.get_logger().info(
             f'plan {plan.plan_id} ({plan.trigger}): {res.length_m:.2f} m, {res.expanded} nodes, '
-            f'search {1e3 * res.search_time_s:.1f} ms, goal-to-plan {1e3 * latency:.1f} ms'
-            + (f" ({plan.info['note']})" if plan.info.get('note') else ''))
+            f'search {1e3 * res.search_time_s:.1f} ms, goal-to-plan {1e3 * latency:.1f} ms')
 
     # ------------------------------------------------------------------ worker
     def _warm_up(self) -> None:

@@ -131,8 +131,8 @@ class SupervisorConfig:
 
     Recovery runs the ``recoveries`` in order, one per failure (Nav2's order): forget the
     sensed layer around the robot and replan, replan, back up, rotate in place toward the
-    path, wait; then the goal is given up with the last reason. Real progress (``reset_distance``
-    along a plan) starts the ladder over.
+    path, wait; then the goal is given up with the last reason. Getting ``reset_distance``
+    closer to the goal starts the ladder over; ``max_recoveries`` bounds it per goal.
     """
 
     recoveries: tuple = doc(RECOVERIES, 'recovery actions in order (clear_layer, replan, '
@@ -147,8 +147,9 @@ class SupervisorConfig:
     circling_angle: float = doc(2.0 * math.pi, 'turning this much without progress is '
                                                'circling [rad]')
     circling_window: float = doc(15.0, 'the window in which circling is judged [s]')
-    reset_distance: float = doc(1.0, 'this much progress along a plan resets the recovery '
-                                     'ladder [m]')
+    reset_distance: float = doc(1.0, 'getting this much closer to the goal than ever before '
+                                     'the last failure starts the recovery ladder over [m]')
+    max_recoveries: int = doc(12, 'recovery actions per goal before it is given up')
     backup_distance: float = doc(0.3, 'the backup recovery drives back this far [m]')
     backup_speed: float = doc(0.1, 'at this speed [m/s]')
     rotate_tolerance: float = doc(0.3, 'the rotate recovery turns until the path direction is '
@@ -174,4 +175,5 @@ class SupervisorConfig:
                                      'progress_window', 'progress_step', 'circling_angle',
                                      'circling_window', 'backup_speed', 'rotate_tolerance',
                                      'recovery_timeout'),
-                     non_negative=('reset_distance', 'backup_distance', 'wait_time'))
+                     non_negative=('reset_distance', 'backup_distance', 'wait_time'),
+                     integers=('max_recoveries',))

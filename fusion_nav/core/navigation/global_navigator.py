@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..control.robot import RobotConfig
-from ..errors import ConfigError, FusionNavError, NoPathError
+from ..errors import ConfigError, FusionNavError
 from ..maps.grid import GridMap
 from ..planning.planner import PlanResult, plan_path
 from .config import NavigatorConfig, ObstacleLayerConfig, PlannerConfig
@@ -54,7 +54,6 @@ class PlanJob:
     trigger: str
     grid: GridMap
     blocked: np.ndarray
-    fallback_blocked: np.ndarray | None   # the static map alone, if the layer has marks
     pose: np.ndarray
     requested: float
 
@@ -69,6 +68,7 @@ class NavEvent:
     plan: Plan | None = None
     goal: tuple[float, float] | None = None
     trigger: str = ''
+    error: Exception | None = None
 
 
 def thin_path(path: np.ndarray, spacing: float) -> np.ndarray:
@@ -120,6 +120,7 @@ class GlobalNavigator:
         self._last_plan_t = -math.inf
         self._last_period_t = -math.inf
         self._handled_request = 0
+        self._deferred: str | None = None
         self.replans = 0
 
     # ------------------------------------------------------------------ inputs
@@ -153,6 +154,7 @@ class GlobalNavigator:
                          'yaw': None if yaw is None else float(yaw), 't': t}
             self.plan = None
             self._failures = 0
+            self._deferred = None
             self.replans = 0
             if self.layer is not None:
                 self.layer.reset()
@@ -198,11 +200,15 @@ class GlobalNavigator:
             return False
 
     def tick(self, t: float) -> bool:
-        """Periodic replanning (``replan_period`` > 0); True when a plan was requested."""
-        if self.cfg.replan_period <= 0.0:
-            return False
+        """A replan deferred by ``replan_min_interval`` once it is due, and periodic
+        replanning (``replan_period`` > 0); True when a plan was requested."""
         with self._lock:
-            if t - self._last_period_t < self.cfg.replan_period:
+            if self._deferred is not None and t - self._last_plan_t >= self.cfg.replan_min_interval:
+                trigger, self._deferred = self._deferred, None
+                if self.plan is not None and self.pose is not None \
+                        and self._plan_blocked(self.pose):
+                    return self._ask(trigger, 0.0, t)
+            if self.cfg.replan_period <= 0.0 or t - self._last_period_t < self.cfg.replan_period:
                 return False
             self._last_period_t = t
             return self._ask('period', 0.0, t)
@@ -228,18 +234,14 @@ class GlobalNavigator:
                                 goal=goal, trigger=req['trigger'])
             self._request = None
             blocked = self.layer.blocked(self.radius, self.planner.allow_unknown)
-            fallback = None
-            if self.layer.marked.any():
-                fallback = self.layer._static_blocked[(float(self.radius),
-                                                       bool(self.planner.allow_unknown))]
             return PlanJob(goal_id=self.goal['id'], goal=self.goal['xy'], goal_yaw=self.goal['yaw'],
                            trigger=req['trigger'], grid=self.layer.grid, blocked=blocked,
-                           fallback_blocked=fallback, pose=self.pose.copy(), requested=req['t'])
+                           pose=self.pose.copy(), requested=req['t'])
 
     def search(self, job: PlanJob) -> PlanResult | FusionNavError:
         """Search on the job's snapshot (no lock held, no shared state). When the sensed
-        obstacles close every way, the static map alone is tried: the layer may hold stale
-        marks, and the local planner still sees what is really there."""
+        obstacles close every way the outcome is that error: forgetting marks is the
+        supervisor's ``clear_layer`` recovery, and the marks decay."""
         pc = self.planner
         kwargs = dict(algorithm=pc.algorithm, heuristic=pc.heuristic,
                       corner_cutting=pc.corner_cutting, robot_radius=self.radius,
@@ -249,15 +251,6 @@ class GlobalNavigator:
             kwargs['dp_threshold'] = pc.dp_threshold
         try:
             return plan_path(job.grid, job.pose[:2], job.goal, blocked=job.blocked, **kwargs)
-        except NoPathError as exc:
-            if job.fallback_blocked is None:
-                return exc
-            try:
-                res = plan_path(job.grid, job.pose[:2], job.goal, blocked=job.fallback_blocked,
-                                **kwargs)
-            except FusionNavError:
-                return exc
-            return _Fallback(res)
         except FusionNavError as exc:
             return exc
 
@@ -276,20 +269,17 @@ class GlobalNavigator:
                     self.goal, self.plan = None, None
                     why = str(outcome) if first else (
                         f'{self._failures} replans failed in a row: {outcome}')
-                    return NavEvent('failed', why, goal=goal, trigger=job.trigger)
+                    return NavEvent('failed', why, goal=goal, trigger=job.trigger, error=outcome)
                 return NavEvent('replan_failed', str(outcome), goal=self.goal['xy'],
                                 trigger=job.trigger)
-            note = ''
-            if isinstance(outcome, _Fallback):
-                outcome, note = outcome.result, 'sensed obstacles close every way: static map'
             self._failures = 0
             self._plan_id += 1
             if job.trigger != 'goal':
                 self.replans += 1
-            self.plan = self._make_plan(t, job, outcome, note)
+            self.plan = self._make_plan(t, job, outcome)
             return NavEvent('planned', plan=self.plan, goal=job.goal, trigger=job.trigger)
 
-    def _make_plan(self, t: float, job: PlanJob, res: PlanResult, note: str) -> Plan:
+    def _make_plan(self, t: float, job: PlanJob, res: PlanResult) -> Plan:
         goal = np.asarray(job.goal, float)
         res_m = job.grid.resolution
         follow = res.raw_path if self.planner.algorithm == 'astar' else res.path
@@ -298,7 +288,7 @@ class GlobalNavigator:
         keys = res.raw_path if self.planner.algorithm == 'astar' else res.key_points
         keys = exact_goal_end(np.asarray(keys, float), goal, res_m)
         info = {k: v for k, v in res.to_dict().items() if not isinstance(v, list)}
-        info.update(plan_id=self._plan_id, trigger=job.trigger, note=note,
+        info.update(plan_id=self._plan_id, trigger=job.trigger,
                     goal=[float(v) for v in job.goal], start=[float(v) for v in job.pose],
                     goal_yaw=job.goal_yaw, key_points=len(keys), path_points=len(path))
         return Plan(plan_id=self._plan_id, goal_id=job.goal_id, stamp=t, goal=job.goal,
@@ -318,6 +308,7 @@ class GlobalNavigator:
         if self.goal is None or (self._request is not None and not force):
             return False
         if t - self._last_plan_t < min_interval:
+            self._deferred = trigger         # asked again by tick() once the interval is over
             return False
         self._request = {'trigger': trigger, 't': t, 'goal_id': self.goal['id']}
         return True
@@ -339,10 +330,3 @@ class GlobalNavigator:
         radius = self.radius + 0.5 * self.layer.grid.resolution
         d2 = ((pts[:, None, :] - near[None, :, :]) ** 2).sum(axis=-1)
         return bool(d2.min() < radius * radius)
-
-
-@dataclass(frozen=True, eq=False)
-class _Fallback:
-    """A plan found on the static map alone after the sensed layer closed every way."""
-
-    result: PlanResult

@@ -41,8 +41,8 @@ class ObstacleLayer:
 
     ``update`` applies one scan at the caller's time ``t`` [s]: beams clear the cells they pass
     (up to half a cell before the hit, or ``clear_range`` for a beam without return), returns
-    not explained by the static map mark their cell, marks within ``footprint_radius`` of the
-    robot are cleared, and marks not seen again for ``decay_time`` are forgotten. Static
+    not explained by the static map mark their cell, cells overlapping the disc of
+    ``footprint_radius`` around the robot are cleared, and marks not seen again for ``decay_time`` are forgotten. Static
     obstacles are never marked nor cleared. ``combined()`` is the map the planner uses,
     ``blocked(radius)`` its inflated mask (the static part computed once per radius).
     """
@@ -153,8 +153,9 @@ class ObstacleLayer:
                 return
             ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1))
             centres = self.grid.cell_to_world(np.stack([ii.ravel(), jj.ravel()], axis=-1))
-            near = (np.hypot(centres[:, 0] - x, centres[:, 1] - y)
-                    <= self.cfg.footprint_radius).reshape(ii.shape)
+            gap_x = np.maximum(np.abs(centres[:, 0] - x) - 0.5 * res, 0.0)
+            gap_y = np.maximum(np.abs(centres[:, 1] - y) - 0.5 * res, 0.0)
+            near = (np.hypot(gap_x, gap_y) < self.cfg.footprint_radius).reshape(ii.shape)
             self.marked[j0:j1, i0:i1][near] = False
 
     def marked_points(self) -> np.ndarray:

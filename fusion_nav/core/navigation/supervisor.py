@@ -7,7 +7,9 @@ Failures (the controller's progress checker, or the track: circling or no progre
 replans) climb the recovery ladder of ``SupervisorConfig.recoveries`` in order: ask the global
 side to clear the sensed layer around the robot and replan, ask for a replan, back up, rotate
 in place toward the path, wait; after the last one the goal is given up with the reason.
-Real progress starts the ladder over. Every method takes the caller's time [s]; the ROS node
+Getting ``reset_distance`` closer to the goal than ever before the last failure starts the
+ladder over;
+``max_recoveries`` per goal bounds the whole. Every method takes the caller's time [s]; the ROS node
 ``local_planner`` and the ROS-free ``run_navigation`` drive the same object.
 """
 from __future__ import annotations
@@ -52,7 +54,6 @@ class TrackMonitor:
         self.best_goal = math.inf
         self.plan_mark = 0.0
         self.yaw: float | None = None
-        self.gained = 0.0          # progress since the last failure [m]
 
     def new_plan(self) -> None:
         self.plan_mark = 0.0
@@ -71,7 +72,6 @@ class TrackMonitor:
             gain = max(gain, plan_progress - self.plan_mark)
             self.plan_mark = plan_progress
         if gain > 0.0:
-            self.gained += gain
             self.t_progress, self.turned = t, 0.0
             return ''
         if self.turned >= self.cfg.circling_angle and t - self.t_progress <= self.cfg.circling_window:
@@ -111,6 +111,7 @@ class LocalSupervisor:
         self._phase_t = 0.0
         self._phase_xy = np.zeros(2)
         self._last_failure = ''
+        self._best_goal = self._best_at_failure = math.inf
         self._done_goal = 0
 
     # ------------------------------------------------------------------ inputs
@@ -135,6 +136,7 @@ class LocalSupervisor:
         self.ctrl.set_path(plan.key_points, plan.path, plan.goal_yaw)
         if new_goal:
             self._rung, self.recoveries, self._last_failure = 0, 0, ''
+            self._best_goal = self._best_at_failure = math.inf
             self.monitor.restart(t)
         self.monitor.new_plan()
         self.request, self.recovery = None, None
@@ -194,7 +196,8 @@ class LocalSupervisor:
             why = out.reason
         elif not self.ctrl._at_goal:
             why = self.monitor.update(t, pose, goal_dist, self.ctrl.progress_m)
-            if self.monitor.gained >= self.cfg.reset_distance and self._rung:
+            self._best_goal = min(self._best_goal, goal_dist)
+            if self._rung and goal_dist <= self._best_at_failure - self.cfg.reset_distance:
                 self._rung, self._last_failure = 0, ''
         if why:
             self._fail(t, why)
@@ -206,9 +209,10 @@ class LocalSupervisor:
     def _fail(self, t: float, why: str) -> None:
         """One failure: the next rung of the ladder, or give up."""
         self._last_failure = why
+        self._best_at_failure = self._best_goal
         self.monitor.restart(t)
         rec = self.cfg.recoveries
-        if self._rung >= len(rec):
+        if self._rung >= len(rec) or self.recoveries >= self.cfg.max_recoveries:
             self._end('failed', f'gave up after {self.recoveries} recoveries: {why}')
             return
         action = rec[self._rung]

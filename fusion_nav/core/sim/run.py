@@ -244,6 +244,8 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     if global_path is None:
         first = nav.step(0.0)
         if first is None or first.kind != 'planned':
+            if first is not None and isinstance(first.error, PlanningError):
+                raise first.error
             raise PlanningError(first.reason if first is not None else 'no plan')
     else:
         path = np.asarray(global_path, float).reshape(-1, 2)

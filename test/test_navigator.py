@@ -1,0 +1,219 @@
+"""The core navigator's two halves (fusion_nav.core.navigation), ROS-free, clock-free.
+
+The expected behaviour is written out here from the specification (Nav2's recovery order,
+the obstacle layer's rules), not derived from the code under test.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from fusion_nav.core import ConfigError, GridMap, load_preset
+from fusion_nav.core.navigation.config import (NavigatorConfig, ObstacleLayerConfig,
+                                               PlannerConfig, SupervisorConfig)
+from fusion_nav.core.navigation.global_navigator import GlobalNavigator, Plan
+from fusion_nav.core.navigation.obstacle_layer import ObstacleLayer
+from fusion_nav.core.navigation.supervisor import LocalSupervisor, TrackMonitor
+
+ROBOT, DWA = load_preset('xq5')
+
+
+def _room(n: int = 40, res: float = 0.25) -> GridMap:
+    data = np.zeros((n, n), np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    return GridMap(data, res)
+
+
+def _plan(goal=(8.0, 5.0), start=(2.0, 5.0), goal_id=1, plan_id=1) -> Plan:
+    path = np.stack([np.linspace(start[0], goal[0], 61), np.linspace(start[1], goal[1], 61)], 1)
+    return Plan(plan_id, goal_id, 0.0, tuple(goal), None, path, path[[0, -1]], path, 'goal',
+                (start[0], start[1], 0.0))
+
+
+# ---------------------------------------------------------------- the recovery ladder
+def test_a_robot_that_cannot_move_climbs_the_recovery_ladder_in_nav2_order_then_gives_up():
+    sup = LocalSupervisor(ROBOT, DWA)
+    sup.on_plan(0.0, _plan())
+    pose, t, seen = np.array([2.0, 5.0, 0.0]), 0.0, []
+    commands = {}
+    while sup.status not in ('failed',) and t < 600.0:
+        sup.set_odom(t, pose, np.zeros(2))              # the base never moves (stuck wheels)
+        sup.set_scan(t, np.zeros((0, 2)))
+        cmd = sup.step(t)
+        if sup.recovery and (not seen or seen[-1] != sup.recovery):
+            seen.append(sup.recovery)
+        if sup.recovery:
+            commands.setdefault(sup.recovery, []).append((cmd.v, cmd.w))
+        if sup.request is not None:                     # the global side answers: same plan
+            sup.on_plan(t, replace(_plan(), plan_id=len(seen) + 1))
+        t = round(t + ROBOT.dt, 6)
+    assert seen == ['clear_layer', 'replan', 'backup', 'rotate', 'wait']
+    assert sup.status == 'failed' and 'gave up after 5 recoveries' in sup.reason
+    assert min(v for v, _ in commands['backup']) < 0.0          # backing up drives backwards
+    assert all(v == 0.0 for v, _ in commands['wait'] + commands['rotate'])
+
+
+def test_the_ladder_is_configurable_and_empty_means_give_up_at_once():
+    sup = LocalSupervisor(ROBOT, DWA, cfg=SupervisorConfig(recoveries=('wait',), wait_time=1.0))
+    sup.on_plan(0.0, _plan())
+    t = 0.0
+    while sup.status != 'failed' and t < 200.0:
+        sup.set_odom(t, (2.0, 5.0, 0.0), (0.0, 0.0))
+        sup.set_scan(t, np.zeros((0, 2)))
+        sup.step(t)
+        t += ROBOT.dt
+    assert sup.recoveries == 1 and sup.status == 'failed'
+    with pytest.raises(ConfigError, match='unknown recovery'):
+        SupervisorConfig(recoveries=('spin_forever',))
+
+
+def test_circling_is_detected_from_the_track_even_when_replans_keep_coming():
+    mon = TrackMonitor(SupervisorConfig())
+    w = 0.5                                   # rad/s on a 1 m circle 5 m from the goal
+    why, t = '', 0.0
+    while not why and t < 60.0:
+        a = w * t
+        pose = np.array([math.cos(a), math.sin(a), a + math.pi / 2])
+        goal_dist = float(np.hypot(pose[0] - 6.0, pose[1]))
+        if int(t) % 2 == 0 and abs(t - round(t)) < 1e-9:
+            mon.new_plan()                    # a replan every 2 s resets the plan progress
+        why = mon.update(t, pose, goal_dist, 0.0)
+        t = round(t + 0.1, 6)
+    assert why.startswith('circling')
+    # one full turn at 0.5 rad/s takes 12.6 s; the best goal distance stops improving at once
+    assert 2 * math.pi / w - 1.0 <= t <= 2 * math.pi / w + 6.0
+
+
+def test_driving_straight_at_the_goal_is_never_a_failure():
+    mon = TrackMonitor(SupervisorConfig())
+    for k in range(600):
+        t = 0.1 * k
+        assert mon.update(t, np.array([0.04 * k, 0.0, 0.0]), 30.0 - 0.04 * k, 0.04 * k) == ''
+
+
+def test_stale_pose_or_scan_stops_the_robot_by_header_stamp():
+    sup = LocalSupervisor(ROBOT, DWA, cfg=SupervisorConfig(odom_timeout=0.5, scan_timeout=1.0))
+    sup.on_plan(0.0, _plan())
+    sup.set_odom(10.0, (2.0, 5.0, 0.0), (0.2, 0.0))
+    sup.set_scan(10.0, np.zeros((0, 2)))
+    assert sup.step(10.1).v > 0.0
+    cmd = sup.step(10.7)                      # the pose is 0.7 s old
+    assert (cmd.v, cmd.w) == (0.0, 0.0) and 'pose' in cmd.reason
+    sup.set_odom(11.4, (2.0, 5.0, 0.0), (0.0, 0.0))
+    cmd = sup.step(11.5)                      # the scan is 1.5 s old
+    assert (cmd.v, cmd.w) == (0.0, 0.0) and 'scan' in cmd.reason
+
+
+def test_a_plan_of_an_ended_goal_is_not_followed():
+    sup = LocalSupervisor(ROBOT, DWA)
+    sup.on_plan(0.0, _plan(goal_id=3))
+    sup.on_goal_failed(1.0, 'given up')
+    assert not sup.on_plan(2.0, _plan(goal_id=3, plan_id=2))
+    assert sup.on_plan(3.0, _plan(goal_id=4, plan_id=3)) and sup.status == 'following'
+
+
+# ---------------------------------------------------------------- the global navigator
+def _scan_at_wall(x_hit: float, pose=(2.0, 5.0, 0.0)):
+    """One beam straight ahead hitting at x_hit, the rest without return."""
+    angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)
+    ranges = np.full(360, np.inf)
+    ranges[180] = x_hit - pose[0]
+    return pose, ranges, angles
+
+
+def test_a_sensed_obstacle_on_the_plan_asks_for_a_replan_around_it():
+    nav = GlobalNavigator(ROBOT)
+    nav.set_map(_room())
+    nav.set_pose(0.0, (2.0, 5.0, 0.0))
+    nav.set_goal(0.0, (8.0, 5.0))
+    first = nav.step(0.0)
+    assert first.kind == 'planned' and first.plan.trigger == 'goal'
+    np.testing.assert_allclose(first.plan.path[-1], (8.0, 5.0))     # ends at the exact goal
+    pose, ranges, angles = _scan_at_wall(5.0)
+    # within replan_min_interval (2 s) of the first plan the replan is deferred, not dropped
+    assert not nav.update_scan(1.0, pose, ranges, angles, 0.15, 12.0)
+    assert nav.step(1.5) is None and not nav.tick(1.9)
+    assert nav.tick(2.1)
+    second = nav.step(2.1)
+    assert second.kind == 'planned' and second.plan.trigger == 'blocked_path'
+    # the new path keeps the planning radius from the sensed cell (an independent distance)
+    hit = np.array([5.0 + 0.05, 5.0])
+    clearance = np.hypot(*(second.plan.raw_path - hit).T).min()
+    assert clearance >= ROBOT.radius + PlannerConfig().inflation - 0.25
+
+
+def test_a_new_goal_resets_the_layer_and_clear_layer_forgets_marks_near_the_robot():
+    nav = GlobalNavigator(ROBOT, layer=ObstacleLayerConfig(clear_around_radius=2.0))
+    nav.set_map(_room())
+    nav.set_pose(0.0, (2.0, 5.0, 0.0))
+    nav.set_goal(0.0, (8.0, 5.0))
+    nav.step(0.0)
+    pose, ranges, angles = _scan_at_wall(3.5)                         # 1.5 m ahead
+    ranges[270] = 3.0                                                # and 3 m to the left
+    nav.update_scan(0.5, pose, ranges, angles, 0.15, 12.0)
+    assert nav.layer.marked.sum() == 2
+    assert nav.on_status(1.0, {'status': 'blocked', 'request': 'clear_layer', 'request_id': 1,
+                               'goal_id': 1})
+    left = nav.layer.marked_points()
+    assert len(left) == 1 and left[0][1] > 7.5                       # the far one is kept
+    assert not nav.on_status(1.2, {'status': 'blocked', 'request': 'clear_layer',
+                                   'request_id': 1, 'goal_id': 1})   # the same request again
+    nav.update_scan(2.0, *_scan_at_wall(3.5), 0.15, 12.0)   # the left beam has no return now
+    pts = nav.layer.marked_points()
+    assert len(pts) == 1 and abs(pts[0][1] - 5.0) < 0.25 and 3.5 < pts[0][0] < 3.8
+    nav.set_goal(3.0, (8.0, 7.0))
+    assert not nav.layer.marked.any()
+
+
+def test_marks_not_seen_again_decay_in_caller_time():
+    layer = ObstacleLayer(_room(), ObstacleLayerConfig(decay_time=5.0))
+    pose, ranges, angles = _scan_at_wall(5.0)
+    layer.update(0.0, pose, ranges, angles, 0.15, 12.0)
+    assert layer.marked.sum() == 1
+    blind = np.full(360, np.nan)                                     # no information at all
+    layer.update(4.9, pose, blind, angles, 0.15, 12.0)
+    assert layer.marked.sum() == 1
+    layer.update(5.1, pose, blind, angles, 0.15, 12.0)
+    assert layer.marked.sum() == 0
+
+
+def test_the_footprint_is_kept_clear():
+    layer = ObstacleLayer(_room(), ObstacleLayerConfig(footprint_radius=0.35))
+    pose, ranges, angles = _scan_at_wall(2.3)                         # 0.3 m ahead of the robot
+    layer.update(0.0, pose, ranges, angles, 0.15, 12.0)
+    assert not layer.marked.any()
+    pose, ranges, angles = _scan_at_wall(2.6)                         # 0.6 m: outside
+    layer.update(0.0, pose, ranges, angles, 0.15, 12.0)
+    assert layer.marked.sum() == 1
+
+
+def test_missing_inputs_fail_the_goal_after_input_wait_of_caller_time():
+    nav = GlobalNavigator(ROBOT, nav=NavigatorConfig(input_wait=5.0))
+    nav.set_goal(100.0, (3.0, 3.0))
+    assert nav.take_job(104.0) is None
+    ev = nav.take_job(105.5)
+    assert ev.kind == 'failed' and 'no map' in ev.reason
+
+
+def test_replan_failures_keep_the_plan_then_give_up():
+    data = np.zeros((40, 40), np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    grid = GridMap(data, 0.25)
+    nav = GlobalNavigator(ROBOT, nav=NavigatorConfig(max_replan_failures=2))
+    nav.set_map(grid)
+    nav.set_pose(0.0, (2.0, 5.0, 0.0))
+    nav.set_goal(0.0, (8.0, 5.0))
+    assert nav.step(0.0).kind == 'planned'
+    walled = data.copy()
+    walled[:, 20] = 100                                             # the room is cut in two
+    nav.set_map(GridMap(walled, 0.25))
+    kinds = []
+    for k in range(2):
+        nav.on_status(1.0 + k, {'status': 'blocked', 'request': 'replan', 'request_id': k + 1,
+                                'goal_id': 1})
+        kinds.append(nav.step(1.0 + k).kind)
+    assert kinds == ['replan_failed', 'failed']
+    assert nav.goal is None
