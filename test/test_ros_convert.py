@@ -130,7 +130,7 @@ def test_domain_locks_are_exclusive():
 
 
 def test_thin_path_keeps_ends_and_spacing():
-    from fusion_nav.nodes.global_planner import thin_path
+    from fusion_nav.core.navigation.global_navigator import thin_path
     path = np.stack([np.linspace(0.0, 10.0, 201), np.zeros(201)], axis=1)   # 0.05 m steps
     thin = thin_path(path, 0.1)
     np.testing.assert_allclose(thin[[0, -1]], path[[0, -1]])

@@ -214,7 +214,7 @@ class GlobalPlanner(Node):
 
     # ------------------------------------------------------------------ publishing
     def _reject(self, xy, reason: str, trigger: str, goal_id: int | None = None) -> None:
-        self.get_logger().warning(f'goal ({xy[0]:.2f}, {xy[1]:.2f}) failed: {reason}')
+        self.get_logger().warning(f'goal ({xy[0]:.2f}, {xy[1]:.2f}) rejected: {reason}')
         info = {'status': 'failed', 'reason': reason, 'trigger': trigger,
                 'goal': [float(v) for v in xy], 'goal_id': goal_id}
         self.pub_info.publish(String(data=json.dumps(info)))

@@ -52,7 +52,7 @@ PARAMS = {  # name: (default, description)
     'random_obstacles': (0, 'unknown square obstacles dropped on the path to obstacle_goal (Table 4)'),
     'random_moving': (0, 'moving discs crossing the path to obstacle_goal'),
     'obstacle_goal': ([0.0, 0.0], 'goal whose planned path the random obstacles are put on'),
-    'obstacle_size': (1.0, 'side of a random square obstacle [m]; 0.0: the map resolution, '
+    'obstacle_size': (0.0, 'side of a random square obstacle [m]; 0.0: the map resolution, '
                            'at least 0.5 m'),
     'passage_margin': (0.15, 'random squares leave a passage for a disc of robot radius + '
                              'this [m]'),
@@ -123,14 +123,14 @@ class SimBase(Node):
         self._cmd_event = threading.Event()
 
         self.pub_clock = self.create_publisher(Clock, '/clock', CLOCK_QOS) if p['publish_clock'] else None
-        self.pub_odom = self.create_publisher(Odometry, '/odom', DEFAULT_QOS)
-        self.pub_scan = self.create_publisher(LaserScan, '/scan', SENSOR_QOS)
-        self.pub_markers = self.create_publisher(MarkerArray, '/sim/obstacles', DEFAULT_QOS)
-        self.pub_collisions = self.create_publisher(UInt32, '/sim/collisions', STATUS_QOS)
-        self.pub_world = self.create_publisher(String, '/sim/world', STATUS_QOS)
-        self.pub_status = self.create_publisher(String, '/sim/status', STATUS_QOS)
+        self.pub_odom = self.create_publisher(Odometry, 'odom', DEFAULT_QOS)
+        self.pub_scan = self.create_publisher(LaserScan, 'scan', SENSOR_QOS)
+        self.pub_markers = self.create_publisher(MarkerArray, 'sim/obstacles', DEFAULT_QOS)
+        self.pub_collisions = self.create_publisher(UInt32, 'sim/collisions', STATUS_QOS)
+        self.pub_world = self.create_publisher(String, 'sim/world', STATUS_QOS)
+        self.pub_status = self.create_publisher(String, 'sim/status', STATUS_QOS)
         cmd_type = TwistStamped if p['cmd_vel_stamped'] else Twist
-        self.create_subscription(cmd_type, '/cmd_vel', self._on_cmd, DEFAULT_QOS)
+        self.create_subscription(cmd_type, 'cmd_vel', self._on_cmd, DEFAULT_QOS)
         describe = self.sim.world.describe()
         describe.update(initial_pose=[float(v) for v in self.sim.pose], robot_radius=self.sim.robot.radius,
                         map_yaml=p['map_yaml'])

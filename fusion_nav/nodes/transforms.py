@@ -22,7 +22,7 @@ class GoalTransformer:
         except ImportError:
             self.buffer = None
             node.get_logger().info(f'tf2_ros is not installed: goals must be in '
-                                   f"'{global_frame}'; other frames are rejected")
+                                   f"'{global_frame}'; goals in other frames are refused")
         else:
             self.buffer = tf2_ros.Buffer()
             self._listener = tf2_ros.TransformListener(self.buffer, node)

@@ -1,0 +1,63 @@
+"""Parity: the ROS-free simulation and the four-node ROS stack run the same navigator.
+
+On the same scenario (map, start, goal, seeded unknown obstacles, XQ-5 preset) both must
+build the same world (``World.describe()``), reach the same outcome, and take travel times
+within 20 % of each other. The stack runs in lockstep at a modest real-time factor, so load
+slows it down instead of changing its outcome.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ros_fixtures import REPO
+
+pytest.importorskip('rclpy')
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+from fusion_nav.core import load_map, run_navigation  # noqa: E402
+from fusion_nav.launcher import LaunchOptions, Stack  # noqa: E402
+
+MAPS = REPO / 'maps'
+SCENARIOS = [  # map, start (x, y, yaw), goal (x, y), unknown boxes, seed
+    ('paper_30x30', (12.0, 11.0, -2.8841), (3.0, 9.0), 0, 1826701614),
+    ('paper_30x30', (5.0, 2.0, 1.57), (12.0, 9.0), 0, 0),
+    ('paper_30x30', (3.0, 3.0, 0.0), (16.0, 3.5), 1, 4),
+    ('dwa_map1', (0.0, 0.0, 0.0), (10.0, 8.0), 0, 0),
+    ('dwa_map2', (0.0, 0.0, 0.0), (10.0, 10.0), 1, 2),
+    ('paper_30x30', (25.5, 3.0, 3.14), (21.0, 12.0), 2, 7),
+]
+
+
+@pytest.mark.parametrize('name, start, goal, boxes, seed', SCENARIOS,
+                         ids=[f'{s[0]}-{i}' for i, s in enumerate(SCENARIOS)])
+def test_sim_and_ros_stack_agree(ros_env, tmp_path, name, start, goal, boxes, seed):
+    map_yaml = str(MAPS / f'{name}.yaml')
+    sim = run_navigation(load_map(map_yaml), start, goal, preset='xq5', obstacles=boxes,
+                         seed=seed)
+    opts = LaunchOptions(map=map_yaml, start=start, goal=goal, obstacles=boxes, seed=seed,
+                         rtf=4.0, log_dir=str(tmp_path / 'logs'),
+                         extra={'sim_base': {'lockstep': True}})
+    with Stack(opts, env=ros_env) as stack:
+        stack.start()
+        world = stack.monitor.world
+        stack.send_goal(*goal)
+        outcome = stack.wait_outcome(3.0 * sim.travel_time_s + 60.0)
+        ros = stack.metrics(outcome)
+        logs = '\n'.join(f'--- {c.name}\n{stack.children.log_tail(c, 12)}'
+                         for c in stack.children.children)
+    # the same seed built the same world in both
+    assert world is not None
+    for kind in ('boxes', 'circles', 'moving'):
+        np.testing.assert_allclose(np.asarray(world[kind], float).reshape(-1),
+                                   np.asarray(sim.obstacles[kind], float).reshape(-1),
+                                   atol=1e-9, err_msg=kind)
+    assert sim.reached and sim.collisions == 0, sim.reason
+    assert outcome == 'reached' and ros['collisions'] == 0, logs
+    # physics: no run is faster than its straight line at v_max (0.4 m/s)
+    straight = math.hypot(goal[0] - start[0], goal[1] - start[1])
+    assert ros['travel_time_s'] >= straight / 0.4 and sim.travel_time_s >= straight / 0.4
+    ratio = ros['travel_time_s'] / sim.travel_time_s
+    assert 0.8 <= ratio <= 1.2, (ros['travel_time_s'], sim.travel_time_s, logs)
