@@ -55,7 +55,10 @@ class ControllerConfig:
     the key point lies in or just behind a newly sensed obstacle. A covered key point is
     first moved to the first free path sample after it within detour_search_m [m] (0:
     skip at once), and skipped only if there is none. mode 'keypoints' |
-    'lookahead' with lookahead_m [m]. slow_near_goal: cap v at
+    'lookahead' with lookahead_m [m]. rotate_in_place_angle [rad] (0: never): when the local
+    goal lies farther off the robot's heading than this, the robot brakes and turns in place
+    toward it until it is within rotate_exit_angle [rad], then the DWA drives (Nav2's rotation
+    shim; without it a slow-turning base loops round a key point behind it). slow_near_goal: cap v at
     sqrt(2 a_v d) so that the robot arrives at the goal slowly. progress_distance [m] /
     progress_time [s]: the progress checker; progress_metric 'goal' (the distance to the
     current key point - the goal in lookahead mode - must shrink, or the robot's projection
@@ -82,6 +85,8 @@ class ControllerConfig:
     progress_metric: str = 'goal'
     no_admissible_time: float = 3.0
     yaw_gain: float = 1.5
+    rotate_in_place_angle: float = 2.0
+    rotate_exit_angle: float = 0.5
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -95,7 +100,7 @@ class ControllerConfig:
             elif f.name == 'progress_metric':
                 if value not in _PROGRESS:
                     raise ConfigError(f'progress_metric must be one of {_PROGRESS}, got {value!r}')
-            elif f.name in ('hidden_skip_m', 'detour_search_m'):
+            elif f.name in ('hidden_skip_m', 'detour_search_m', 'rotate_in_place_angle'):
                 object.__setattr__(self, f.name, _check_number(f.name, value, non_negative=True))
             else:
                 object.__setattr__(self, f.name, _check_number(f.name, value, positive=True))
@@ -178,6 +183,7 @@ class FusionController:
         self._at_goal = False
         self._checkpoint: tuple[float, np.ndarray, float, float] | None = None
         self._no_adm_since: float | None = None
+        self._turning = False
 
     def set_path(self, key_points: object, path: object, goal_yaw: float | None = None) -> None:
         """Follow a new global path: key points (K, 2) and path samples (M, 2) [m], both in
@@ -370,6 +376,10 @@ class FusionController:
             local = self._lookahead_goal(xy, obs)
         if self.index != before:
             self._set_checkpoint(t, p)
+        turn = self._rotate_first(p, vel, local)
+        if turn is not None:
+            self._progress(t, p)
+            return turn
         max_speed = None
         if self.cfg.slow_near_goal:
             max_speed = math.sqrt(2.0 * self.robot.acc_v_max *
@@ -435,6 +445,32 @@ class FusionController:
                                      self.key_points[-1].copy())
         self.status, self.reason = NavStatus.REACHED, 'goal reached'
         return ControlOutput(0.0, 0.0, self.status, self.reason, self.key_points[-1].copy())
+
+    def _rotate_first(self, p: np.ndarray, vel: np.ndarray, local) -> ControlOutput | None:
+        """Brake and turn in place toward ``local`` while it lies far off the heading (see
+        rotate_in_place_angle); None when the DWA should drive."""
+        limit = self.cfg.rotate_in_place_angle
+        if limit <= 0.0:
+            return None
+        d = np.asarray(local, float) - p[:2]
+        if float(np.hypot(*d)) < 1e-6:
+            return None
+        err = float(wrap_angle(math.atan2(d[1], d[0]) - p[2]))
+        if not self._turning and abs(err) <= limit:
+            return None
+        if self._turning and abs(err) <= self.cfg.rotate_exit_angle:
+            self._turning = False
+            return None
+        self._turning = True
+        if self._rolling(vel):
+            self.reason = 'braking to turn toward the path'
+            return ControlOutput(0.0, self._brake_w(vel), NavStatus.FOLLOWING, self.reason,
+                                 np.array(local))
+        w = float(np.clip(self.cfg.yaw_gain * err, -self.robot.w_max, self.robot.w_max))
+        w = math.copysign(max(abs(w), 0.1), w)
+        self.reason = 'turning in place toward the path'
+        return ControlOutput(0.0, self._window_w(vel, w), NavStatus.FOLLOWING, self.reason,
+                             np.array(local))
 
     def _goal_distance(self, xy: np.ndarray) -> float:
         """Distance [m] to the current key point (keypoints mode) or the goal (lookahead)."""

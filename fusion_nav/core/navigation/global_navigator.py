@@ -314,7 +314,7 @@ class GlobalNavigator:
         return True
 
     def _plan_blocked(self, pose: np.ndarray) -> bool:
-        """True when a marked cell lies within the planning radius of the plan ahead."""
+        """True when a marked cell lies in the way of the plan ahead."""
         marked = self.layer.marked_points()
         plan = self.plan.path
         if not len(marked) or len(plan) == 0:
@@ -327,6 +327,8 @@ class GlobalNavigator:
                       <= self.cfg.path_check_distance + self.radius + 1.0]
         if not len(near) or not len(pts):
             return False
-        radius = self.radius + 0.5 * self.layer.grid.resolution
+        # blocked: a mark inside the robot radius plus half the planning margin (a plan keeps
+        # the whole margin, so marks seen beside an obstacle it already avoids do not count)
+        radius = self.robot.radius + 0.5 * self.planner.inflation
         d2 = ((pts[:, None, :] - near[None, :, :]) ** 2).sum(axis=-1)
         return bool(d2.min() < radius * radius)
