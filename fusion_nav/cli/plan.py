@@ -13,6 +13,7 @@ from typing import NoReturn
 
 import numpy as np
 
+from fusion_nav.core.planning.astar import ALGORITHMS
 from fusion_nav.core.errors import (ConfigError, FusionNavError, InvalidEndpointError, MapError,
                                     NoPathError, PlanningError)
 
@@ -54,8 +55,10 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help='start in world coordinates [m]')
     p.add_argument('--goal', required=True, nargs=2, type=float, metavar=('X', 'Y'),
                    help='goal in world coordinates [m]')
-    p.add_argument('--algorithm', choices=('adaptive', 'astar'), default='adaptive',
-                   help='adaptive-weight A* (paper, default) or traditional A*')
+    p.add_argument('--algorithm', choices=ALGORITHMS, default='adaptive',
+                   help='adaptive-weight A* (paper, default), traditional A*, jump point '
+                        'search (jps: the optimal length of astar, fast on open maps) or '
+                        'adaptive_jps')
     p.add_argument('--heuristic', choices=('euclidean', 'octile'), default='euclidean')
     p.add_argument('--corner-cutting', action='store_true',
                    help='allow a diagonal step past a blocked orthogonal neighbour')
@@ -91,10 +94,11 @@ def _summary(args, grid, res) -> str:
     post = 'off' if args.no_postprocess else 'Douglas-Peucker + B-spline'
     return '\n'.join([
         f'map        {args.map}: {grid.width} x {grid.height} cells at {grid.resolution:g} m',
-        f'algorithm  {args.algorithm} A* ({args.heuristic} heuristic, corner cutting '
+        f'algorithm  {args.algorithm} ({args.heuristic} heuristic, corner cutting '
         f'{"on" if args.corner_cutting else "off"}), post-processing {post}',
         f'start      ({args.start[0]:g}, {args.start[1]:g})  goal ({args.goal[0]:g}, {args.goal[1]:g})',
-        f'search     {res.expanded} nodes expanded in {res.search_time_s * 1e3:.3f} ms',
+        f'search     {res.expanded} nodes expanded, {res.generated} generated in '
+        f'{res.search_time_s * 1e3:.3f} ms',
         f'raw path   {len(res.raw_path)} cells, {res.raw_length_m:.3f} m, '
         f'{res.raw_turning_angle_deg:.1f} deg over {res.raw_turning_points} turning points',
         f'key points {len(res.key_points)}',
@@ -136,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
         from fusion_nav.plotting import plot_plan
         try:
             plot_plan(grid, res, args.plot, robot_radius=args.robot_radius,
-                      title=f'{args.algorithm} A*: {res.expanded} nodes, {res.length_m:.2f} m')
+                      title=f'{args.algorithm}: {res.expanded} nodes, {res.length_m:.2f} m')
         except (OSError, ValueError) as exc:
             return _fail(f'--plot {args.plot}: cannot write the figure ({exc})')
 

@@ -33,7 +33,8 @@ from ..errors import ConfigError, NoPathError
 
 SQRT2 = math.sqrt(2.0)
 HEURISTICS = ('euclidean', 'octile')
-ALGORITHMS = ('astar', 'adaptive')
+ALGORITHMS = ('astar', 'adaptive', 'jps', 'adaptive_jps')
+JPS_ALGORITHMS = ('jps', 'adaptive_jps')
 
 
 @njit(cache=True)
@@ -116,9 +117,11 @@ def _heap_pop(heap, size):
 
 @njit(cache=True, nogil=True)
 def _search(blocked_pad, width_pad, start, goal, adaptive, octile, corner_cutting):
-    """Run one search on the flat padded mask; return (parent int32 array, expanded, g_goal [cells]).
+    """Run one search on the flat padded mask; return (parent int32 array, expanded,
+    generated, g_goal [cells]).
 
-    ``g_goal`` is -1 when the goal is unreachable. ``parent[start] == start``.
+    ``generated`` counts the pushes on the open list, ``g_goal`` is -1 when the goal is
+    unreachable. ``parent[start] == start``.
     """
     n = blocked_pad.shape[0]
     g = np.full(n, np.inf)
@@ -138,6 +141,7 @@ def _search(blocked_pad, width_pad, start, goal, adaptive, octile, corner_cuttin
     _heap_push(heap, 0, 0.0, start)
     size = 1
     expanded = 0
+    generated = 1
     while size > 0:
         cur = _heap_pop(heap, size)
         size -= 1
@@ -146,7 +150,7 @@ def _search(blocked_pad, width_pad, start, goal, adaptive, octile, corner_cuttin
         done[cur] = 1
         expanded += 1
         if cur == goal:
-            return parent, expanded, g[goal]
+            return parent, expanded, generated, g[goal]
         gc = g[cur]
         cx = gx - cur % width_pad
         cy = gy - cur // width_pad
@@ -175,7 +179,8 @@ def _search(blocked_pad, width_pad, start, goal, adaptive, octile, corner_cuttin
                     cap *= 2
                 _heap_push(heap, size, f, nb)
                 size += 1
-    return parent, expanded, -1.0
+                generated += 1
+    return parent, expanded, generated, -1.0
 
 
 @njit(cache=True, nogil=True)
@@ -198,11 +203,13 @@ def _trace(parent, start, goal, width_pad):
 @dataclass(frozen=True)
 class SearchResult:
     """One search: ``cells`` (N, 2) int (col, row) start to goal, ``expanded`` nodes closed,
-    ``cost_m`` the path cost g(goal) [m]."""
+    ``cost_m`` the path cost g(goal) [m], ``generated`` the pushes on the open list (for the
+    jump point searches: jump points generated)."""
 
     cells: np.ndarray
     expanded: int
     cost_m: float
+    generated: int = 0
 
 
 def pad_blocked(blocked: np.ndarray) -> np.ndarray:
@@ -237,8 +244,10 @@ def astar_search(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, i
                  padded: np.ndarray | None = None) -> SearchResult:
     """Search ``blocked`` (H, W) bool from cell ``start`` to ``goal`` (col, row).
 
-    ``algorithm`` 'astar' (eq. 1) or 'adaptive' (eq. 5); ``heuristic`` 'euclidean' (eq. 2) or
-    'octile'. ``padded`` may pass ``pad_blocked(blocked)`` to skip the copy on repeated calls.
+    ``algorithm`` 'astar' (eq. 1), 'adaptive' (eq. 5), or their jump point searches 'jps'
+    (optimal, as 'astar') and 'adaptive_jps' (see :mod:`.jps`); ``heuristic`` 'euclidean'
+    (eq. 2) or 'octile'. ``padded`` may pass ``pad_blocked(blocked)`` to skip the copy on
+    repeated calls.
     Raises NoPathError when the goal is unreachable (after one full search), ConfigError on
     bad options or endpoints that are blocked or off the grid.
     """
@@ -265,11 +274,19 @@ def astar_search(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, i
     flat = padded.reshape(-1)
     if flat.dtype != np.uint8 or not flat.flags.c_contiguous:
         flat = np.ascontiguousarray(flat, dtype=np.uint8)
-    parent, expanded, g_goal = _search(flat, np.int64(width_pad), np.int64(s), np.int64(t),
-                                       algorithm == 'adaptive', heuristic == 'octile',
-                                       bool(corner_cutting))
+    if algorithm in JPS_ALGORITHMS:
+        from .jps import jump_point_search
+        cells, expanded, generated, g_goal = jump_point_search(
+            flat, width_pad, s, t, adaptive=algorithm == 'adaptive_jps',
+            octile=heuristic == 'octile', corner_cutting=bool(corner_cutting))
+    else:
+        parent, expanded, generated, g_goal = _search(
+            flat, np.int64(width_pad), np.int64(s), np.int64(t), algorithm == 'adaptive',
+            heuristic == 'octile', bool(corner_cutting))
     if g_goal < 0.0:
         raise NoPathError(f'no path from cell {tuple(start)} to cell {tuple(goal)} '
                           f'({expanded} cells searched)')
-    cells = _trace(parent, np.int64(s), np.int64(t), np.int64(width_pad))
-    return SearchResult(cells=cells, expanded=int(expanded), cost_m=float(g_goal) * resolution)
+    if algorithm not in JPS_ALGORITHMS:
+        cells = _trace(parent, np.int64(s), np.int64(t), np.int64(width_pad))
+    return SearchResult(cells=cells, expanded=int(expanded), cost_m=float(g_goal) * resolution,
+                        generated=int(generated))

@@ -19,12 +19,13 @@ radius below one cell) they also keep the robot radius from blocked cells (see
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
 
-from .astar import ALGORITHMS, HEURISTICS, astar_search, warm_up
+from .astar import ALGORITHMS, HEURISTICS, astar_search, pad_blocked, warm_up
 from .bspline import smooth_path
 from .douglas_peucker import GridCollision, douglas_peucker
 from ..errors import ConfigError, InvalidEndpointError, NoPathError
@@ -39,9 +40,11 @@ DEFAULT_DP_THRESHOLD_CELLS = 1.5  # d_threshold when not given [cells]: removes 
 class PlanResult:
     """One plan. Paths are (N, 2) read-only world coordinates [m], start to goal; the metrics
     (length [m], turning angle [deg], turning points) are of ``path`` and, ``raw_*``, of
-    ``raw_path``; ``expanded`` is the number of cells the search closed; ``start_cell`` and
-    ``goal_cell`` (col, row) are the cells actually searched from and to; ``smoothed`` is
-    False when the B-spline was not used (off, or fell back to the key-point polyline)."""
+    ``raw_path``; ``expanded`` is the number of nodes the search closed (cells, or jump
+    points for the jump point searches) and ``generated`` the number it put on the open list;
+    ``start_cell`` and ``goal_cell`` (col, row) are the cells actually searched from and to;
+    ``smoothed`` is False when the B-spline was not used (off, or fell back to the key-point
+    polyline)."""
 
     raw_path: np.ndarray
     key_points: np.ndarray
@@ -59,6 +62,7 @@ class PlanResult:
     start_cell: tuple[int, int]
     goal_cell: tuple[int, int]
     smoothed: bool = field(default=False)
+    generated: int = field(default=0)
 
     def to_dict(self) -> dict:
         """A JSON-able dict of every field (paths as lists of [x, y])."""
@@ -124,6 +128,39 @@ def _clearance_cells(grid: GridMap, robot_radius: float) -> float:
     return 0.0
 
 
+_BLOCKED_CACHE: 'weakref.WeakKeyDictionary[GridMap, dict]' = weakref.WeakKeyDictionary()
+_PADDED_CACHE: list = [None, None]  # [weak reference to a read-only mask, its padded copy]
+
+
+def cached_blocked_mask(grid: GridMap, robot_radius: float = 0.0,
+                        allow_unknown: bool = False) -> np.ndarray:
+    """``grid.blocked_mask(robot_radius, allow_unknown)``, computed once per grid and options.
+
+    The grid's cells are read-only, so the inflated mask stays valid as long as the grid
+    lives; it is returned read-only and shared between calls.
+    """
+    masks = _BLOCKED_CACHE.setdefault(grid, {})
+    key = (float(robot_radius), bool(allow_unknown))
+    mask = masks.get(key)
+    if mask is None:
+        mask = grid.blocked_mask(*key)
+        mask.setflags(write=False)
+        masks[key] = mask
+    return mask
+
+
+def _padded(blocked: np.ndarray) -> np.ndarray | None:
+    """The padded search mask of a read-only ``blocked`` mask, built once per mask object
+    (the last one is kept); None for a writeable mask, which the caller may change."""
+    if blocked.flags.writeable:
+        return None
+    ref, padded = _PADDED_CACHE
+    if ref is None or ref() is not blocked:
+        padded = pad_blocked(blocked)
+        _PADDED_CACHE[:] = [weakref.ref(blocked), padded]
+    return padded
+
+
 def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
               heuristic: str = 'euclidean', corner_cutting: bool = False,
               robot_radius: float = 0.0, goal_tolerance: float = 0.0, postprocess: bool = True,
@@ -131,9 +168,12 @@ def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
               smoothing: bool = True, blocked: np.ndarray | None = None) -> PlanResult:
     """Plan from ``start_xy`` to ``goal_xy`` (world [m]) on ``grid``.
 
-    ``algorithm`` 'adaptive' (eq. 5) or 'astar' (eq. 1); ``heuristic`` 'euclidean' (eq. 2) or
-    'octile'. ``robot_radius`` [m] inflates the obstacles (ignored when ``blocked``, a
-    precomputed (H, W) bool mask, is given). ``dp_threshold`` [m] defaults to 1.5 cells.
+    ``algorithm`` 'adaptive' (eq. 5) or 'astar' (eq. 1), or their jump point searches 'jps'
+    (the optimal length of 'astar', much faster on maps with open space) and 'adaptive_jps';
+    ``heuristic`` 'euclidean' (eq. 2) or 'octile'. ``robot_radius`` [m] inflates the
+    obstacles (ignored when ``blocked``, a precomputed (H, W) bool mask, is given); the
+    inflated mask is computed once per grid and radius (:func:`cached_blocked_mask`). A
+    read-only ``blocked`` mask is padded for the search once and reused while it lives. ``dp_threshold`` [m] defaults to 1.5 cells.
     ``postprocess=False``: key_points and path equal raw_path; ``smoothing=False``: path
     equals key_points.
     """
@@ -150,7 +190,7 @@ def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
             or dp_threshold < 0:
         raise ConfigError(f'dp_threshold must be a finite number >= 0 [m], got {dp_threshold!r}')
     if blocked is None:
-        blocked = grid.blocked_mask(float(robot_radius), allow_unknown)
+        blocked = cached_blocked_mask(grid, float(robot_radius), allow_unknown)
     else:
         blocked = np.asarray(blocked)
         if blocked.dtype != bool or blocked.shape != grid.data.shape:
@@ -183,7 +223,7 @@ def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
     try:
         found = astar_search(blocked, start_cell, goal_cell, algorithm=algorithm,
                              heuristic=heuristic, corner_cutting=corner_cutting,
-                             resolution=grid.resolution)
+                             resolution=grid.resolution, padded=_padded(blocked))
     except NoPathError as exc:
         raise NoPathError(f'no path from ({start[0]:g}, {start[1]:g}) to '
                           f'({goal[0]:g}, {goal[1]:g}): {exc}') from None
@@ -209,4 +249,5 @@ def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
         turning_angle_deg=turning_angle_deg(path), turning_points=turning_points(path),
         raw_turning_angle_deg=turning_angle_deg(raw), raw_turning_points=turning_points(raw),
         algorithm=algorithm, heuristic=heuristic, start_cell=start_cell, goal_cell=goal_cell,
-        smoothed=smoothed)
+        smoothed=smoothed, generated=found.generated)
+
