@@ -108,3 +108,86 @@ def format_table1(rows: list[dict]) -> str:
     for c in COLUMNS:
         lines.append(f'  {c:28s} {ours[c]:+7.1f}% {PAPER_REDUCTIONS[c]:+7.1f}%')
     return '\n'.join(lines)
+
+
+# --- scaling benchmark (scripts/bench_planners.py --scaling) ---------------------------------
+
+SCALING_ALGORITHMS = ('astar', 'adaptive', 'jps', 'adaptive_jps')
+
+
+def random_blocked(size: int, density: float = 0.2, seed: int = 0) -> np.ndarray:
+    """Seeded size x size mask with ``density`` of the cells blocked, the corners free."""
+    rng = np.random.default_rng(seed)
+    blocked = rng.random((size, size)) < density
+    blocked[:3, :3] = blocked[-3:, -3:] = False
+    return blocked
+
+
+def office_blocked(size: int, seed: int = 0, room: int = 60, corridor: int = 16,
+                   wall: int = 2, door: int = 10) -> np.ndarray:
+    """Seeded office-like size x size mask: blocks of rooms (``room`` cells square, walls
+    ``wall`` thick, one or two doors of ``door`` cells each) between corridors ``corridor``
+    cells wide every three rooms, and a few desks (small boxes) in each room."""
+    rng = np.random.default_rng(seed)
+    blocked = np.zeros((size, size), dtype=bool)
+    pitch = room + wall
+    block = 3 * pitch + corridor
+    for by in range(0, size, block):
+        for bx in range(0, size, block):
+            for ry in range(3):
+                for rx in range(3):
+                    x0, y0 = bx + rx * pitch, by + ry * pitch
+                    x1, y1 = min(x0 + pitch + wall, size), min(y0 + pitch + wall, size)
+                    if x0 >= size or y0 >= size:
+                        continue
+                    blocked[y0:y0 + wall, x0:x1] = True
+                    blocked[y1 - wall:y1, x0:x1] = True
+                    blocked[y0:y1, x0:x0 + wall] = True
+                    blocked[y0:y1, x1 - wall:x1] = True
+                    for _ in range(int(rng.integers(1, 3))):   # doors on random sides
+                        side = int(rng.integers(4))
+                        off = int(rng.integers(wall + 2, max(wall + 3, pitch - door - 2)))
+                        if side == 0:
+                            blocked[y0:y0 + wall, x0 + off:x0 + off + door] = False
+                        elif side == 1:
+                            blocked[y1 - wall:y1, x0 + off:x0 + off + door] = False
+                        elif side == 2:
+                            blocked[y0 + off:y0 + off + door, x0:x0 + wall] = False
+                        else:
+                            blocked[y0 + off:y0 + off + door, x1 - wall:x1] = False
+                    for _ in range(int(rng.integers(0, 4))):   # desks
+                        dx, dy = rng.integers(wall + 6, max(wall + 7, room - 14), size=2)
+                        blocked[y0 + dy:y0 + dy + 6, x0 + dx:x0 + dx + 10] = True
+    blocked[:3, :3] = blocked[-3:, -3:] = False
+    return blocked
+
+
+def random_pairs(blocked: np.ndarray, count: int, seed: int = 0,
+                 corner_cutting: bool = True) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """``count`` seeded (start, goal) cell pairs (col, row) in the largest connected free
+    region, so that every pair has a path."""
+    from scipy import ndimage
+    structure = np.ones((3, 3), bool) if corner_cutting else None
+    label, _ = ndimage.label(~blocked, structure=structure)
+    sizes = np.bincount(label.ravel())
+    sizes[0] = 0
+    cells = np.argwhere(label == int(np.argmax(sizes)))
+    rng = np.random.default_rng(seed)
+    pick = cells[rng.integers(len(cells), size=(count, 2))]
+    return [((int(a[1]), int(a[0])), (int(b[1]), int(b[0]))) for a, b in pick]
+
+
+def far_corner_pair(blocked: np.ndarray,
+                    corner_cutting: bool = True) -> tuple[tuple[int, int], tuple[int, int]]:
+    """The cells of the largest connected free region nearest to the two far corners
+    (0, 0) and (W - 1, H - 1), as (col, row)."""
+    from scipy import ndimage
+    structure = np.ones((3, 3), bool) if corner_cutting else None
+    label, _ = ndimage.label(~blocked, structure=structure)
+    sizes = np.bincount(label.ravel())
+    sizes[0] = 0
+    cells = np.argwhere(label == int(np.argmax(sizes)))
+    h, w = blocked.shape
+    a = cells[np.argmin(cells.sum(axis=1))]
+    b = cells[np.argmin((h - 1 - cells[:, 0]) + (w - 1 - cells[:, 1]))]
+    return (int(a[1]), int(a[0])), (int(b[1]), int(b[0]))

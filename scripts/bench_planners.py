@@ -16,7 +16,19 @@ medians after a warm-up: ours is the search alone (``res.search_time_s``) and, s
 whole ``plan_path`` call without post-processing; tcod's is the ``get_path`` call (search plus
 path extraction; the AStar object holding the cost array is built once outside the timing).
 
+With ``--scaling`` it runs the scaling benchmark instead: square maps of ``--sizes`` cells a
+side (default 500 1000 2000 4000), seeded random 20 % obstacles and office-like maps (rooms,
+doors, corridors, desks), ``--pairs`` random start/goal pairs each (default 100; maps above
+2000 x 2000 get ``--big-pairs``, default 10, because tcod takes seconds a plan there) plus the
+far-corner pair, every algorithm of ours against tcod's C A* on the same mask and pairs, corner
+cutting allowed (tcod's graph), ``--heuristic`` (default octile) for ours. Times are the search
+with path extraction (ours: ``astar_search`` on a padded mask built once per map; tcod:
+``get_path``). Memory: the process peak RSS after each map. ``--plot FILE`` writes time
+against cells (log-log).
+
 Usage: python scripts/bench_planners.py [--repeats N] [--json FILE]
+       python scripts/bench_planners.py --scaling [--sizes N ...] [--pairs P] [--big-pairs P]
+           [--maps random office] [--algorithms A ...] [--plot FILE] [--json FILE]
 """
 from __future__ import annotations
 
@@ -148,6 +160,120 @@ def first_call_cost(map_path: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _peak_rss_mb() -> float:
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def scaling_run(kind: str, size: int, pairs: int, algorithms, heuristic: str,
+                seed: int = 0) -> list[dict]:
+    """One map of the scaling benchmark: rows per algorithm (and tcod), random pairs and the
+    far-corner pair, medians and ratios to tcod in the same run."""
+    import tcod.path
+    from fusion_nav.bench import far_corner_pair, office_blocked, random_blocked, random_pairs
+    from fusion_nav.core.planning.astar import astar_search, pad_blocked, warm_up
+    warm_up()
+    blocked = random_blocked(size, 0.2, seed) if kind == 'random' else office_blocked(size, seed)
+    blocked.setflags(write=False)
+    padded = pad_blocked(blocked)
+    cases = random_pairs(blocked, pairs, seed)
+    corner = far_corner_pair(blocked)
+    astar_c = tcod.path.AStar(np.ascontiguousarray((~blocked).T.astype(np.int8)),
+                              diagonal=math.sqrt(2.0))
+    out = []
+    for label, todo in (('random pairs', cases), ('far corner', [corner])):
+        times = {a: [] for a in (*algorithms, 'tcod')}
+        nodes = {a: [] for a in algorithms}
+        lengths = {a: [] for a in (*algorithms, 'tcod')}
+        for (s, g) in todo:
+            t0 = time.perf_counter()
+            path = astar_c.get_path(s[0], s[1], g[0], g[1])
+            times['tcod'].append(time.perf_counter() - t0)
+            lengths['tcod'].append(cells_length(np.array([s, *path])) if path else math.inf)
+            for a in algorithms:
+                t0 = time.perf_counter()
+                res = astar_search(blocked, s, g, algorithm=a, heuristic=heuristic,
+                                   corner_cutting=True, padded=padded)
+                times[a].append(time.perf_counter() - t0)
+                nodes[a].append((res.expanded, res.generated))
+                lengths[a].append(res.cost_m)
+        tcod_ms = float(np.median(times['tcod']) * 1e3)
+        for a in (*algorithms, 'tcod'):
+            t = np.array(times[a]) * 1e3
+            row = {'map': kind, 'size': size, 'cells': size * size, 'pairs': label,
+                   'count': len(todo), 'algorithm': a, 'median_ms': float(np.median(t)),
+                   'p90_ms': float(np.percentile(t, 90)), 'max_ms': float(t.max()),
+                   'ratio_to_tcod': float(np.median(t)) / tcod_ms,
+                   'median_pair_ratio': float(np.median(t / (np.array(times['tcod']) * 1e3))),
+                   'blocked_fraction': float(blocked.mean())}
+            if a != 'tcod':
+                e = np.array(nodes[a])
+                row['median_expanded'] = int(np.median(e[:, 0]))
+                row['median_generated'] = int(np.median(e[:, 1]))
+                excess = np.array(lengths[a]) - np.array(lengths['tcod'])
+                row['mean_length_excess_pct'] = float(
+                    100.0 * np.mean(excess / np.maximum(np.array(lengths['tcod']), 1.0)))
+                row['lengths_equal_tcod'] = bool(np.all(np.abs(excess) <= 1e-6 * size + 1e-6))
+            out.append(row)
+    for row in out:
+        row['peak_rss_mb'] = _peak_rss_mb()
+    return out
+
+
+def format_scaling(rows: list[dict]) -> str:
+    lines = ['Scaling (corner cutting allowed as tcod does; ours: search + path extraction)',
+             f'{"map":7s} {"size":>5s} {"pairs":13s} {"algorithm":13s} {"median ms":>10s} '
+             f'{"p90 ms":>9s} {"/tcod":>6s} {"expanded":>9s} {"generated":>9s} '
+             f'{"len +%":>7s} {"RSS MB":>7s}']
+    for r in rows:
+        lines.append(f'{r["map"]:7s} {r["size"]:5d} {r["pairs"]:13s} {r["algorithm"]:13s} '
+                     f'{r["median_ms"]:10.2f} {r["p90_ms"]:9.2f} {r["ratio_to_tcod"]:6.3f} '
+                     f'{r.get("median_expanded", 0):9d} {r.get("median_generated", 0):9d} '
+                     f'{r.get("mean_length_excess_pct", 0.0):7.2f} {r["peak_rss_mb"]:7.0f}')
+    return '\n'.join(lines)
+
+
+def plot_scaling(rows: list[dict], path: str) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
+    for ax, kind in zip(axes, ('random', 'office')):
+        sel = [r for r in rows if r['map'] == kind and r['pairs'] == 'random pairs']
+        for a in dict.fromkeys(r['algorithm'] for r in sel):
+            pts = sorted((r['cells'], r['median_ms']) for r in sel if r['algorithm'] == a)
+            if pts:
+                ax.loglog(*zip(*pts), 'o-', label=a)
+        ax.set_title(f'{kind} maps, median of random pairs')
+        ax.set_xlabel('cells')
+        ax.grid(True, which='both', alpha=0.3)
+    axes[0].set_ylabel('search time [ms]')
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def scaling_main(args) -> int:
+    rows = []
+    for size in args.sizes:
+        for kind in args.maps:
+            pairs = args.pairs if size <= 2000 else min(args.pairs, args.big_pairs)
+            rows += scaling_run(kind, size, pairs, args.algorithms, args.heuristic)
+            print(format_scaling([r for r in rows if r['size'] == size and r['map'] == kind]
+                                 ).split('\n', 2)[-1], flush=True)
+    print()
+    print(format_scaling(rows))
+    if args.plot:
+        plot_scaling(rows, args.plot)
+        print(f'\nwrote {args.plot}')
+    if args.json:
+        Path(args.json).write_text(json.dumps({'scaling': rows, 'versions': versions()},
+                                              indent=2) + '\n')
+        print(f'wrote {args.json}')
+    return 0
+
+
 def versions() -> dict:
     import platform
     import numba
@@ -164,7 +290,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--json', metavar='FILE', help='write every number to FILE')
     parser.add_argument('--map', default=str(ROOT / 'maps' / 'paper_30x30.yaml'),
                         help='Table 1 map (default maps/paper_30x30.yaml)')
+    parser.add_argument('--scaling', action='store_true',
+                        help='run the scaling benchmark (map sizes, random and office maps)')
+    parser.add_argument('--sizes', type=int, nargs='+', default=[500, 1000, 2000, 4000])
+    parser.add_argument('--pairs', type=int, default=100, help='random pairs per map')
+    parser.add_argument('--big-pairs', type=int, default=10,
+                        help='random pairs per map above 2000 x 2000 (default 10)')
+    parser.add_argument('--maps', nargs='+', choices=('random', 'office'),
+                        default=['random', 'office'])
+    parser.add_argument('--algorithms', nargs='+', default=['astar', 'adaptive', 'jps',
+                                                            'adaptive_jps'])
+    parser.add_argument('--heuristic', choices=('euclidean', 'octile'), default='octile',
+                        help='heuristic of our searches in --scaling (default octile)')
+    parser.add_argument('--plot', metavar='FILE.png', help='--scaling: time against cells')
     args = parser.parse_args(argv)
+    if args.scaling:
+        if args.pairs < 1 or args.big_pairs < 1 or min(args.sizes) < 8:
+            parser.error('--pairs and --big-pairs must be >= 1, --sizes >= 8')
+        return scaling_main(args)
     if args.repeats < 1:
         parser.error(f'--repeats must be >= 1, got {args.repeats}')
 
