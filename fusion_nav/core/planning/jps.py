@@ -70,7 +70,8 @@ _DY = np.array([0, 0, 1, -1, 1, 1, -1, -1], dtype=np.int64)
 
 @njit(cache=True, inline='always')
 def _straight_forced(blk, x, step, side, corner_cutting):
-    """True when cell ``x``, entered by the straight ``step``, has a forced neighbour on ``side``."""
+    """True when cell ``x``, entered along the straight ``step``, has a forced neighbour on
+    ``side``."""
     if corner_cutting:
         return blk[x + side] != 0 and blk[x + step + side] == 0
     return blk[x + side] == 0 and blk[x - step + side] != 0

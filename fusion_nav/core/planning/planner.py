@@ -173,7 +173,8 @@ def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
     ``heuristic`` 'euclidean' (eq. 2) or 'octile'. ``robot_radius`` [m] inflates the
     obstacles (ignored when ``blocked``, a precomputed (H, W) bool mask, is given); the
     inflated mask is computed once per grid and radius (:func:`cached_blocked_mask`). A
-    read-only ``blocked`` mask is padded for the search once and reused while it lives. ``dp_threshold`` [m] defaults to 1.5 cells.
+    read-only ``blocked`` mask is padded for the search once and reused while it lives.
+    ``dp_threshold`` [m] defaults to 1.5 cells.
     ``postprocess=False``: key_points and path equal raw_path; ``smoothing=False``: path
     equals key_points.
     """
