@@ -32,13 +32,19 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help='start pose [m m rad]')
     p.add_argument('--goal', nargs=2, type=float, required=True, metavar=('X', 'Y'),
                    help='goal position [m m]')
-    p.add_argument('--planner', choices=('adaptive', 'astar'), default='adaptive')
+    from ..core.planning.astar import ALGORITHMS
+    p.add_argument('--planner', choices=ALGORITHMS, default='adaptive',
+                   help='global search (astar: the traditional baseline, follows its raw path)')
     p.add_argument('--theta', type=float, default=None,
                    help='trajcost weight (default: the preset\'s; 0 = traditional DWA)')
-    p.add_argument('--preset', default='paper', help='robot preset: paper, xq5 or a YAML file')
+    p.add_argument('--preset', default='xq5',
+                   help='robot preset: xq5 (the default, as the ROS stack), paper or a YAML file')
     p.add_argument('--obstacles', type=int, default=0, help='random unknown obstacles on the path')
     p.add_argument('--moving', type=int, default=0, help='random moving obstacles crossing the path')
     p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--passage-margin', type=float, default=0.15, metavar='M',
+                   help='random boxes leave start and goal connected for a disc of robot '
+                        'radius + M [m]')
     p.add_argument('--timeout', type=float, default=None,
                    help='simulated seconds (default from the path length)')
     p.add_argument('--lidar-noise', type=float, default=0.0, metavar='SIGMA',
@@ -81,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         result = run_navigation(grid, args.start, args.goal, planner=args.planner,
                                 preset=args.preset, theta=args.theta, obstacles=args.obstacles,
                                 moving=args.moving, seed=args.seed, timeout_s=args.timeout,
+                                passage_margin=args.passage_margin,
                                 replan=not args.no_replan,
                                 lidar_cfg=LidarConfig(noise_std=args.lidar_noise))
     except (InvalidEndpointError, ConfigError) as exc:

@@ -183,7 +183,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
                    replan: bool = True, controller_cfg: ControllerConfig | None = None,
                    lidar_cfg: LidarConfig | None = None, obstacle_size: float | None = None,
                    moving_speed: float = 0.3, moving_radius: float = 0.3,
-                   global_path=None, goal_yaw: float | None = None,
+                   passage_margin: float = 0.15, global_path=None, goal_yaw: float | None = None,
                    plan_kwargs: dict | None = None, scenario: ScenarioSpec | None = None,
                    navigator_cfg: NavigatorConfig | None = None,
                    layer_cfg: ObstacleLayerConfig | None = None,
@@ -197,8 +197,9 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     ``theta`` overrides the trajcost weight. planner 'adaptive' follows the post-processed
     path (Douglas-Peucker key points + B-spline), 'astar' (the traditional baseline) its raw
     grid path; ``plan_kwargs`` override other ``PlannerConfig`` fields. obstacles / moving:
-    counts or explicit specs for the scenario builder (``scenario`` gives the whole spec
-    instead); ``world_grid`` the true static map if it differs from ``grid``. ``global_path``:
+    counts or explicit specs for the scenario builder, random boxes leaving start and goal
+    connected for a disc of robot radius + ``passage_margin`` (``scenario`` gives the whole
+    spec instead); ``world_grid`` the true static map if it differs from ``grid``. ``global_path``:
     follow this (M, 2) polyline first (key points = its vertices) instead of planning.
     ``replan=False`` gives up at the first failure (no recovery). The lidar scans at
     ``scan_rate`` [Hz] (the obstacle layer's rate) and the supervisor runs every control period
@@ -229,7 +230,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     truth = world_grid if world_grid is not None else grid
     spec = scenario if scenario is not None else ScenarioSpec(
         obstacles=obstacles, moving=moving, obstacle_size=obstacle_size,
-        moving_radius=moving_radius, moving_speed=moving_speed)
+        moving_radius=moving_radius, moving_speed=moving_speed, passage_margin=passage_margin)
     world = build_world(truth, start[:2], goal, spec, seed, robot.radius).world
     cfg = lidar_cfg if lidar_cfg is not None else LidarConfig()
     sim = Simulator(world, robot, cfg, seed=seed, initial_pose=start)
