@@ -470,6 +470,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.obstacles < 0 or args.moving < 0 or not args.timeout > 0.0:
         print('launch: --obstacles and --moving must be >= 0, --timeout > 0', file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.seed < 0:
+        print(f'launch: --seed must be an integer >= 0, got {args.seed}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    from fusion_nav.core.errors import ConfigError
+    from fusion_nav.core.sim.scenario import ScenarioSpec
+    try:                                   # the scenario's own limits, before any node starts
+        ScenarioSpec(obstacles=args.obstacles, moving=args.moving)
+    except ConfigError as exc:
+        print(f'launch: {exc}', file=sys.stderr)
+        return EXIT_BAD_INPUT
     install_signal_handlers()
     opts = LaunchOptions(map=args.map, params=args.params, start=tuple(args.start),
                          goal=tuple(args.goal) if args.goal else None, world=args.world,
