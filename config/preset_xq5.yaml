@@ -14,10 +14,15 @@ robot:
   predict_time: 3.0     # chosen: 3 s horizon (1.2 m at v_max)
   radius: 0.25          # chosen: the XQ-5 disc, ~0.5 m across
 dwa:
-  alpha: 0.06           # paper's tuned weights (Section 4.1.2)
-  beta: 0.20
+  alpha: 0.15           # heading weight raised from the paper's 0.06 (Section 4.1.2) for the
+                        # slow-turning XQ-5: with 0.06 it overshot corners and looped round key
+                        # points (sim campaign, 60 runs, seed 0: p10 efficiency 0.564 -> 0.666
+                        # with predict_time 2; seed 7: 0.541 -> 0.606)
+  beta: 0.20            # paper's tuned weights (Section 4.1.2)
   gamma: 0.25
   theta: 2.0            # 0 = traditional DWA
+  predict_time: 2.0     # rollout horizon [s] (the robot's 3 s otherwise): 0.8 m at v_max, so
+                        # the heading is judged where the arc is within reach of a key point
   sim_dt: 0.1           # rollout step [s], finer than the 0.3 s control period
   dist_cap: 0.5         # clearance [m] above which space counts as open
   obstacle_radius: 0.05 # radius [m] given to each sensed obstacle point (safety margin)

@@ -241,7 +241,7 @@ class LocalSupervisor:
             moved = float(np.hypot(*(pose[:2] - self._phase_xy)))
             behind = pose[:2] - cfg.backup_distance * np.array([math.cos(pose[2]),
                                                                 math.sin(pose[2])])
-            free = segment_clear(pose[:2], behind, pts, r.radius + 0.05)
+            free = self._backup_free(pose[:2], behind, pts, r.radius + 0.05)
             if moved < cfg.backup_distance and elapsed < cfg.recovery_timeout and free:
                 dv = r.acc_v_max * r.dt
                 v = float(np.clip(-cfg.backup_speed, vel[0] - dv, vel[0] + dv))
@@ -260,6 +260,16 @@ class LocalSupervisor:
         self.phase, self.recovery = 'follow', None
         self._set('following', f'recovery {self.recoveries} ({self._rung_name()}) done')
         return self._brake(vel, status='following')
+
+    @staticmethod
+    def _backup_free(xy: np.ndarray, behind: np.ndarray, pts: np.ndarray, radius: float) -> bool:
+        """True when backing from ``xy`` to ``behind`` comes no nearer to any sensed point
+        than ``radius`` [m] - or than the robot is now, when it is already nearer (a robot
+        whose disc touches an obstacle in front may still back away from it)."""
+        if pts.shape[0] == 0:
+            return True
+        now = float(np.sqrt(((pts - xy) ** 2).sum(axis=1).min()))
+        return segment_clear(xy, behind, pts, min(radius, now - 1e-6))
 
     def _rung_name(self) -> str:
         rec = self.cfg.recoveries
