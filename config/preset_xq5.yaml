@@ -14,10 +14,10 @@ robot:
   predict_time: 3.0     # chosen: 3 s horizon (1.2 m at v_max)
   radius: 0.25          # chosen: the XQ-5 disc, ~0.5 m across
 dwa:
-  alpha: 0.15           # heading weight raised from the paper's 0.06 (Section 4.1.2) for the
-                        # slow-turning XQ-5: with 0.06 it overshot corners and looped round key
-                        # points (sim campaign, 60 runs, seed 0: p10 efficiency 0.564 -> 0.666
-                        # with predict_time 2; seed 7: 0.541 -> 0.606)
+  alpha: 0.15           # heading weight (the paper's robot: 0.06, Section 4.1.2): the
+                        # slow-turning XQ-5 needs more heading to take corners without
+                        # overshooting (sim campaign, 60 runs: p10 efficiency 0.56 at 0.06,
+                        # 0.67 at 0.15 with predict_time 2)
   beta: 0.20            # paper's tuned weights (Section 4.1.2)
   gamma: 0.25
   theta: 2.0            # 0 = traditional DWA

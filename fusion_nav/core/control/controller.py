@@ -49,7 +49,9 @@ class ControllerConfig:
 
     xy_goal_tolerance [m], yaw_goal_tolerance [rad], rotate_to_goal_yaw: goal checks.
     waypoint_tolerance [m]: advance to the next key point within this distance (Section
-    3.2.3). A key point is skipped when it is covered (an obstacle point within robot +
+    3.2.3), or within waypoint_turn_factor x the base's turning radius at full speed
+    (v_max / w_max) when that is larger: a base that cannot turn tighter reaches a corner key
+    point only by looping round it (XQ-5: 0.9 x 0.76 m; the paper's robot: 0.16 m, so 0.5 m). A key point is skipped when it is covered (an obstacle point within robot +
     obstacle radius of it), or hidden: the robot is within hidden_skip_m [m] (0: never) and
     its line of sight is cut by obstacle points within cover_radius [m] of the key point -
     the key point lies in or just behind a newly sensed obstacle. A covered key point is
@@ -73,6 +75,7 @@ class ControllerConfig:
     yaw_goal_tolerance: float = 0.25
     rotate_to_goal_yaw: bool = True
     waypoint_tolerance: float = 0.5
+    waypoint_turn_factor: float = 0.9
     hidden_skip_m: float = 2.0
     cover_radius: float = 0.6
     detour_search_m: float = 3.0
@@ -100,7 +103,8 @@ class ControllerConfig:
             elif f.name == 'progress_metric':
                 if value not in _PROGRESS:
                     raise ConfigError(f'progress_metric must be one of {_PROGRESS}, got {value!r}')
-            elif f.name in ('hidden_skip_m', 'detour_search_m', 'rotate_in_place_angle'):
+            elif f.name in ('hidden_skip_m', 'detour_search_m', 'rotate_in_place_angle',
+                            'waypoint_turn_factor'):
                 object.__setattr__(self, f.name, _check_number(f.name, value, non_negative=True))
             else:
                 object.__setattr__(self, f.name, _check_number(f.name, value, positive=True))
@@ -167,6 +171,12 @@ class FusionController:
             raise ConfigError(f'ctrl_cfg must be a ControllerConfig, got {type(self.cfg).__name__}')
         self.r_sum = robot.radius + self.dwa.cfg.obstacle_radius
         self._clear()
+
+    @property
+    def waypoint_reach(self) -> float:
+        """Distance [m] within which a key point counts as reached (see waypoint_tolerance)."""
+        turn = self.robot.v_max / self.robot.w_max if self.robot.w_max > 0.0 else 0.0
+        return max(self.cfg.waypoint_tolerance, self.cfg.waypoint_turn_factor * turn)
 
     # --- path handling -----------------------------------------------------------------
     def _clear(self) -> None:
@@ -302,7 +312,7 @@ class FusionController:
         why = ''
         while self.index < last:
             kp, nxt = self.key_points[self.index], self.key_points[self.index + 1]
-            if np.hypot(*(kp - xy)) <= self.cfg.waypoint_tolerance:
+            if np.hypot(*(kp - xy)) <= self.waypoint_reach:
                 why = 'key point reached'
             elif self._kp_blocked(kp, obstacles) or self._kp_hidden(xy, kp, obstacles):
                 if self._move_along_path(self.index, xy, obstacles):
