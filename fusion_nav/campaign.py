@@ -451,9 +451,25 @@ def ros_row(sc: Scenario, code: int | None, metrics: dict | None, log_tail: str,
     return row
 
 
+def unbuildable(sc: Scenario, radius: float) -> str:
+    """Why the scenario builder cannot make this scenario's world ('' when it can): the same
+    core call ``sim_base`` makes, so a ROS run is skipped as the sim run is."""
+    from fusion_nav.core import ConfigError
+    from fusion_nav.core.sim.scenario import ScenarioSpec, build_world
+    try:
+        build_world(_grid(sc.map_path), sc.start[:2], sc.goal,
+                    ScenarioSpec(obstacles=sc.obstacles, moving=sc.moving), sc.seed, radius)
+    except ConfigError as exc:
+        return str(exc)
+    return ''
+
+
 def run_ros(sc: Scenario, domain_id: int, rtf: float, pool: LauncherPool, work_dir: Path,
-            v_max: float) -> dict:
+            v_max: float, radius: float = 0.25) -> dict:
     """One scenario through ``scripts/launch.py`` on ``domain_id`` (LOCALHOST discovery)."""
+    why = unbuildable(sc, radius)
+    if why:
+        return _skipped(_base_row('ros', sc), f'scenario not buildable: {why}')
     run_dir = work_dir / f'run{sc.index:04d}'
     run_dir.mkdir(parents=True, exist_ok=True)
     metrics_path = run_dir / 'metrics.json'
@@ -692,6 +708,7 @@ class Settings:
     workers: int
     preset: str
     v_max: float
+    radius: float
     obstacles: list[int]
     moving: list[int]
     timeout: float | None
@@ -769,7 +786,8 @@ def parse_settings(argv: Sequence[str] | None) -> Settings:
     _check_out(args.sheet, '--sheet', '.png')
     return Settings(mode=args.mode, runs=args.runs, seed=args.seed, maps=usable,
                     skipped_maps=[m for m in infos if not m.usable], workers=args.workers,
-                    preset=args.preset, v_max=float(robot.v_max), obstacles=list(args.obstacles),
+                    preset=args.preset, v_max=float(robot.v_max), radius=float(robot.radius),
+                    obstacles=list(args.obstacles),
                     moving=list(args.moving), timeout=args.timeout, rtf=float(args.rtf),
                     json=args.json, sheet=args.sheet)
 
@@ -879,7 +897,8 @@ def run_ros_mode(scenarios: Sequence[Scenario], settings: Settings) -> list[dict
         with ids_lock:
             domain = free_ids.pop(0)
         try:
-            return run_ros(sc, domain, settings.rtf, pool, work_dir, settings.v_max)
+            return run_ros(sc, domain, settings.rtf, pool, work_dir, settings.v_max,
+                           settings.radius)
         finally:
             with ids_lock:
                 free_ids.append(domain)
