@@ -101,6 +101,7 @@ class GlobalPlanner(Node):
         self._pose_lock = threading.Lock()
         self._pending_scan: LaserScan | None = None
         self._received: dict[int, float] = {}   # goal id -> wall time the goal arrived
+        self._new_map: GridMap | None = None
 
         self.pub_plan = self.create_publisher(Path, 'plan', STATUS_QOS)
         self.pub_raw = self.create_publisher(Path, 'plan_raw', STATUS_QOS)
@@ -141,9 +142,8 @@ class GlobalPlanner(Node):
         except MapError as exc:
             self.get_logger().error(f'map ignored: {exc}')
             return
-        self.nav.set_map(grid)
+        self._new_map = grid                # inflated in the worker: callbacks go on meanwhile
         self._wake.set()
-        self.get_logger().info(f'map {grid.width} x {grid.height} at {grid.resolution:g} m')
 
     def _on_pose(self, msg) -> None:
         pose = pose_to_xyyaw(msg.pose.pose)
@@ -269,6 +269,11 @@ class GlobalPlanner(Node):
             if self._stop:
                 return
             try:
+                grid, self._new_map = self._new_map, None
+                if grid is not None:
+                    self.nav.set_map(grid)
+                    self.get_logger().info(f'map {grid.width} x {grid.height} at '
+                                           f'{grid.resolution:g} m')
                 job = self.nav.take_job(self._now())
                 if job is None:
                     continue

@@ -117,7 +117,7 @@ class NavigatorConfig:
                                           'triggers a replan [m]')
     max_replan_failures: int = doc(3, 'failed replans in a row (keeping the old plan) before '
                                       'the goal is given up')
-    input_wait: float = doc(5.0, 'a goal waits this long for the map and the first pose [s]')
+    input_wait: float = doc(20.0, 'a goal waits this long for the map and the first pose [s]')
 
     def __post_init__(self) -> None:
         check_fields(self, non_negative=('replan_period', 'replan_min_interval',
