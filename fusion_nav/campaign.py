@@ -921,8 +921,9 @@ def run_ros_mode(scenarios: Sequence[Scenario], settings: Settings) -> list[dict
         for lock in locks:
             lock.release()
     for r in rows:                        # keep the logs of the runs that did not succeed
-        if r['outcome'] in ('success', 'skipped'):
+        if r['outcome'] in ('success', 'skipped') and r.get('log_dir'):
             shutil.rmtree(r['log_dir'], ignore_errors=True)
+        if r['outcome'] in ('success', 'skipped'):
             r['log_dir'] = None
     if not any(work_dir.iterdir()):
         work_dir.rmdir()
