@@ -241,3 +241,20 @@ def test_ros_row_from_metrics():
     assert hit['outcome'] == 'collision' and hit['track'] == [[5.0, 2.5]]
     crash = campaign.ros_row(sc, 3, None, 'launch: sim_base exited with status 1', 0.4)
     assert crash['outcome'] == 'error' and 'sim_base' in crash['reason']
+
+
+def test_ros_mode_skips_unbuildable_scenarios_without_launching(tmp_path):
+    # a 6 m x 2 m room: every 4-20 m pair is shorter than the 2 x 2.85 m a box needs clear of
+    # both ends, so the builder refuses each scenario and no stack may be started for it
+    data = np.full((24, 64), 100, np.int8)
+    data[2:-2, 2:-2] = 0
+    save_map(GridMap(data, 0.1), tmp_path / 'narrow.yaml')
+    out = tmp_path / 'c.json'
+    p = script('--mode', 'ros', '--maps', str(tmp_path / 'narrow.yaml'), '--runs', '2',
+               '--obstacles', '2', '--workers', '1', '--json', str(out), timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert 'Traceback' not in p.stderr
+    doc = json.loads(out.read_text())
+    assert [r['outcome'] for r in doc['runs']] == ['skipped', 'skipped']
+    assert all('scenario not buildable' in r['reason'] for r in doc['runs'])
+    assert all(r['wall_time_s'] is None for r in doc['runs'])          # never launched
