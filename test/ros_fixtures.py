@@ -73,3 +73,23 @@ def children(ros_env, tmp_path):
 
 
 PYTHON = sys.executable
+
+
+def spin_until(executor, cond, child=None, timeout: float = 60.0) -> bool:
+    """Spin ``executor`` until ``cond()`` holds, ``timeout`` wall seconds pass or ``child`` (a
+    started node) exits; returns ``cond()``."""
+    import time
+    deadline = time.monotonic() + timeout
+    while not cond() and time.monotonic() < deadline and (child is None
+                                                          or child.proc.poll() is None):
+        executor.spin_once(timeout_sec=0.1)
+    return cond()
+
+
+def call_service(executor, client, request, child=None, timeout: float = 60.0):
+    """Call a service once it is up, spinning ``executor``; the response (AssertionError when
+    the service or the answer did not come)."""
+    assert spin_until(executor, client.service_is_ready, child, timeout), 'service not ready'
+    future = client.call_async(request)
+    assert spin_until(executor, future.done, child, timeout), 'no answer'
+    return future.result()

@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pytest
 
-from ros_fixtures import REPO
+from ros_fixtures import REPO, call_service, spin_until
 
 pytest.importorskip('rclpy')
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -266,16 +266,10 @@ def test_map_loader_serves_get_map_and_reloads_at_run_time(children, rclpy_conte
     executor.add_node(node)
 
     def wait(cond, timeout=60.0):
-        deadline = time.monotonic() + timeout
-        while not cond() and time.monotonic() < deadline and loader.proc.poll() is None:
-            executor.spin_once(timeout_sec=0.1)
-        return cond()
+        return spin_until(executor, cond, loader, timeout)
 
     def call(client, request):
-        assert wait(client.service_is_ready), children.log_tail(loader, 20)
-        future = client.call_async(request)
-        assert wait(future.done)
-        return future.result()
+        return call_service(executor, client, request, loader)
 
     def set_yaml(path):
         value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=str(path))
@@ -364,9 +358,13 @@ def test_local_planner_stops_on_stale_scan_and_on_shutdown(children, rclpy_conte
         n = len(cmds)
         os.killpg(lp.proc.pid, signal.SIGINT)
         spin_for(10.0, lambda: lp.proc.poll() is not None)
-        spin_for(1.0)
+        last_is_zero = (lambda: len(cmds) > n and cmds[-1].linear.x == 0.0
+                        and cmds[-1].angular.z == 0.0)
+        deadline = time.monotonic() + 5.0             # drain what it sent before exiting
+        while not last_is_zero() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
         assert lp.proc.returncode == 0, children.log_tail(lp, 20)
-        assert len(cmds) > n and cmds[-1].linear.x == 0.0 and cmds[-1].angular.z == 0.0
+        assert last_is_zero()
     finally:
         executor.shutdown()
         node.destroy_node()

@@ -10,6 +10,7 @@ pytest.importorskip('rclpy')
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 from fusion_nav.launcher import node_command  # noqa: E402
+from ros_fixtures import call_service  # noqa: E402
 
 
 def test_invalid_start_up_parameter_ends_the_node_with_one_line(children):
@@ -46,17 +47,8 @@ def test_ros2_param_set_refuses_invalid_values_with_the_reason(children, rclpy_c
     executor = SingleThreadedExecutor(context=rclpy_context)
     executor.add_node(client_node)
 
-    def wait(cond, timeout=60.0):
-        deadline = time.monotonic() + timeout
-        while not cond() and time.monotonic() < deadline and proc.proc.poll() is None:
-            executor.spin_once(timeout_sec=0.1)
-        return cond()
-
     def call(client, request):
-        assert wait(client.service_is_ready), children.log_tail(proc, 20)
-        future = client.call_async(request)
-        assert wait(future.done)
-        return future.result()
+        return call_service(executor, client, request, proc)
 
     def set_value(value):
         msg = Parameter(name, value=value).to_parameter_msg()

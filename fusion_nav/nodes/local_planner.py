@@ -109,7 +109,7 @@ class LocalPlanner(Node):
         elif p['pose_topic'] != p['odom_topic']:
             self.create_subscription(Odometry, p['pose_topic'], self._on_pose, POSE_QOS)
         self.create_subscription(LaserScan, p['scan_topic'], self._on_scan, SENSOR_QOS)
-        self.create_timer(self.period, self._on_timer)
+        self._timer = self.create_timer(self.period, self._on_timer)
         self._publish_status()
         self.get_logger().info(f'{self.robot.name} fusion controller, control period '
                                f'{self.period:g} s')
@@ -215,10 +215,15 @@ class LocalPlanner(Node):
                     raw_path=path, trigger=str(info.get('trigger', '')),
                     start=tuple(info.get('start') or (0.0, 0.0, 0.0)), info=info)
         try:
-            self.sup.on_plan(self._now(), plan)
+            followed = self.sup.on_plan(self._now(), plan)
         except ConfigError as exc:
             self.get_logger().warning(f'plan {plan.plan_id} ignored: {exc}')
-        self._publish_status()
+            followed = False
+        if followed:
+            self._on_timer()                # act on a new plan now, not a period later,
+            self._timer.reset()             # and the next step one period after this one
+        else:
+            self._publish_status()
 
     # ------------------------------------------------------------------ control
     def _on_timer(self) -> None:
