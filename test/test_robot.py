@@ -88,7 +88,10 @@ def test_xq5_preset_matches_table_5():
     assert robot.v_max == pytest.approx(0.4) and robot.w_max == pytest.approx(math.pi / 6)
     assert robot.dt == pytest.approx(0.3)
     assert 0.2 <= robot.radius <= 0.35
-    assert (dwa.alpha, dwa.beta, dwa.gamma, dwa.theta) == pytest.approx((0.06, 0.20, 0.25, 2.0))
+    # Table 5 gives only the kinematics; beta, gamma and theta are the paper's tuned weights
+    # (Section 4.1.2), alpha is the XQ-5's own heading weight (see config/preset_xq5.yaml)
+    assert (dwa.beta, dwa.gamma, dwa.theta) == pytest.approx((0.20, 0.25, 2.0))
+    assert dwa.alpha == pytest.approx(0.15)
 
 
 def test_preset_by_path_and_expressions(tmp_path):
