@@ -125,14 +125,8 @@ class GlobalPlanner(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_config(self, _new) -> None:
-        nav = self.nav
-        with nav._lock:
-            nav.planner = self.planner_params.value
-            nav.cfg = self.nav_params.value
-            nav.layer_cfg = self.layer_params.value
-            nav.radius = nav.robot.radius + nav.planner.inflation
-            if nav.layer is not None:
-                nav.layer.cfg = nav.layer_cfg
+        self.nav.configure(self.planner_params.value, self.nav_params.value,
+                           self.layer_params.value)
 
     # ------------------------------------------------------------------ subscriptions
     def _on_map(self, msg: OccupancyGrid) -> None:
@@ -250,13 +244,13 @@ class GlobalPlanner(Node):
 
     # ------------------------------------------------------------------ worker
     def _warm_up(self) -> None:
-        """Load (or compile) the numba search once, before the first real goal."""
+        """Load (or compile) the numba searches and the post-processing once, before the first
+        real goal (``plan_path`` loads every search on its first call)."""
         grid = GridMap(np.zeros((4, 4), np.int8), 1.0)
-        for algorithm in ('adaptive', 'astar'):
-            try:
-                plan_path(grid, (0.5, 0.5), (3.5, 3.5), algorithm=algorithm)
-            except Exception:  # noqa: BLE001 - a warm-up failure shows on the first real plan
-                pass
+        try:
+            plan_path(grid, (0.5, 0.5), (3.5, 3.5))
+        except Exception:  # noqa: BLE001 - a warm-up failure shows on the first real plan
+            pass
 
     def _work(self) -> None:
         self._warm_up()

@@ -115,8 +115,7 @@ class LocalPlanner(Node):
                                f'{self.period:g} s')
 
     def _on_config(self, _new) -> None:
-        self.sup.cfg = self.sup.monitor.cfg = self.sup_params.value
-        self.sup.ctrl.cfg = self.ctrl_params.value
+        self.sup.configure(self.ctrl_params.value, self.sup_params.value)
 
     def _warm_up(self) -> None:
         """One throwaway control step, so that the DWA's compiled code (numba) is loaded

@@ -27,14 +27,14 @@ class Monitor(Node):
 
     def __init__(self, name: str = 'fusion_nav_launcher', **kwargs) -> None:
         super().__init__(name, parameter_overrides=[Parameter('use_sim_time', value=True)], **kwargs)
-        self.goal_pub = self.create_publisher(PoseStamped, '/goal_pose', DEFAULT_QOS)
-        self.create_subscription(String, '/navigation_status', self._on_status, STATUS_QOS)
-        self.create_subscription(String, '/plan_info', self._on_info, STATUS_QOS)
-        self.create_subscription(Odometry, '/odom', self._on_odom, DEFAULT_QOS)
-        self.create_subscription(Path, '/plan', self._on_plan, STATUS_QOS)
-        self.create_subscription(UInt32, '/sim/collisions', self._on_collisions, STATUS_QOS)
-        self.create_subscription(String, '/sim/world', self._on_world, STATUS_QOS)
-        self.create_subscription(String, '/sim/status', self._on_sim_status, STATUS_QOS)
+        self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', DEFAULT_QOS)
+        self.create_subscription(String, 'navigation_status', self._on_status, STATUS_QOS)
+        self.create_subscription(String, 'plan_info', self._on_info, STATUS_QOS)
+        self.create_subscription(Odometry, 'odom', self._on_odom, DEFAULT_QOS)
+        self.create_subscription(Path, 'plan', self._on_plan, STATUS_QOS)
+        self.create_subscription(UInt32, 'sim/collisions', self._on_collisions, STATUS_QOS)
+        self.create_subscription(String, 'sim/world', self._on_world, STATUS_QOS)
+        self.create_subscription(String, 'sim/status', self._on_sim_status, STATUS_QOS)
         self.min_clearance: float | None = None
         self.status: dict | None = None
         self.statuses: list[dict] = []
@@ -58,23 +58,25 @@ class Monitor(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _has(self, topic: str, node: str, subscriber: bool) -> bool:
-        infos = (self.get_subscriptions_info_by_topic(topic) if subscriber
-                 else self.get_publishers_info_by_topic(topic))
+        """Whether ``node`` publishes (subscribes) ``topic``, a name relative to this node."""
+        name = self.resolve_topic_name(topic)
+        infos = (self.get_subscriptions_info_by_topic(name) if subscriber
+                 else self.get_publishers_info_by_topic(name))
         return any(i.node_name == node for i in infos)
 
     def missing(self) -> list[str]:
         """What the stack does not show yet (empty when it is up)."""
         out = []
-        if not self._has('/map', 'map_loader', False):
+        if not self._has('map', 'map_loader', False):
             out.append('map_loader on /map')
         if self.last_odom is None or self.world is None:
             out.append('sim_base /odom and /sim/world')
         if self.sim_time() <= 0.0:
             out.append('/clock')
-        if self.goal_pub.get_subscription_count() < 1 or not self._has('/scan', 'global_planner', True) \
+        if self.goal_pub.get_subscription_count() < 1 or not self._has('scan', 'global_planner', True) \
                 or not self.infos:
             out.append('global_planner on /goal_pose and /plan_info (ready)')
-        if self.status is None or not self._has('/plan', 'local_planner', True):
+        if self.status is None or not self._has('plan', 'local_planner', True):
             out.append('local_planner on /plan and /navigation_status')
         return out
 

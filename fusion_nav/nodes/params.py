@@ -22,7 +22,8 @@ def _ros_value(value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
 
 
-def _py_value(field_type: Any, default: Any, value: Any) -> Any:
+def _py_value(default: Any, value: Any) -> Any:
+    """A parameter value as the dataclass field of ``default``'s type takes it."""
     if isinstance(default, bool):
         return value
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
@@ -39,23 +40,19 @@ class ConfigParams:
     accepted ``ros2 param set`` (when given)."""
 
     def __init__(self, node: Node, cls: type, prefix: str = '',
-                 defaults: dict[str, Any] | None = None, skip: tuple[str, ...] = (),
                  on_change: Callable[[Any], None] | None = None) -> None:
         self.cls, self.prefix, self.on_change = cls, prefix, on_change
-        self._fields = {prefix + f.name: f for f in fields(cls) if f.name not in skip}
-        defaults = defaults or {}
+        self._fields = {prefix + f.name: f for f in fields(cls)}
         base = cls()
         values = {}
         for pname, f in self._fields.items():
-            default = defaults.get(f.name, getattr(base, f.name))
+            default = getattr(base, f.name)
             text = f.metadata.get('doc', f'{cls.__name__}.{f.name}')
             desc = ParameterDescriptor(description=text, dynamic_typing=True)
             node.declare_parameter(pname, _ros_value(default), desc)
-            values[f.name] = _py_value(f.type, getattr(base, f.name),
-                                       node.get_parameter(pname).value)
-        fixed = {k: v for k, v in defaults.items() if k in skip}
+            values[f.name] = _py_value(default, node.get_parameter(pname).value)
         try:
-            self.value = cls(**{**fixed, **values})
+            self.value = cls(**values)
         except (ConfigError, TypeError) as exc:
             raise ConfigError(f'node {node.get_name()}: {exc}') from None
         node.add_on_set_parameters_callback(self._check)
@@ -67,7 +64,7 @@ class ConfigParams:
         changes = {}
         for p in mine:
             f = self._fields[p.name]
-            changes[f.name] = _py_value(f.type, getattr(self.value, f.name), p.value)
+            changes[f.name] = _py_value(getattr(self.value, f.name), p.value)
         try:
             new = replace(self.value, **changes)
         except (ConfigError, TypeError) as exc:

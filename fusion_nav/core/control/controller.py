@@ -239,6 +239,11 @@ class FusionController:
         return self.key_points[-1] if self.key_points.shape[0] else None
 
     @property
+    def at_goal(self) -> bool:
+        """Within the xy goal tolerance (braking or turning to the goal yaw)."""
+        return self._at_goal
+
+    @property
     def progress_m(self) -> float:
         """Arc length [m] of the robot's progress along the current path (never decreases)."""
         return float(self._s)

@@ -3,7 +3,7 @@
 ``scan_to_points`` keeps only real returns: inf is 'no return', NaN is dropped, and ranges
 outside [range_min, range_max] are ignored (a range equal to range_max counts as no return
 only when it is inf). ``grid_points`` lists the static map's occupied cells near a point, so
-that a caller can join them to the scan as the issue allows.
+that a caller can add them to the scan points.
 """
 from __future__ import annotations
 

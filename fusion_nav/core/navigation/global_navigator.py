@@ -55,7 +55,6 @@ class PlanJob:
     grid: GridMap
     blocked: np.ndarray
     pose: np.ndarray
-    requested: float
 
 
 @dataclass(frozen=True)
@@ -104,12 +103,11 @@ class GlobalNavigator:
         if not isinstance(robot, RobotConfig):
             raise ConfigError(f'robot must be a RobotConfig, got {type(robot).__name__}')
         self.robot = robot
-        self.planner = planner if planner is not None else PlannerConfig()
-        self.cfg = nav if nav is not None else NavigatorConfig()
-        self.layer_cfg = layer if layer is not None else ObstacleLayerConfig()
-        self.radius = robot.radius + self.planner.inflation
         self._lock = threading.RLock()
         self.layer: ObstacleLayer | None = None
+        self.configure(planner if planner is not None else PlannerConfig(),
+                       nav if nav is not None else NavigatorConfig(),
+                       layer if layer is not None else ObstacleLayerConfig())
         self.pose: np.ndarray | None = None
         self.goal: dict | None = None        # {'id', 'xy', 'yaw', 't'}
         self.plan: Plan | None = None
@@ -122,6 +120,15 @@ class GlobalNavigator:
         self._handled_request = 0
         self._deferred: str | None = None
         self.replans = 0
+
+    def configure(self, planner: PlannerConfig, nav: NavigatorConfig,
+                  layer: ObstacleLayerConfig) -> None:
+        """New settings (a running layer takes the new layer settings at its next scan)."""
+        with self._lock:
+            self.planner, self.cfg, self.layer_cfg = planner, nav, layer
+            self.radius = self.robot.radius + planner.inflation
+            if self.layer is not None:
+                self.layer.cfg = layer
 
     # ------------------------------------------------------------------ inputs
     def set_map(self, grid: GridMap) -> None:
@@ -236,7 +243,7 @@ class GlobalNavigator:
             blocked = self.layer.blocked(self.radius, self.planner.allow_unknown)
             return PlanJob(goal_id=self.goal['id'], goal=self.goal['xy'], goal_yaw=self.goal['yaw'],
                            trigger=req['trigger'], grid=self.layer.grid, blocked=blocked,
-                           pose=self.pose.copy(), requested=req['t'])
+                           pose=self.pose.copy())
 
     def search(self, job: PlanJob) -> PlanResult | FusionNavError:
         """Search on the job's snapshot (no lock held, no shared state). When the sensed
@@ -295,6 +302,14 @@ class GlobalNavigator:
                     goal_yaw=job.goal_yaw, path=path, key_points=keys,
                     raw_path=np.asarray(res.raw_path, float), trigger=job.trigger,
                     start=tuple(float(v) for v in job.pose), result=res, info=info)
+
+    def adopt(self, plan: Plan) -> Plan:
+        """Follow ``plan`` (given by the caller, e.g. a straight line) for the current goal
+        instead of planning one; later replans follow the usual rules."""
+        with self._lock:
+            self._request = None
+            self.plan = plan
+            return plan
 
     def step(self, t: float) -> NavEvent | None:
         """Plan the pending request now, in the caller's thread (the ROS-free loop)."""

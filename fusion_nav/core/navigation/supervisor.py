@@ -19,8 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.controller import (ControllerConfig, ControlOutput, FusionController, NavStatus,
-                                  segment_clear)
+from ..control.controller import ControllerConfig, FusionController, NavStatus, segment_clear
 from ..control.dwa import DWAConfig, DWAResult
 from ..control.robot import RobotConfig, wrap_angle
 from .config import SupervisorConfig
@@ -64,14 +63,14 @@ class TrackMonitor:
             self.turned += abs(float(wrap_angle(pose[2] - self.yaw)))
         self.yaw = float(pose[2])
         d = self.cfg.progress_step
-        gain = 0.0
-        if goal_dist <= self.best_goal - d or not math.isfinite(self.best_goal):
-            gain = 0.0 if not math.isfinite(self.best_goal) else self.best_goal - goal_dist
+        progressed = False
+        if not math.isfinite(self.best_goal):          # the first step after a restart
             self.best_goal = goal_dist
+        elif goal_dist <= self.best_goal - d:
+            self.best_goal, progressed = goal_dist, True
         if plan_progress >= self.plan_mark + d:
-            gain = max(gain, plan_progress - self.plan_mark)
-            self.plan_mark = plan_progress
-        if gain > 0.0:
+            self.plan_mark, progressed = plan_progress, True
+        if progressed:
             self.t_progress, self.turned = t, 0.0
             return ''
         if self.turned >= self.cfg.circling_angle and t - self.t_progress <= self.cfg.circling_window:
@@ -110,9 +109,13 @@ class LocalSupervisor:
         self._rung = 0
         self._phase_t = 0.0
         self._phase_xy = np.zeros(2)
-        self._last_failure = ''
         self._best_goal = self._best_at_failure = math.inf
         self._done_goal = 0
+
+    def configure(self, ctrl_cfg: ControllerConfig, cfg: SupervisorConfig) -> None:
+        """New controller and supervisor settings, taken from the next step on."""
+        self.ctrl.cfg = ctrl_cfg
+        self.cfg = self.monitor.cfg = cfg
 
     # ------------------------------------------------------------------ inputs
     def set_odom(self, stamp: float, pose, velocity) -> None:
@@ -135,7 +138,7 @@ class LocalSupervisor:
         self.goal, self.goal_id = tuple(plan.goal), plan.goal_id
         self.ctrl.set_path(plan.key_points, plan.path, plan.goal_yaw)
         if new_goal:
-            self._rung, self.recoveries, self._last_failure = 0, 0, ''
+            self._rung, self.recoveries = 0, 0
             self._best_goal = self._best_at_failure = math.inf
             self.monitor.restart(t)
         self.monitor.new_plan()
@@ -194,11 +197,11 @@ class LocalSupervisor:
         why = ''
         if out.status is NavStatus.BLOCKED:
             why = out.reason
-        elif not self.ctrl._at_goal:
+        elif not self.ctrl.at_goal:
             why = self.monitor.update(t, pose, goal_dist, self.ctrl.progress_m)
             self._best_goal = min(self._best_goal, goal_dist)
             if self._rung and goal_dist <= self._best_at_failure - self.cfg.reset_distance:
-                self._rung, self._last_failure = 0, ''
+                self._rung = 0
         if why:
             self._fail(t, why)
             return self._brake(vel)
@@ -208,7 +211,6 @@ class LocalSupervisor:
     # ------------------------------------------------------------------ recovery
     def _fail(self, t: float, why: str) -> None:
         """One failure: the next rung of the ladder, or give up."""
-        self._last_failure = why
         self._best_at_failure = self._best_goal
         self.monitor.restart(t)
         rec = self.cfg.recoveries
@@ -325,5 +327,3 @@ class LocalSupervisor:
                 'recoveries': self.recoveries,
                 'plan_id': None if self.plan is None else self.plan.plan_id}
 
-
-__all__ = ['Command', 'ControlOutput', 'LocalSupervisor', 'TrackMonitor']

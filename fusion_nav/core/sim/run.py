@@ -152,8 +152,7 @@ class _Recorder:
         self.n += 1
 
 
-def _deliver(nav: GlobalNavigator, sup: LocalSupervisor, t: float, event: NavEvent | None,
-             plans: list) -> None:
+def _deliver(sup: LocalSupervisor, t: float, event: NavEvent | None, plans: list) -> None:
     """Hand a navigator decision to the supervisor, as the topics do between the nodes."""
     if event is None:
         return
@@ -239,7 +238,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     warm_up()                      # the one-off numba cache load is not planning time
     nav.set_map(grid)
     nav.set_pose(0.0, start)
-    nav.set_goal(0.0, goal, goal_yaw)
+    goal_id = nav.set_goal(0.0, goal, goal_yaw)
     plans: list[Plan] = []
     t0 = time.perf_counter()
     if global_path is None:
@@ -250,13 +249,11 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
             raise PlanningError(first.reason if first is not None else 'no plan')
     else:
         path = np.asarray(global_path, float).reshape(-1, 2)
-        job = nav.take_job(0.0)
-        first = NavEvent('planned', plan=Plan(
-            plan_id=0, goal_id=job.goal_id, stamp=0.0, goal=tuple(goal), goal_yaw=goal_yaw,
-            path=path, key_points=path, raw_path=path, trigger='given', start=tuple(start)))
-        nav.plan = first.plan
+        first = NavEvent('planned', plan=nav.adopt(Plan(
+            plan_id=0, goal_id=goal_id, stamp=0.0, goal=tuple(goal), goal_yaw=goal_yaw,
+            path=path, key_points=path, raw_path=path, trigger='given', start=tuple(start))))
     plan_time = time.perf_counter() - t0
-    _deliver(nav, sup, 0.0, first, plans)
+    _deliver(sup, 0.0, first, plans)
     dt = robot.dt
     n_sub = max(1, round(dt * scan_rate))
     h = dt / n_sub
@@ -264,7 +261,6 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         timeout_s = 3.0 * path_length(plans[0].path) / robot.v_max + 30.0
     rec = _Recorder(sim, int(math.ceil(timeout_s / dt - 1e-9)) * n_sub)
     status, reason = 'timeout', f'no arrival within {timeout_s:g} s'
-    handled = 0
     events: list[tuple[float, str, str]] = []
 
     def sense() -> np.ndarray:
@@ -288,11 +284,8 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         if cmd.status in ('reached', 'failed'):
             status, reason = cmd.status, cmd.reason
             break
-        st = sup.status_dict()
-        if st['request'] is not None and st['request_id'] > handled:
-            handled = st['request_id']
-        nav.on_status(t, st)
-        _deliver(nav, sup, t, nav.step(t), plans)
+        nav.on_status(t, sup.status_dict())
+        _deliver(sup, t, nav.step(t), plans)
         nav.tick(t)
         for _ in range(n_sub):
             sim.step(cmd.v, cmd.w, h)

@@ -1,10 +1,9 @@
 """The simulated XQ-5 base: eq. 6 kinematics with limits, odometry, lidar and contacts.
 
-``Simulator`` is the whole physical side (the ROS sim node of issue 4 wraps it): it takes
+``Simulator`` is the whole physical side (the ROS node ``sim_base`` wraps it): it takes
 (v, w) commands, applies the base's velocity and acceleration limits, integrates eq. 6 in
 sub-steps, moves the world's moving obstacles, detects the robot disc's contacts with the
-world and casts the lidar. ``run_navigation`` drives a full plan -> fusion controller ->
-simulator loop and returns a ``NavResult``.
+world and casts the lidar. ``core.sim.run.run_navigation`` drives the navigator against it.
 """
 from __future__ import annotations
 
