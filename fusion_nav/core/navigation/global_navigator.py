@@ -20,7 +20,7 @@ import numpy as np
 from ..control.robot import RobotConfig
 from ..errors import ConfigError, FusionNavError
 from ..maps.grid import GridMap
-from ..planning.planner import PlanResult, plan_path
+from ..planning.planner import PlanResult, cached_landmarks, plan_path
 from .config import NavigatorConfig, ObstacleLayerConfig, PlannerConfig
 from .obstacle_layer import ObstacleLayer
 
@@ -132,9 +132,13 @@ class GlobalNavigator:
 
     # ------------------------------------------------------------------ inputs
     def set_map(self, grid: GridMap) -> None:
-        """A new static map: a fresh layer (inflation of the static part computed here, once)."""
+        """A new static map: a fresh layer (inflation of the static part computed here, once,
+        and for the 'alt' search the landmark tables)."""
         layer = ObstacleLayer(grid, self.layer_cfg)
         layer.blocked(self.radius, self.planner.allow_unknown)
+        if self.planner.algorithm == 'alt':
+            cached_landmarks(grid, self.radius, self.planner.allow_unknown,
+                             self.planner.corner_cutting)
         with self._lock:
             self.layer = layer
             if self.goal is not None and self.plan is not None:

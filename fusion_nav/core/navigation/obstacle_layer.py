@@ -55,7 +55,7 @@ class ObstacleLayer:
         self.static = grid.occupied_mask()
         self.marked = np.zeros_like(self.static)
         self.seen = np.full(self.static.shape, -np.inf)
-        self._static_blocked: dict[tuple[float, bool], np.ndarray] = {}
+        self._marked_blocked: dict[tuple[float, bool], tuple[bytes, np.ndarray]] = {}
 
     def reset(self) -> None:
         """Forget every mark (a new goal starts from the static map)."""
@@ -164,15 +164,22 @@ class ObstacleLayer:
         return self.grid.cell_to_world(np.stack([i, j], axis=-1)).reshape(-1, 2)
 
     def blocked(self, robot_radius: float, allow_unknown: bool = False) -> np.ndarray:
-        """The planner's blocked mask: the static map inflated once (cached) plus the marked
-        cells inflated in a window around them, as ``GridMap.blocked_mask`` would give for
-        ``combined()`` but without a full-map distance transform per plan."""
-        key = (float(robot_radius), bool(allow_unknown))
-        if key not in self._static_blocked:
-            self._static_blocked[key] = self.grid.blocked_mask(*key)
-        out = self._static_blocked[key].copy()
+        """The planner's blocked mask, read-only: the static map inflated once per grid and
+        radius (the planner's shared cache), plus the marked cells inflated in a window around
+        them, as ``GridMap.blocked_mask`` would give for ``combined()`` but without a full-map
+        distance transform per plan. Without marks it is the static mask itself; with marks
+        the same object is returned until the marks change (so the planner's per-mask caches
+        hold across plans)."""
+        from ..planning.planner import cached_blocked_mask
+        static = cached_blocked_mask(self.grid, float(robot_radius), bool(allow_unknown))
         if not self.marked.any():
-            return out
+            return static
+        key = (float(robot_radius), bool(allow_unknown))
+        marks = np.flatnonzero(self.marked).tobytes()
+        hit = self._marked_blocked.get(key)
+        if hit is not None and hit[0] == marks:
+            return hit[1]
+        out = static.copy()
         pad = int(np.ceil(robot_radius / self.grid.resolution)) + 1
         rows, cols = np.nonzero(self.marked)
         r0, r1 = max(rows.min() - pad, 0), min(rows.max() + pad + 1, self.grid.height)
@@ -180,6 +187,8 @@ class ObstacleLayer:
         window = self.marked[r0:r1, c0:c1]
         dist = ndimage.distance_transform_edt(~window, sampling=self.grid.resolution)
         out[r0:r1, c0:c1] |= dist <= robot_radius + 1e-9
+        out.setflags(write=False)
+        self._marked_blocked = {key: (marks, out)}
         return out
 
     def combined(self) -> GridMap:

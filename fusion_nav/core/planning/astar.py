@@ -33,8 +33,9 @@ from ..errors import ConfigError, NoPathError
 
 SQRT2 = math.sqrt(2.0)
 HEURISTICS = ('euclidean', 'octile')
-ALGORITHMS = ('astar', 'adaptive', 'jps', 'adaptive_jps')
+ALGORITHMS = ('astar', 'adaptive', 'jps', 'adaptive_jps', 'alt')
 JPS_ALGORITHMS = ('jps', 'adaptive_jps')
+OPTIMAL_ALGORITHMS = ('astar', 'jps', 'alt')  # the traditional A*'s optimal path length
 
 
 @njit(cache=True)
@@ -220,6 +221,24 @@ def pad_blocked(blocked: np.ndarray) -> np.ndarray:
     return np.pad(blocked, 1, constant_values=True).astype(np.uint8)
 
 
+def _landmark_table(landmarks, flat: np.ndarray, width_pad: int,
+                    corner_cutting: bool) -> np.ndarray:
+    """The distance table of ``landmarks`` (built for ``flat`` when None; no landmark, the
+    octile distance alone, when none can be built)."""
+    from .landmarks import build_landmarks
+    if landmarks is None:
+        landmarks = build_landmarks(flat, width_pad, corner_cutting)
+        if landmarks is None:
+            return np.empty((flat.shape[0], 0), dtype=np.uint16)
+    if landmarks.table.shape[0] != flat.shape[0] or landmarks.width_pad != width_pad:
+        raise ConfigError(f'landmarks for a grid {landmarks.width_pad - 2} cells wide '
+                          f'({landmarks.table.shape[0]} padded cells) do not fit this grid')
+    if landmarks.corner_cutting != corner_cutting:
+        raise ConfigError(f'landmarks built with corner_cutting={landmarks.corner_cutting} '
+                          f'used with corner_cutting={corner_cutting}')
+    return landmarks.table
+
+
 _WARM = False
 
 
@@ -241,13 +260,16 @@ def warm_up() -> None:
 def astar_search(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int], *,
                  algorithm: str = 'astar', heuristic: str = 'euclidean',
                  corner_cutting: bool = False, resolution: float = 1.0,
-                 padded: np.ndarray | None = None) -> SearchResult:
+                 padded: np.ndarray | None = None, landmarks=None) -> SearchResult:
     """Search ``blocked`` (H, W) bool from cell ``start`` to ``goal`` (col, row).
 
-    ``algorithm`` 'astar' (eq. 1), 'adaptive' (eq. 5), or their jump point searches 'jps'
-    (optimal, as 'astar') and 'adaptive_jps' (see :mod:`.jps`); ``heuristic`` 'euclidean'
-    (eq. 2) or 'octile'. ``padded`` may pass ``pad_blocked(blocked)`` to skip the copy on
-    repeated calls.
+    ``algorithm`` 'astar' (eq. 1), 'adaptive' (eq. 5), their jump point searches 'jps'
+    (optimal, as 'astar') and 'adaptive_jps' (see :mod:`.jps`), or 'alt' (optimal, A* with
+    landmark distances, see :mod:`.alt`; it ignores ``heuristic``: its bound already holds
+    the octile distance); ``heuristic`` 'euclidean' (eq. 2) or 'octile'. ``padded`` may pass
+    ``pad_blocked(blocked)`` to skip the copy on repeated calls. ``landmarks`` (for 'alt')
+    passes :func:`.landmarks.build_landmarks` of this mask or of one blocking no more cells;
+    without them 'alt' builds them for this call (seconds on a big map).
     Raises NoPathError when the goal is unreachable (after one full search), ConfigError on
     bad options or endpoints that are blocked or off the grid.
     """
@@ -274,7 +296,12 @@ def astar_search(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, i
     flat = padded.reshape(-1)
     if flat.dtype != np.uint8 or not flat.flags.c_contiguous:
         flat = np.ascontiguousarray(flat, dtype=np.uint8)
-    if algorithm in JPS_ALGORITHMS:
+    if algorithm == 'alt':
+        from .alt import alt_search
+        table = _landmark_table(landmarks, flat, width_pad, bool(corner_cutting))
+        cells, expanded, generated, g_goal = alt_search(flat, width_pad, s, t, table,
+                                                        corner_cutting=bool(corner_cutting))
+    elif algorithm in JPS_ALGORITHMS:
         from .jps import jump_point_search
         cells, expanded, generated, g_goal = jump_point_search(
             flat, width_pad, s, t, adaptive=algorithm == 'adaptive_jps',
@@ -286,7 +313,7 @@ def astar_search(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, i
     if g_goal < 0.0:
         raise NoPathError(f'no path from cell {tuple(start)} to cell {tuple(goal)} '
                           f'({expanded} cells searched)')
-    if algorithm not in JPS_ALGORITHMS:
+    if algorithm not in (*JPS_ALGORITHMS, 'alt'):
         cells = _trace(parent, np.int64(s), np.int64(t), np.int64(width_pad))
     return SearchResult(cells=cells, expanded=int(expanded), cost_m=float(g_goal) * resolution,
                         generated=int(generated))

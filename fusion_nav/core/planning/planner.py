@@ -28,6 +28,7 @@ from scipy import ndimage
 from .astar import ALGORITHMS, HEURISTICS, astar_search, pad_blocked, warm_up
 from .bspline import smooth_path
 from .douglas_peucker import GridCollision, douglas_peucker
+from .landmarks import Landmarks, build_landmarks, no_landmarks
 from ..errors import ConfigError, InvalidEndpointError, NoPathError
 from ..maps.grid import GridMap
 from .metrics import path_length, turning_angle_deg, turning_points
@@ -149,6 +150,34 @@ def cached_blocked_mask(grid: GridMap, robot_radius: float = 0.0,
     return mask
 
 
+def cached_landmarks(grid: GridMap, robot_radius: float = 0.0, allow_unknown: bool = False,
+                     corner_cutting: bool = False) -> Landmarks | None:
+    """Landmark tables of ``cached_blocked_mask(grid, robot_radius, allow_unknown)`` for the
+    'alt' search, built once per grid and options (seconds on a big map) and kept with the
+    mask; they also serve every mask that blocks at least those cells (sensed obstacles)."""
+    masks = _BLOCKED_CACHE.setdefault(grid, {})
+    key = ('landmarks', float(robot_radius), bool(allow_unknown), bool(corner_cutting))
+    if key not in masks:
+        static = cached_blocked_mask(grid, robot_radius, allow_unknown)
+        masks[key] = build_landmarks(pad_blocked(static).reshape(-1), grid.width + 2,
+                                     bool(corner_cutting))
+    return masks[key]
+
+
+def _landmarks_for(grid: GridMap, blocked: np.ndarray, robot_radius: float,
+                   allow_unknown: bool, corner_cutting: bool) -> Landmarks:
+    """The static map's landmarks when ``blocked`` blocks at least its cells, else none
+    (the 'alt' search then runs on the octile distance alone, still optimal)."""
+    static = cached_blocked_mask(grid, robot_radius, allow_unknown)
+    found = None
+    if blocked is static or not (static & ~blocked).any():
+        found = cached_landmarks(grid, robot_radius, allow_unknown, corner_cutting)
+    if found is None:
+        found = no_landmarks(blocked.size + 2 * (blocked.shape[0] + blocked.shape[1]) + 4,
+                             grid.width + 2, corner_cutting)
+    return found
+
+
 def _padded(blocked: np.ndarray) -> np.ndarray | None:
     """The padded search mask of a read-only ``blocked`` mask, built once per mask object
     (the last one is kept); None for a writeable mask, which the caller may change."""
@@ -168,8 +197,10 @@ def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
               smoothing: bool = True, blocked: np.ndarray | None = None) -> PlanResult:
     """Plan from ``start_xy`` to ``goal_xy`` (world [m]) on ``grid``.
 
-    ``algorithm`` 'adaptive' (eq. 5) or 'astar' (eq. 1), or their jump point searches 'jps'
-    (the optimal length of 'astar', much faster on maps with open space) and 'adaptive_jps';
+    ``algorithm`` 'adaptive' (eq. 5) or 'astar' (eq. 1), their jump point searches 'jps'
+    (the optimal length of 'astar', much faster on maps with open space) and 'adaptive_jps',
+    or 'alt' (the optimal length of 'astar', A* with landmark distances: fastest on cluttered
+    maps once :func:`cached_landmarks` are built, seconds on a new big map);
     ``heuristic`` 'euclidean' (eq. 2) or 'octile'. ``robot_radius`` [m] inflates the
     obstacles (ignored when ``blocked``, a precomputed (H, W) bool mask, is given); the
     inflated mask is computed once per grid and radius (:func:`cached_blocked_mask`). A
@@ -220,11 +251,16 @@ def plan_path(grid: GridMap, start_xy, goal_xy, *, algorithm: str = 'adaptive',
         goal_cell = (int(cand[0, 0]), int(cand[0, 1]))
 
     warm_up()
+    landmarks = None
+    if algorithm == 'alt':
+        landmarks = _landmarks_for(grid, blocked, float(robot_radius), allow_unknown,
+                                   bool(corner_cutting))
     t0 = time.perf_counter()
     try:
         found = astar_search(blocked, start_cell, goal_cell, algorithm=algorithm,
                              heuristic=heuristic, corner_cutting=corner_cutting,
-                             resolution=grid.resolution, padded=_padded(blocked))
+                             resolution=grid.resolution, padded=_padded(blocked),
+                             landmarks=landmarks)
     except NoPathError as exc:
         raise NoPathError(f'no path from ({start[0]:g}, {start[1]:g}) to '
                           f'({goal[0]:g}, {goal[1]:g}): {exc}') from None
