@@ -112,13 +112,16 @@ def format_table1(rows: list[dict]) -> str:
 
 # --- scaling benchmark (scripts/bench_planners.py --scaling) ---------------------------------
 
-SCALING_ALGORITHMS = ('astar', 'adaptive', 'jps', 'adaptive_jps')
+SCALING_ALGORITHMS = ('astar', 'adaptive', 'jps', 'adaptive_jps', 'alt')
 
 
 def random_blocked(size: int, density: float = 0.2, seed: int = 0) -> np.ndarray:
-    """Seeded size x size mask with ``density`` of the cells blocked, the corners free."""
+    """Seeded size x size mask with ``density`` of the cells blocked, the corners free
+    (drawn 256 rows at a time: the same map as one draw, without a size^2 float array)."""
     rng = np.random.default_rng(seed)
-    blocked = rng.random((size, size)) < density
+    blocked = np.empty((size, size), dtype=bool)
+    for r in range(0, size, 256):
+        blocked[r:r + 256] = rng.random((min(256, size - r), size)) < density
     blocked[:3, :3] = blocked[-3:, -3:] = False
     return blocked
 
@@ -177,17 +180,34 @@ def random_pairs(blocked: np.ndarray, count: int, seed: int = 0,
     return [((int(a[1]), int(a[0])), (int(b[1]), int(b[0]))) for a, b in pick]
 
 
+def _nearest_to_origin(region: np.ndarray) -> tuple[int, int] | None:
+    """(row, col) of a True cell of ``region`` with the smallest row + col, looked for in
+    growing windows at the origin (a cell outside a k x k window has row + col >= k)."""
+    h, w = region.shape
+    k = 16
+    while True:
+        rows, cols = np.nonzero(region[:k, :k])
+        if len(rows):
+            best = int(np.argmin(rows + cols))
+            if rows[best] + cols[best] < k or (k >= h and k >= w):
+                return int(rows[best]), int(cols[best])
+        elif k >= h and k >= w:
+            return None
+        k *= 2
+
+
 def far_corner_pair(blocked: np.ndarray,
                     corner_cutting: bool = True) -> tuple[tuple[int, int], tuple[int, int]]:
     """The cells of the largest connected free region nearest to the two far corners
-    (0, 0) and (W - 1, H - 1), as (col, row)."""
+    (0, 0) and (W - 1, H - 1) (by rows + columns), as (col, row)."""
     from scipy import ndimage
     structure = np.ones((3, 3), bool) if corner_cutting else None
     label, _ = ndimage.label(~blocked, structure=structure)
     sizes = np.bincount(label.ravel())
     sizes[0] = 0
-    cells = np.argwhere(label == int(np.argmax(sizes)))
+    region = label == int(np.argmax(sizes))
+    del label
     h, w = blocked.shape
-    a = cells[np.argmin(cells.sum(axis=1))]
-    b = cells[np.argmin((h - 1 - cells[:, 0]) + (w - 1 - cells[:, 1]))]
-    return (int(a[1]), int(a[0])), (int(b[1]), int(b[0]))
+    a = _nearest_to_origin(region)
+    b = _nearest_to_origin(region[::-1, ::-1])
+    return (a[1], a[0]), (w - 1 - b[1], h - 1 - b[0])

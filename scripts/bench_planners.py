@@ -44,7 +44,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from fusion_nav.bench import PAPER_REDUCTIONS, format_table1, reductions, table1  # noqa: E402
+from fusion_nav.bench import (PAPER_REDUCTIONS, SCALING_ALGORITHMS, format_table1,  # noqa: E402
+                              reductions, table1)
 from fusion_nav.core import GridMap, load_map, plan_path  # noqa: E402
 
 RANDOM_SIZE, RANDOM_DENSITY, RANDOM_SEED = 512, 0.25, 2024
@@ -172,10 +173,14 @@ def scaling_run(kind: str, size: int, pairs: int, algorithms, heuristic: str,
     import tcod.path
     from fusion_nav.bench import far_corner_pair, office_blocked, random_blocked, random_pairs
     from fusion_nav.core.planning.astar import astar_search, pad_blocked, warm_up
+    from fusion_nav.core.planning.landmarks import build_landmarks
     warm_up()
     blocked = random_blocked(size, 0.2, seed) if kind == 'random' else office_blocked(size, seed)
     blocked.setflags(write=False)
     padded = pad_blocked(blocked)
+    landmarks = None
+    if 'alt' in algorithms:                  # once per map, as plan_path caches them
+        landmarks = build_landmarks(padded.reshape(-1), size + 2, True)
     cases = random_pairs(blocked, pairs, seed)
     corner = far_corner_pair(blocked)
     astar_c = tcod.path.AStar(np.ascontiguousarray((~blocked).T.astype(np.int8)),
@@ -193,7 +198,7 @@ def scaling_run(kind: str, size: int, pairs: int, algorithms, heuristic: str,
             for a in algorithms:
                 t0 = time.perf_counter()
                 res = astar_search(blocked, s, g, algorithm=a, heuristic=heuristic,
-                                   corner_cutting=True, padded=padded)
+                                   corner_cutting=True, padded=padded, landmarks=landmarks)
                 times[a].append(time.perf_counter() - t0)
                 nodes[a].append((res.expanded, res.generated))
                 lengths[a].append(res.cost_m)
@@ -214,10 +219,76 @@ def scaling_run(kind: str, size: int, pairs: int, algorithms, heuristic: str,
                 row['mean_length_excess_pct'] = float(
                     100.0 * np.mean(excess / np.maximum(np.array(lengths['tcod']), 1.0)))
                 row['lengths_equal_tcod'] = bool(np.all(np.abs(excess) <= 1e-6 * size + 1e-6))
+            if a == 'alt' and landmarks is not None:
+                row['prepare_s'] = landmarks.build_s
+                row['landmarks'] = len(landmarks.cells)
+                row['table_mb'] = landmarks.nbytes / 2 ** 20
             out.append(row)
     for row in out:
         row['peak_rss_mb'] = _peak_rss_mb()
     return out
+
+
+def _rss_mb() -> float:
+    """The process's resident memory now [MiB] (Linux)."""
+    with open('/proc/self/statm') as f:
+        return int(f.read().split()[1]) * os.sysconf('SC_PAGE_SIZE') / 2 ** 20
+
+
+def memory_child(kind: str, size: int, algorithm: str, heuristic: str) -> dict:
+    """In a fresh process: build the map (and the tables for 'alt'), then plan the far-corner
+    pair twice; the process's peak RSS, its RSS before the first plan and the times."""
+    from fusion_nav.bench import far_corner_pair, office_blocked, random_blocked
+    from fusion_nav.core.planning.astar import astar_search, pad_blocked, warm_up
+    from fusion_nav.core.planning.landmarks import build_landmarks
+    warm_up()
+    base = _rss_mb()
+    blocked = random_blocked(size, 0.2, 0) if kind == 'random' else office_blocked(size, 0)
+    start, goal = far_corner_pair(blocked)
+    padded = pad_blocked(blocked)
+    landmarks, build_s = None, 0.0
+    if algorithm == 'alt':
+        landmarks = build_landmarks(padded.reshape(-1), size + 2, True)
+        build_s = landmarks.build_s
+    before = _rss_mb()
+    times = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        res = astar_search(blocked, start, goal, algorithm=algorithm, heuristic=heuristic,
+                           corner_cutting=True, padded=padded, landmarks=landmarks)
+        times.append(time.perf_counter() - t0)
+    return {'map': kind, 'size': size, 'algorithm': algorithm, 'baseline_rss_mb': base,
+            'rss_before_plan_mb': before, 'rss_after_plan_mb': _rss_mb(),
+            'peak_rss_mb': _peak_rss_mb(), 'first_plan_ms': 1e3 * times[0],
+            'second_plan_ms': 1e3 * times[1], 'prepare_s': build_s,
+            'expanded': res.expanded, 'generated': res.generated}
+
+
+def memory_run(kinds, sizes, algorithms, heuristic: str) -> list[dict]:
+    """``memory_child`` for each map and algorithm, each in its own process."""
+    import subprocess
+    rows = []
+    for size in sizes:
+        for kind in kinds:
+            for a in algorithms:
+                code = (f'import json, sys; sys.path.insert(0, {str(ROOT / "scripts")!r}); '
+                        f'import bench_planners as b; '
+                        f'print(json.dumps(b.memory_child({kind!r}, {size}, {a!r}, '
+                        f'{heuristic!r})))')
+                out = subprocess.run([sys.executable, '-c', code], capture_output=True,
+                                     text=True, env=os.environ.copy(), timeout=1800)
+                if out.returncode != 0:
+                    rows.append({'map': kind, 'size': size, 'algorithm': a,
+                                 'error': out.stderr.strip().splitlines()[-1:]})
+                    continue
+                row = json.loads(out.stdout.strip().splitlines()[-1])
+                rows.append(row)
+                print(f'{kind:7s} {size:5d} {a:13s} peak RSS {row["peak_rss_mb"]:6.0f} MB '
+                      f'(before the plan {row["rss_before_plan_mb"]:5.0f}, after '
+                      f'{row["rss_after_plan_mb"]:5.0f}, imports {row["baseline_rss_mb"]:4.0f}) '
+                      f'plans {row["first_plan_ms"]:8.1f} / {row["second_plan_ms"]:7.1f} ms  '
+                      f'tables {row["prepare_s"]:5.1f} s', flush=True)
+    return rows
 
 
 def format_scaling(rows: list[dict]) -> str:
@@ -229,7 +300,9 @@ def format_scaling(rows: list[dict]) -> str:
         lines.append(f'{r["map"]:7s} {r["size"]:5d} {r["pairs"]:13s} {r["algorithm"]:13s} '
                      f'{r["median_ms"]:10.2f} {r["p90_ms"]:9.2f} {r["ratio_to_tcod"]:6.3f} '
                      f'{r.get("median_expanded", 0):9d} {r.get("median_generated", 0):9d} '
-                     f'{r.get("mean_length_excess_pct", 0.0):7.2f} {r["peak_rss_mb"]:7.0f}')
+                     f'{r.get("mean_length_excess_pct", 0.0):7.2f} {r["peak_rss_mb"]:7.0f}'
+                     + (f'  ({r["landmarks"]} landmarks, {r["table_mb"]:.0f} MB, built in '
+                        f'{r["prepare_s"]:.1f} s)' if 'prepare_s' in r else ''))
     return '\n'.join(lines)
 
 
@@ -255,6 +328,13 @@ def plot_scaling(rows: list[dict], path: str) -> None:
 
 
 def scaling_main(args) -> int:
+    if args.memory:
+        rows = memory_run(args.maps, args.sizes, args.algorithms, args.heuristic)
+        if args.json:
+            Path(args.json).write_text(json.dumps({'memory': rows, 'versions': versions()},
+                                                  indent=2) + '\n')
+            print(f'wrote {args.json}')
+        return 0
     rows = []
     for size in args.sizes:
         for kind in args.maps:
@@ -298,8 +378,11 @@ def main(argv: list[str] | None = None) -> int:
                         help='random pairs per map above 2000 x 2000 (default 10)')
     parser.add_argument('--maps', nargs='+', choices=('random', 'office'),
                         default=['random', 'office'])
-    parser.add_argument('--algorithms', nargs='+', default=['astar', 'adaptive', 'jps',
-                                                            'adaptive_jps'])
+    parser.add_argument('--algorithms', nargs='+', default=list(SCALING_ALGORITHMS),
+                        choices=SCALING_ALGORITHMS)
+    parser.add_argument('--memory', action='store_true',
+                        help='--scaling: peak memory of one far-corner plan per map and '
+                             'algorithm, each in a fresh process')
     parser.add_argument('--heuristic', choices=('euclidean', 'octile'), default='octile',
                         help='heuristic of our searches in --scaling (default octile)')
     parser.add_argument('--plot', metavar='FILE.png', help='--scaling: time against cells')

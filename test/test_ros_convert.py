@@ -139,3 +139,18 @@ def test_thin_path_keeps_ends_and_spacing():
     assert thin_path(path, 0.0) is path
     coarse = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.5, 0.0]])
     np.testing.assert_allclose(thin_path(coarse, 0.1), coarse)          # already sparser
+
+
+@pytest.mark.parametrize('frame', ['map', 'm', 'odom_frame', ''])
+@pytest.mark.parametrize('n', [0, 1, 2, 7])
+def test_path_cdr_deserializes_to_the_message(frame, n):
+    """rclpy's own deserializer reads the numpy-built bytes as the message array_to_path
+    builds (every header alignment: frame ids of 1 to 11 bytes with the NUL)."""
+    from nav_msgs.msg import Path
+    from rclpy.serialization import deserialize_message
+    rng = np.random.default_rng(n)
+    pts = rng.uniform(-50.0, 50.0, size=(n, 2))
+    stamp = convert.sec_to_time(12.25)
+    msg = deserialize_message(convert.path_cdr(pts, stamp, frame, final_yaw=0.7), Path)
+    assert msg == convert.array_to_path(pts, stamp, frame, final_yaw=0.7)
+    assert len(msg.poses) == n and msg.header.frame_id == frame

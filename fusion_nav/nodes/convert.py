@@ -108,12 +108,8 @@ def path_yaws(xy: np.ndarray) -> np.ndarray:
     return np.append(yaw, yaw[-1])
 
 
-def array_to_path(points: np.ndarray, stamp: Time | None = None, frame_id: str = 'map',
-                  final_yaw: float | None = None) -> Path:
-    """(N, 2) or (N, 3) world points to nav_msgs/Path.
-
-    With (N, 2) each pose faces the next point; ``final_yaw`` overrides the last pose's yaw.
-    """
+def _path_poses(points, final_yaw: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 2) positions and (N,) yaws of a path given as (N, 2) or (N, 3) points."""
     pts = np.asarray(points, dtype=float)
     if pts.size == 0:
         pts = pts.reshape(0, 2)
@@ -122,6 +118,17 @@ def array_to_path(points: np.ndarray, stamp: Time | None = None, frame_id: str =
     yaw = pts[:, 2].copy() if pts.shape[1] == 3 else path_yaws(pts[:, :2])
     if final_yaw is not None and len(pts):
         yaw[-1] = final_yaw
+    return pts[:, :2], yaw
+
+
+def array_to_path(points: np.ndarray, stamp: Time | None = None, frame_id: str = 'map',
+                  final_yaw: float | None = None) -> Path:
+    """(N, 2) or (N, 3) world points to nav_msgs/Path.
+
+    With (N, 2) each pose faces the next point; ``final_yaw`` overrides the last pose's yaw.
+    :func:`path_cdr` builds the same message already serialized, without a loop per pose.
+    """
+    xy, yaw = _path_poses(points, final_yaw)
     msg = Path()
     msg.header.frame_id = frame_id
     if stamp is not None:
@@ -129,16 +136,66 @@ def array_to_path(points: np.ndarray, stamp: Time | None = None, frame_id: str =
     half = 0.5 * yaw
     sz, cz = np.sin(half), np.cos(half)
     poses = []
-    for k in range(len(pts)):  # one message object per pose: rclpy has no bulk constructor
+    for k in range(len(xy)):  # one message object per pose: rclpy has no bulk constructor
         ps = PoseStamped()
         ps.header = msg.header
-        ps.pose.position.x = float(pts[k, 0])
-        ps.pose.position.y = float(pts[k, 1])
+        ps.pose.position.x = float(xy[k, 0])
+        ps.pose.position.y = float(xy[k, 1])
         ps.pose.orientation.z = float(sz[k])
         ps.pose.orientation.w = float(cz[k])
         poses.append(ps)
     msg.poses = poses
     return msg
+
+
+def _align(offset: int, to: int) -> int:
+    return (offset + to - 1) // to * to
+
+
+def path_cdr(points: np.ndarray, stamp: Time | None = None, frame_id: str = 'map',
+             final_yaw: float | None = None) -> bytes:
+    """The nav_msgs/Path of :func:`array_to_path`, serialized (little-endian CDR with its
+    4-byte encapsulation header), for ``Publisher.publish``; built with numpy, no loop per
+    pose.
+
+    Layout: header (stamp sec int32, nanosec uint32, frame_id as uint32 length with the NUL
+    and the bytes), the pose count uint32, then per pose its header as above, padding to 8
+    bytes and seven float64 (position x y z, orientation x y z w). Offsets count from the end
+    of the encapsulation header; a pose after the first one starts 8-aligned, so all but the
+    first have the same size.
+    """
+    xy, yaw = _path_poses(points, final_yaw)
+    n = len(xy)
+    fid = frame_id.encode() + b'\0'
+    sec, nanosec = (int(stamp.sec), int(stamp.nanosec)) if stamp is not None else (0, 0)
+    head = np.concatenate([np.array([sec], '<i4').view(np.uint8),
+                           np.array([nanosec, len(fid)], '<u4').view(np.uint8),
+                           np.frombuffer(fid, np.uint8)])
+    count_at = _align(len(head), 4)
+    first = count_at + 4                                   # the first pose
+    starts = np.empty(n, dtype=np.int64)
+    doubles = np.empty(n, dtype=np.int64)
+    if n:
+        d0 = _align(first + len(head), 8)
+        second = d0 + 56
+        d1 = _align(second + len(head), 8)
+        size = d1 + 56 - second
+        starts[0], doubles[0] = first, d0
+        starts[1:] = second + size * np.arange(n - 1)
+        doubles[1:] = d1 + size * np.arange(n - 1)
+    end = int(doubles[-1]) + 56 if n else first
+    buf = np.zeros(4 + end, dtype=np.uint8)
+    buf[1] = 1                                             # CDR little-endian
+    buf[4:4 + len(head)] = head
+    buf[4 + count_at:4 + count_at + 4] = np.array([n], '<u4').view(np.uint8)
+    if n:
+        values = np.zeros((n, 7), dtype='<f8')
+        values[:, 0:2] = xy
+        values[:, 5] = np.sin(0.5 * yaw)
+        values[:, 6] = np.cos(0.5 * yaw)
+        buf[(4 + starts)[:, None] + np.arange(len(head))] = head
+        buf[(4 + doubles)[:, None] + np.arange(56)] = values.view(np.uint8).reshape(n, 56)
+    return buf.tobytes()
 
 
 def path_to_array(msg: Path) -> np.ndarray:

@@ -8,9 +8,15 @@ length. Differences from :func:`.astar._search`, all for speed on big maps:
   search closes few nodes off the optimal paths;
 - ties on f go to the larger g (deeper nodes first), so of the many equal-length grid paths
   one is followed to the goal instead of all being opened;
-- a per-thread workspace reused from plan to plan (g float64, the parent as a direction
-  uint8, a uint8 state holding a search generation): nothing of the grid's size is allocated
-  or cleared per plan except once every 127 plans (the state array), 10 bytes a cell.
+- a per-thread workspace reused from plan to plan, 6 bytes a cell: nothing of the grid's
+  size is allocated or cleared per plan except once every 127 plans (the state array).
+
+Workspace: a uint8 state holding a search generation (seen / closed in this search), the
+parent as a direction uint8, written when the node is closed, and g as float32. The exact g
+(float64) and the direction travel in the heap entries; the float32 g only spares pushes
+that are certainly no better (the new g exceeds it by more than its rounding). Any other
+arrival is pushed, and the first entry of a node taken from the heap is its best one (lazy
+deletion), so the search is the exact A* with float64 costs.
 """
 from __future__ import annotations
 
@@ -26,6 +32,7 @@ from .landmarks import UNREACHED
 SQRT2 = math.sqrt(2.0)
 TIE = 1e-9  # [cells] f values closer than this are ties (distinct path costs differ more)
 MAX_GENERATION = 127
+G32_MARGIN = 1.0 + 2.0 ** -21  # a float32 g is within a factor 1 +- 2**-24 of the exact g
 
 
 @njit(cache=True, inline='always')
@@ -57,7 +64,8 @@ def _push(heap, size, f, g, idx):
 
 @njit(cache=True)
 def _pop(heap, size):
-    """Remove and return the index of the first triple of ``heap[:3 * size]`` (size > 0)."""
+    """Remove the first triple of ``heap[:3 * size]`` (size > 0); return its (g, idx)."""
+    top_g = heap[1]
     top = np.int64(heap[2])
     size -= 1
     f = heap[3 * size]
@@ -80,7 +88,7 @@ def _pop(heap, size):
     heap[3 * pos] = f
     heap[3 * pos + 1] = g
     heap[3 * pos + 2] = idx
-    return top
+    return top_g, top
 
 
 @njit(cache=True, inline='always')
@@ -102,9 +110,9 @@ def alt_heuristic(table, n, goal_row, gx, gy, width):
 
 
 @njit(cache=True, nogil=True)
-def _alt(blk, width, start, goal, corner_cutting, table, g, direction, state, generation):
-    """One search on the flat padded mask; the workspace (g, direction, state) is valid where
-    ``state`` holds ``2 * generation`` (seen) or ``2 * generation + 1`` (closed).
+def _alt(blk, width, start, goal, corner_cutting, table, g32, direction, state, generation):
+    """One search on the flat padded mask; the workspace (g32, direction, state) is valid
+    where ``state`` holds ``2 * generation`` (seen) or ``2 * generation + 1`` (closed).
 
     Returns (cells (N, 2) col/row of the unpadded grid or empty, expanded, generated,
     g_goal [cells] or -1)."""
@@ -119,24 +127,25 @@ def _alt(blk, width, start, goal, corner_cutting, table, g, direction, state, ge
     goal_row = table[goal].copy()
     cap = 4096
     heap = np.empty(3 * cap, dtype=np.float64)
-    g[start] = 0.0
+    g32[start] = 0.0
     state[start] = seen
-    _push(heap, 0, 0.0, 0.0, start)
+    _push(heap, 0, 0.0, 0.0, 8 * start)     # entry index: 8 * cell + arrival direction
     size = 1
     expanded = 0
     generated = 1
-    found = False
+    g_goal = -1.0
     while size > 0:
-        cur = _pop(heap, size)
+        gc, entry = _pop(heap, size)
         size -= 1
+        cur = entry >> 3
         if state[cur] == closed:
-            continue  # stale entry (lazy deletion)
+            continue  # a worse entry of a closed node (lazy deletion)
         state[cur] = closed
+        direction[cur] = entry & 7
         expanded += 1
         if cur == goal:
-            found = True
+            g_goal = gc
             break
-        gc = g[cur]
         for k in range(8):
             nb = cur + offsets[k]
             if blk[nb]:
@@ -150,21 +159,24 @@ def _alt(blk, width, start, goal, corner_cutting, table, g, direction, state, ge
                 ng = gc + SQRT2
             else:
                 ng = gc + 1.0
-            if st == seen and ng >= g[nb]:
-                continue
-            g[nb] = ng
-            direction[nb] = k
-            state[nb] = seen
+            if st == seen:
+                if ng >= g32[nb] * G32_MARGIN:
+                    continue               # certainly no better than an entry already pushed
+                if ng < g32[nb]:
+                    g32[nb] = ng
+            else:
+                g32[nb] = ng
+                state[nb] = seen
             f = traditional_cost(ng, alt_heuristic(table, nb, goal_row, gx, gy, width))
             if size == cap:
                 bigger = np.empty(6 * cap, dtype=np.float64)
                 bigger[:3 * cap] = heap
                 heap = bigger
                 cap *= 2
-            _push(heap, size, f, ng, nb)
+            _push(heap, size, f, ng, 8 * nb + k)
             size += 1
             generated += 1
-    if not found:
+    if g_goal < 0.0:
         return np.empty((0, 2), dtype=np.int64), expanded, generated, -1.0
     count = 1
     cur = goal
@@ -178,7 +190,7 @@ def _alt(blk, width, start, goal, corner_cutting, table, g, direction, state, ge
         cells[pos, 1] = cur // width - 1
         if pos:
             cur -= offsets[direction[cur]]
-    return cells, expanded, generated, g[goal]
+    return cells, expanded, generated, g_goal
 
 
 class _Workspace(threading.local):
@@ -191,7 +203,8 @@ class _Workspace(threading.local):
     def next(self, n: int) -> tuple:
         if self.size != n:
             self.arrays = ()
-            self.arrays = (np.empty(n), np.zeros(n, dtype=np.uint8), np.zeros(n, dtype=np.uint8))
+            self.arrays = (np.empty(n, dtype=np.float32), np.zeros(n, dtype=np.uint8),
+                           np.zeros(n, dtype=np.uint8))
             self.size = n
             self.generation = 0
         self.generation += 1
@@ -217,8 +230,8 @@ def alt_search(flat: np.ndarray, width_pad: int, start: int, goal: int, table: n
 
     Returns (cells (N, 2) col/row, expanded, generated, g_goal [cells], -1 when unreachable).
     """
-    g, direction, state, generation = _WORKSPACE.next(flat.shape[0])
+    g32, direction, state, generation = _WORKSPACE.next(flat.shape[0])
     cells, expanded, generated, cost = _alt(
         flat, np.int64(width_pad), np.int64(start), np.int64(goal), bool(corner_cutting),
-        table, g, direction, state, np.int64(generation))
+        table, g32, direction, state, np.int64(generation))
     return cells, int(expanded), int(generated), float(cost)

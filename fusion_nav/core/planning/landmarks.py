@@ -17,8 +17,8 @@ is also a step of the original graph, so the tables stay admissible and consiste
 are built once per static map, radius and corner rule, not per plan or per scan.
 
 Landmarks are chosen by farthest-point selection in the largest connected free region: the
-first is the cell farthest from a seed cell, each next one the cell farthest from all those
-already chosen. Cells out of that region keep the ``UNREACHED`` marker and contribute nothing.
+first is the region's cell nearest the grid's first corner, each next one the cell farthest
+from all those already chosen. Cells out of that region keep the ``UNREACHED`` marker and contribute nothing.
 """
 from __future__ import annotations
 
@@ -99,6 +99,20 @@ def _distances(blk, width, source, corner_cutting, table, column, closed):
 
 
 @njit(cache=True, nogil=True)
+def _nearest_corner(label, wanted, width):
+    """The flat index of the cell labelled ``wanted`` with the smallest row + column."""
+    best = -1
+    best_d = 1 << 62
+    for i in range(label.shape[0]):
+        if label[i] == wanted:
+            d = i // width + i % width
+            if d < best_d:
+                best_d = d
+                best = i
+    return best
+
+
+@njit(cache=True, nogil=True)
 def _farthest(table, count):
     """The cell maximising the smallest distance to the first ``count`` landmarks (all
     reached), or -1."""
@@ -163,13 +177,11 @@ def build_landmarks(flat: np.ndarray, width_pad: int, corner_cutting: bool,
         return None
     sizes = np.bincount(label.ravel())
     sizes[0] = 0
-    seed = int(np.flatnonzero(label.ravel() == int(np.argmax(sizes)))[0])
+    first = int(_nearest_corner(label.ravel(), int(np.argmax(sizes)), np.int64(width_pad)))
     del label
     table = np.full((n, 2 * k), UNREACHED, dtype=np.uint16)
     closed = np.zeros(n, dtype=np.uint8)
-    # the seed's own distances only pick the first landmark (the farthest cell from it)
-    first, _, ok = _distances(flat, np.int64(width_pad), np.int64(seed), bool(corner_cutting),
-                              table, np.int64(0), closed)
+    ok = True
     cells = [int(first)]
     for j in range(k):
         table[:, 2 * j:2 * j + 2] = UNREACHED
