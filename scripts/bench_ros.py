@@ -4,7 +4,12 @@
 Part 1 starts map_loader, sim_base (the robot parked at the start) and global_planner on a
 map, then publishes the same goal on /goal_pose ``--repeats`` times and takes the wall time
 until the /plan for it arrives (a new goal replaces the old one, so every goal is a fresh
-plan). Median and max on the paper map (target < 100 ms) and maps/warehouse.yaml (< 300 ms).
+plan). The /plan subscription takes the serialized message (``raw=True``): the time is the
+planner's, up to the message on the wire, not this script's Python deserialization of a few
+thousand poses. Median and max on the paper map with the paper's adaptive A* and on
+maps/warehouse.yaml (2000 x 1200 cells) with the planner's ``algorithm`` set to ``alt`` (the
+fast optimal search; its landmark tables are built when the map arrives, before the first
+goal is timed; ``--warehouse-algorithm`` to change it); target < 100 ms for both.
 Part 2 runs the launcher (all four nodes) from (5, 2) to (23, 25) on the paper map at
 ``--rtf`` values (default 1 and 5) and compares the outcomes.
 
@@ -29,13 +34,21 @@ sys.path.insert(0, str(REPO))
 from fusion_nav.launcher import (ChildProcesses, DomainLock, LaunchOptions, Stack,  # noqa: E402
                                  default_params_file, node_command)
 
-CASES = {
-    'paper': ('maps/paper_30x30.yaml', (5.0, 2.0, 1.57), (23.0, 25.0), 100.0),
-    'warehouse': ('maps/warehouse.yaml', (3.0, 3.0, 0.0), (96.0, 56.0), 300.0),
+CASES = {  # map, start, goal, target [ms], planner algorithm
+    'paper': ('maps/paper_30x30.yaml', (5.0, 2.0, 1.57), (23.0, 25.0), 100.0, 'adaptive'),
+    'warehouse': ('maps/warehouse.yaml', (3.0, 3.0, 0.0), (96.0, 56.0), 100.0, 'alt'),
 }
 
 
-def measure_latency(name: str, repeats: int, log_dir: Path) -> dict:
+def pose_count(raw: bytes) -> int:
+    """The number of poses of a serialized nav_msgs/Path (CDR: 4-byte encapsulation, stamp,
+    frame_id as length + bytes, then the pose count aligned to 4)."""
+    length = int.from_bytes(raw[12:16], 'little')
+    at = 4 + (12 + length + 3) // 4 * 4
+    return int.from_bytes(raw[at:at + 4], 'little')
+
+
+def measure_latency(name: str, repeats: int, log_dir: Path, algorithm: str | None = None) -> dict:
     import rclpy
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Path as PathMsg
@@ -45,7 +58,8 @@ def measure_latency(name: str, repeats: int, log_dir: Path) -> dict:
 
     from fusion_nav.nodes.qos import DEFAULT_QOS, STATUS_QOS
 
-    map_yaml, start, goal, target = CASES[name]
+    map_yaml, start, goal, target, default_algorithm = CASES[name]
+    algorithm = algorithm or default_algorithm
     map_yaml = str(REPO / map_yaml)
     params = default_params_file()
     procs = ChildProcesses(log_dir=log_dir / name)
@@ -59,10 +73,11 @@ def measure_latency(name: str, repeats: int, log_dir: Path) -> dict:
         procs.start('map_loader', node_command('map_loader', params, {'yaml_filename': map_yaml}))
         procs.start('sim_base', node_command('sim_base', params, {
             'map_yaml': map_yaml, 'initial_pose': list(start), 'real_time_factor': 1.0}))
-        procs.start('global_planner', node_command('global_planner', params, {'use_sim_time': True}))
+        procs.start('global_planner', node_command('global_planner', params, {
+            'use_sim_time': True, 'algorithm': algorithm}))
         arrivals: list[float] = []
         node.create_subscription(PathMsg, '/plan', lambda m: arrivals.append(time.perf_counter())
-                                 if m.poses else None, STATUS_QOS)
+                                 if pose_count(m) else None, STATUS_QOS, raw=True)
         pub = node.create_publisher(PoseStamped, '/goal_pose', DEFAULT_QOS)
 
         def spin_until(cond, timeout):
@@ -104,7 +119,7 @@ def measure_latency(name: str, repeats: int, log_dir: Path) -> dict:
         rclpy.try_shutdown(context=context)
         procs.stop_all()
     med = statistics.median(lat)
-    return {'map': name, 'median_ms': 1e3 * med, 'max_ms': 1e3 * max(lat), 'min_ms': 1e3 * min(lat),
+    return {'map': name, 'algorithm': algorithm, 'median_ms': 1e3 * med, 'max_ms': 1e3 * max(lat), 'min_ms': 1e3 * min(lat),
             'repeats': repeats, 'target_ms': target, 'ok': 1e3 * med < target}
 
 
@@ -128,6 +143,9 @@ def main(argv=None) -> int:
     ap.add_argument('--skip-latency', action='store_true')
     ap.add_argument('--skip-rtf', action='store_true')
     ap.add_argument('--json', default=None)
+    ap.add_argument('--warehouse-algorithm', default=None,
+                    help='planner algorithm on the warehouse map (default alt)')
+    ap.add_argument('--cases', nargs='+', choices=tuple(CASES), default=list(CASES))
     args = ap.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if 'ROS_DOMAIN_ID' not in os.environ:
@@ -136,10 +154,11 @@ def main(argv=None) -> int:
     out = {'latency': [], 'rtf': []}
     if not args.skip_latency:
         print('goal on /goal_pose -> first /plan (wall time, robot parked at the start)')
-        for name in CASES:
-            r = measure_latency(name, args.repeats, log_dir)
+        for name in args.cases:
+            r = measure_latency(name, args.repeats, log_dir,
+                                args.warehouse_algorithm if name == 'warehouse' else None)
             out['latency'].append(r)
-            print(f"  {name:10s} median {r['median_ms']:7.1f} ms  min {r['min_ms']:7.1f}  "
+            print(f"  {name:10s} {r['algorithm']:9s} median {r['median_ms']:7.1f} ms  min {r['min_ms']:7.1f}  "
                   f"max {r['max_ms']:7.1f}  (target < {r['target_ms']:.0f} ms: "
                   f"{'ok' if r['ok'] else 'MISSED'})", flush=True)
     if not args.skip_rtf:

@@ -45,7 +45,7 @@ from fusion_nav.core.navigation.global_navigator import GlobalNavigator, NavEven
 from fusion_nav.core.navigation.obstacle_layer import pose_at
 from fusion_nav.core.planning.planner import plan_path
 from fusion_nav.nodes import resolve_preset, run_node
-from fusion_nav.nodes.convert import (array_to_path, laserscan_to_arrays, occupancy_grid_to_grid,
+from fusion_nav.nodes.convert import (laserscan_to_arrays, occupancy_grid_to_grid, path_cdr,
                                       pose_to_xyyaw, quaternion_is_zero, quaternion_to_yaw,
                                       sec_to_time, time_to_sec)
 from fusion_nav.nodes.params import ConfigParams, NodeParams, one_of
@@ -229,10 +229,11 @@ class GlobalPlanner(Node):
             return
         plan = event.plan
         stamp, frame = sec_to_time(plan.stamp), self.p['global_frame']
-        self.pub_plan.publish(array_to_path(plan.path, stamp, frame, plan.goal_yaw))
+        # the plan first (serialized with numpy, no message object per pose), then the rest
+        self.pub_plan.publish(path_cdr(plan.path, stamp, frame, plan.goal_yaw))
         latency = time.perf_counter() - self._received.get(plan.goal_id, time.perf_counter())
-        self.pub_raw.publish(array_to_path(plan.raw_path, stamp, frame))
-        self.pub_keys.publish(array_to_path(plan.key_points, stamp, frame))
+        self.pub_raw.publish(path_cdr(plan.raw_path, stamp, frame))
+        self.pub_keys.publish(path_cdr(plan.key_points, stamp, frame))
         info = dict(plan.info)
         info.update(status='planned', reason='', goal_id=plan.goal_id, stamp=time_to_sec(stamp),
                     latency_s=latency, plan_wall_s=plan_wall)

@@ -298,7 +298,8 @@ class GlobalNavigator:
                               goal, res_m)
         keys = res.raw_path if self.planner.algorithm == 'astar' else res.key_points
         keys = exact_goal_end(np.asarray(keys, float), goal, res_m)
-        info = {k: v for k, v in res.to_dict().items() if not isinstance(v, list)}
+        info = {k: getattr(res, k) for k in res.__dataclass_fields__   # the scalar figures
+                if not isinstance(getattr(res, k), (np.ndarray, tuple))}
         info.update(plan_id=self._plan_id, trigger=job.trigger,
                     goal=[float(v) for v in job.goal], start=[float(v) for v in job.pose],
                     goal_yaw=job.goal_yaw, key_points=len(keys), path_points=len(path))
