@@ -26,9 +26,16 @@ with path extraction (ours: ``astar_search`` on a padded mask built once per map
 ``get_path``). Memory: the process peak RSS after each map. ``--plot FILE`` writes time
 against cells (log-log).
 
+``alt`` gets its landmark tables built once per map before the pairs are timed (the build
+time is printed beside its rows). ``--memory`` instead runs, for each map and algorithm, a
+fresh process that builds the map (and the tables) and plans the far-corner pair twice, and
+prints its peak RSS. ``--from-json`` prints and plots the rows of earlier ``--json`` runs.
+
 Usage: python scripts/bench_planners.py [--repeats N] [--json FILE]
        python scripts/bench_planners.py --scaling [--sizes N ...] [--pairs P] [--big-pairs P]
            [--maps random office] [--algorithms A ...] [--plot FILE] [--json FILE]
+       python scripts/bench_planners.py --scaling --memory [--sizes N ...] [--algorithms A ...]
+       python scripts/bench_planners.py --scaling --from-json FILE ... [--plot FILE]
 """
 from __future__ import annotations
 
@@ -328,6 +335,13 @@ def plot_scaling(rows: list[dict], path: str) -> None:
 
 
 def scaling_main(args) -> int:
+    if args.from_json:                       # merge earlier runs: one table and one figure
+        rows = [r for f in args.from_json for r in json.loads(Path(f).read_text())['scaling']]
+        print(format_scaling(rows))
+        if args.plot:
+            plot_scaling(rows, args.plot)
+            print(f'\nwrote {args.plot}')
+        return 0
     if args.memory:
         rows = memory_run(args.maps, args.sizes, args.algorithms, args.heuristic)
         if args.json:
@@ -380,6 +394,8 @@ def main(argv: list[str] | None = None) -> int:
                         default=['random', 'office'])
     parser.add_argument('--algorithms', nargs='+', default=list(SCALING_ALGORITHMS),
                         choices=SCALING_ALGORITHMS)
+    parser.add_argument('--from-json', nargs='+', metavar='FILE',
+                        help='--scaling: print and plot the rows of earlier --json runs')
     parser.add_argument('--memory', action='store_true',
                         help='--scaling: peak memory of one far-corner plan per map and '
                              'algorithm, each in a fresh process')

@@ -80,7 +80,9 @@ class PlannerConfig:
     """How the global navigator calls ``plan_path``."""
 
     algorithm: str = doc('adaptive', 'adaptive (the paper) | astar (traditional baseline: '
-                                     'follows the raw grid path)')
+                                     'follows the raw grid path) | jps (optimal, fast on open '
+                                     'maps) | alt (optimal, fast on big maps; landmark tables '
+                                     'built per map) | adaptive_jps')
     heuristic: str = doc('euclidean', 'euclidean (the paper) | octile')
     corner_cutting: bool = doc(False, 'allow diagonal steps past a blocked corner')
     inflation: float = doc(0.05, 'clearance added to the robot radius for planning [m]')

@@ -18,7 +18,8 @@ are built once per static map, radius and corner rule, not per plan or per scan.
 
 Landmarks are chosen by farthest-point selection in the largest connected free region: the
 first is the region's cell nearest the grid's first corner, each next one the cell farthest
-from all those already chosen. Cells out of that region keep the ``UNREACHED`` marker and contribute nothing.
+from all those already chosen. Cells out of that region keep the ``UNREACHED`` marker and
+contribute nothing.
 """
 from __future__ import annotations
 
