@@ -1,4 +1,5 @@
 """fusion_nav.bench: the Table 1 rows that `make demo` and scripts/bench_planners.py print."""
+import numpy as np
 import pytest
 
 from fusion_nav import bench
@@ -38,3 +39,30 @@ def test_reductions_and_format_agree(rows):
 def test_bad_repeats():
     with pytest.raises(ValueError, match='repeats'):
         bench.table1(repeats=0)
+
+
+def test_scaling_maps_and_far_corner_pair():
+    """The far-corner pair against a brute-force search of the largest region (argwhere);
+    the random map drawn in row blocks equals one draw of the whole map."""
+    from scipy import ndimage
+
+    from fusion_nav.bench import far_corner_pair, office_blocked, random_blocked
+    size = 300
+    rng = np.random.default_rng(0)
+    whole = rng.random((size, size)) < 0.2
+    whole[:3, :3] = whole[-3:, -3:] = False
+    assert np.array_equal(random_blocked(size, 0.2, 0), whole)
+    dense = np.random.default_rng(1).random((size, size)) < 0.45
+    hook = np.ones((size, size), dtype=bool)       # (15, 15) is near the corner by rows and
+    hook[0, 20:] = hook[:, -1] = hook[40, 15:] = False   # columns but (20, 0) is nearer
+    hook[np.arange(15, 41), np.arange(15, 41)] = False
+    hook[-3:, -3:] = False
+    for blocked in (whole, office_blocked(size, 0), dense, hook):
+        label, _ = ndimage.label(~blocked, structure=np.ones((3, 3), bool))
+        sizes = np.bincount(label.ravel())
+        sizes[0] = 0
+        cells = np.argwhere(label == np.argmax(sizes))
+        a, b = far_corner_pair(blocked)
+        assert a[0] + a[1] == cells.sum(axis=1).min()
+        assert label[a[1], a[0]] == label[b[1], b[0]] == np.argmax(sizes)
+        assert (size - 1 - b[0]) + (size - 1 - b[1]) == (2 * (size - 1) - cells.sum(axis=1)).min()
