@@ -314,20 +314,26 @@ def format_scaling(rows: list[dict]) -> str:
 
 
 def plot_scaling(rows: list[dict], path: str) -> None:
+    """Median time against cells (log-log), one panel per map kind: random pairs solid, the
+    far-corner pair dashed, one colour per algorithm."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5), sharey=True)
+    names = list(dict.fromkeys(r['algorithm'] for r in rows))
+    colours = {a: f'C{k}' for k, a in enumerate(names)}
     for ax, kind in zip(axes, ('random', 'office')):
-        sel = [r for r in rows if r['map'] == kind and r['pairs'] == 'random pairs']
-        for a in dict.fromkeys(r['algorithm'] for r in sel):
-            pts = sorted((r['cells'], r['median_ms']) for r in sel if r['algorithm'] == a)
-            if pts:
-                ax.loglog(*zip(*pts), 'o-', label=a)
-        ax.set_title(f'{kind} maps, median of random pairs')
+        for pairs, style in (('random pairs', 'o-'), ('far corner', 's--')):
+            sel = [r for r in rows if r['map'] == kind and r['pairs'] == pairs]
+            for a in names:
+                pts = sorted((r['cells'], r['median_ms']) for r in sel if r['algorithm'] == a)
+                if pts:
+                    ax.loglog(*zip(*pts), style, color=colours[a],
+                              label=a if pairs == 'random pairs' else None)
+        ax.set_title(f'{kind} maps: median of random pairs (solid), far corners (dashed)')
         ax.set_xlabel('cells')
         ax.grid(True, which='both', alpha=0.3)
-    axes[0].set_ylabel('search time [ms]')
+    axes[0].set_ylabel('search + path extraction [ms]')
     axes[0].legend()
     fig.tight_layout()
     fig.savefig(path, dpi=110)
