@@ -177,3 +177,55 @@ class SupervisorConfig:
                                      'recovery_timeout'),
                      non_negative=('reset_distance', 'backup_distance', 'wait_time'),
                      integers=('max_recoveries',))
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """The moving-obstacle tracker (``core.navigation.tracker``) and how the DWA uses it.
+
+    Scan points that the static map does not explain are split into clusters along the scan,
+    each cluster's centre (a circle fit, or the centroid) is associated with the tracks by
+    Mahalanobis gating and tracked with a constant-velocity Kalman filter. A track is
+    confirmed after ``confirm_hits`` associations and dropped after ``max_missed_time``
+    unseen; a confirmed track faster than ``moving_speed`` is moving: the DWA checks its
+    predicted disc pose by pose instead of its points.
+    """
+
+    enabled: bool = doc(True, 'track moving obstacles and let the DWA look ahead in time')
+    max_range: float = doc(6.0, 'scan points farther than this from the robot are not '
+                                'tracked [m]')
+    static_tolerance: float = doc(0.15, 'points this close to an occupied map cell are the '
+                                        'map, not an obstacle [m]')
+    cluster_gap: float = doc(0.25, 'neighbouring scan points farther apart than this start '
+                                   'a new cluster [m]')
+    min_points: int = doc(3, 'clusters with fewer points are ignored')
+    max_extent: float = doc(1.2, 'clusters wider than this (walls, large boxes) are not '
+                                 'tracked [m]')
+    meas_std: float = doc(0.05, 'standard deviation of a cluster centre [m]')
+    accel_std: float = doc(0.5, 'process noise: standard deviation of the acceleration '
+                                '[m/s^2]')
+    gate: float = doc(3.5, 'Mahalanobis gate of an association [standard deviations]')
+    max_speed: float = doc(1.5, 'associations implying a faster obstacle are refused '
+                                '(a jump starts a new track) [m/s]')
+    confirm_hits: int = doc(3, 'associations before a track is confirmed')
+    max_missed_time: float = doc(1.0, 'a track not seen for this long is dropped [s]')
+    moving_speed: float = doc(0.15, 'a confirmed track faster than this is moving [m/s]')
+    min_radius: float = doc(0.1, 'smallest radius given to a tracked obstacle [m]')
+    margin_sigmas: float = doc(2.0, 'the DWA keeps this many standard deviations of the '
+                                    'predicted position as an extra margin')
+    max_margin: float = doc(0.4, 'at most this extra margin [m]')
+    horizon: float = doc(2.0, 'predicted positions are checked this far ahead [s]')
+    emergency_distance: float = doc(1.5, 'when every arc collides, back away from a moving '
+                                         'obstacle in front that is nearer than this and '
+                                         'approaching [m]')
+
+    def __post_init__(self) -> None:
+        check_fields(self, flags=('enabled',), integers=('min_points', 'confirm_hits'),
+                     positive=('max_range', 'cluster_gap', 'max_extent', 'meas_std',
+                               'accel_std', 'gate', 'max_speed', 'max_missed_time',
+                               'min_radius', 'horizon'),
+                     non_negative=('static_tolerance', 'moving_speed', 'margin_sigmas',
+                                   'max_margin', 'emergency_distance'))
+        if self.confirm_hits < 1 or self.min_points < 1:
+            raise ConfigError('TrackerConfig.confirm_hits and min_points must be >= 1, got '
+                              f'{self.confirm_hits!r}, {self.min_points!r}')

@@ -1,0 +1,294 @@
+"""Moving-obstacle tracking from consecutive scans: clusters, association, Kalman filters.
+
+``ObstacleTracker.update(t, pose, points)`` takes one scan's points in the world frame (N, 2)
+[m], in beam order, the robot pose and the caller's time [s]:
+
+1. points off the map or within ``static_tolerance`` of an occupied cell of the static map
+   (``set_map``), non-finite ones and those beyond ``max_range`` are dropped;
+2. the rest are split into clusters wherever neighbouring points (in scan order, the last
+   and the first included) are farther apart than ``cluster_gap``; clusters of fewer than
+   ``min_points`` points or wider than ``max_extent`` (walls, large boxes) are not tracked;
+3. each cluster gives a centre and a radius: an algebraic circle fit (Kasa) when it has at
+   least four points, a plausible radius, a residual below meas_std / 2 and a centre beyond
+   the points as seen from the robot (the lidar sees the near side of a disc), else the
+   centroid and half the extent, the centroid's covariance widened by the points' spread;
+4. the centres are associated with the tracks' predicted positions by the Hungarian
+   algorithm over Mahalanobis distances, gated at ``gate`` standard deviations and at
+   ``max_speed``; an unassociated centre starts a tentative track;
+5. each track is a constant-velocity Kalman filter (x, y, vx, vy) with white-acceleration
+   process noise ``accel_std``; it is confirmed after ``confirm_hits`` associations and
+   dropped after ``max_missed_time`` unseen.
+
+A confirmed track faster than ``moving_speed`` is *moving*: ``predicted(t)`` returns those as
+rows (x, y, vx, vy, radius, sigma_pos, sigma_vel) for the DWA, and ``labels`` marks the scan
+points that belong to them. Static clutter keeps a velocity estimate near zero and is never
+moving. Pure numpy/scipy, no clock of its own.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+from scipy.optimize import linear_sum_assignment
+
+from ..maps.grid import GridMap
+from .config import TrackerConfig
+
+TRACK_COLUMNS = ('x', 'y', 'vx', 'vy', 'radius', 'sigma_pos', 'sigma_vel')
+
+
+@dataclass
+class Track:
+    """One tracked obstacle: Kalman state (x, y, vx, vy) [m, m/s] and covariance at ``t``."""
+
+    id: int
+    x: np.ndarray
+    P: np.ndarray
+    t: float
+    radius: float
+    hits: int = 1
+    last_seen: float = 0.0
+    confirmed: bool = False
+    history: list = field(default_factory=list)
+
+    @property
+    def speed(self) -> float:
+        return float(math.hypot(self.x[2], self.x[3]))
+
+
+def cv_matrices(dt: float, accel_std: float) -> tuple[np.ndarray, np.ndarray]:
+    """Transition F and process noise Q of the constant-velocity model over ``dt`` [s]
+    (white acceleration of standard deviation ``accel_std`` [m/s^2], each axis)."""
+    F = np.eye(4)
+    F[0, 2] = F[1, 3] = dt
+    q = accel_std ** 2
+    a, b, c = dt ** 4 / 4.0, dt ** 3 / 2.0, dt ** 2
+    Q = q * np.array([[a, 0, b, 0], [0, a, 0, b], [b, 0, c, 0], [0, b, 0, c]])
+    return F, Q
+
+
+def cluster_scan(points: np.ndarray, gap: float) -> list[np.ndarray]:
+    """Indices of the clusters of ``points`` (N, 2) in scan order: a new cluster wherever two
+    neighbours are farther apart than ``gap`` [m]; the last and the first cluster are one
+    when the scan's two ends are close (a full-turn scan)."""
+    n = len(points)
+    if n == 0:
+        return []
+    d = np.hypot(*np.diff(points, axis=0).T) if n > 1 else np.zeros(0)
+    cuts = np.flatnonzero(d > gap) + 1
+    groups = np.split(np.arange(n), cuts)
+    if len(groups) > 1 and math.hypot(*(points[0] - points[-1])) <= gap:
+        groups[0] = np.concatenate((groups.pop(), groups[0]))
+    return groups
+
+
+def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float, float] | None:
+    """Least-squares circle (Kasa) through points (N >= 3, 2): (centre, radius, RMS radial
+    residual [m]) or None."""
+    if len(points) < 3:
+        return None
+    mean = points.mean(axis=0)
+    p = points - mean
+    A = np.column_stack((2.0 * p, np.ones(len(p))))
+    b = (p ** 2).sum(axis=1)
+    try:
+        sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+    except np.linalg.LinAlgError:
+        return None
+    r2 = sol[2] + sol[0] ** 2 + sol[1] ** 2
+    if not np.isfinite(sol).all() or r2 <= 0.0:
+        return None
+    r = float(math.sqrt(r2))
+    rms = float(np.sqrt(((np.hypot(*(p - sol[:2]).T) - r) ** 2).mean()))
+    return sol[:2] + mean, r, rms
+
+
+class ObstacleTracker:
+    """See the module docstring."""
+
+    def __init__(self, cfg: TrackerConfig | None = None) -> None:
+        self.cfg = cfg if cfg is not None else TrackerConfig()
+        self.tracks: list[Track] = []
+        self.labels = np.zeros(0, dtype=np.int64)     # per point of the last scan: track id, -1
+        self._next_id = 1
+        self._static: np.ndarray | None = None
+        self._grid: GridMap | None = None
+        self.t: float | None = None
+
+    def configure(self, cfg: TrackerConfig) -> None:
+        self.cfg = cfg
+        if self._grid is not None:
+            self.set_map(self._grid)
+
+    def reset(self) -> None:
+        self.tracks, self.t = [], None
+        self.labels = np.zeros(0, dtype=np.int64)
+
+    def set_map(self, grid: GridMap | None) -> None:
+        """The static map: points near its occupied cells (or off it) are not tracked."""
+        self._grid = grid
+        if grid is None:
+            self._static = None
+            return
+        occ = grid.occupied_mask()
+        if occ.any():
+            d = ndimage.distance_transform_edt(~occ, sampling=grid.resolution)
+            self._static = d <= self.cfg.static_tolerance + 0.71 * grid.resolution
+        else:
+            self._static = occ
+
+    # ------------------------------------------------------------------ the update
+    def _candidates(self, pose: np.ndarray, pts: np.ndarray) -> np.ndarray:
+        """Mask of the points the tracker considers (see step 1 of the module docstring)."""
+        keep = np.isfinite(pts).all(axis=1)
+        keep &= ((pts - pose[:2]) ** 2).sum(axis=1) <= self.cfg.max_range ** 2
+        if self._static is not None and keep.any():
+            ij = self._grid.world_to_cell(np.where(keep[:, None], pts, 0.0))
+            inside = self._grid.in_bounds(ij)
+            on_map = np.zeros(len(pts), bool)
+            on_map[inside] = ~self._static[ij[inside, 1], ij[inside, 0]]
+            keep &= on_map
+        return keep
+
+    def _measure(self, pose: np.ndarray, pts: np.ndarray) -> tuple | None:
+        """Centre, radius and the centre's covariance of one cluster, or None when it is not
+        trackable. A circle fit's centre has the covariance meas_std^2 I; a centroid's adds the
+        points' own spread (a wall segment seen from a moving robot slides along itself)."""
+        cfg = self.cfg
+        extent = float(np.hypot(*(pts.max(axis=0) - pts.min(axis=0))))
+        if len(pts) < cfg.min_points or extent > cfg.max_extent:
+            return None
+        centroid = pts.mean(axis=0)
+        if len(pts) >= 4:
+            fit = fit_circle(pts)
+            if fit is not None:
+                c, r, rms = fit
+                beyond = float(np.hypot(*(c - pose[:2]))) > float(np.hypot(*(centroid - pose[:2])))
+                if beyond and rms <= 0.5 * cfg.meas_std \
+                        and cfg.min_radius * 0.5 <= r <= 0.5 * cfg.max_extent:
+                    return c, max(r, cfg.min_radius), np.eye(2) * cfg.meas_std ** 2
+        spread = np.cov(pts.T) if len(pts) > 1 else np.zeros((2, 2))
+        R = np.eye(2) * cfg.meas_std ** 2 + spread
+        return centroid, max(0.5 * extent, cfg.min_radius), R
+
+    def update(self, t: float, pose, points) -> np.ndarray:
+        """One scan at time ``t`` [s] from robot ``pose`` (x, y, yaw): points (N, 2) [m] in
+        the world frame, beam order. Returns ``labels`` (N,): the id of the track each point
+        belongs to, -1 for none. A scan older than the last one is ignored."""
+        cfg = self.cfg
+        pose = np.asarray(pose, float).reshape(-1)
+        pts = np.asarray(points, float).reshape(-1, 2)
+        labels = np.full(len(pts), -1, dtype=np.int64)
+        if not (math.isfinite(t) and pose.shape == (3,) and np.isfinite(pose).all()):
+            self.labels = labels
+            return labels
+        if self.t is not None and t < self.t:
+            self.labels = labels
+            return labels
+        self._predict_all(t)
+        keep = np.flatnonzero(self._candidates(pose, pts))
+        groups, meas = [], []
+        for g in cluster_scan(pts[keep], cfg.cluster_gap):
+            m = self._measure(pose, pts[keep[g]])
+            if m is not None:
+                groups.append(keep[g])
+                meas.append(m)
+        assigned = self._associate(meas)
+        for j, (c, r, R) in enumerate(meas):
+            k = assigned.get(j)
+            if k is None:
+                tr = self._birth(t, c, r, R)
+            else:
+                tr = self.tracks[k]
+                self._correct(tr, c, r, R, t)
+            labels[groups[j]] = tr.id
+        self.tracks = [tr for tr in self.tracks if t - tr.last_seen <= cfg.max_missed_time]
+        self.t = t
+        self.labels = labels
+        return labels
+
+    def _predict_all(self, t: float) -> None:
+        for tr in self.tracks:
+            dt = t - tr.t
+            if dt > 0.0:
+                F, Q = cv_matrices(dt, self.cfg.accel_std)
+                tr.x = F @ tr.x
+                tr.P = F @ tr.P @ F.T + Q
+                tr.t = t
+
+    def _associate(self, meas: list) -> dict[int, int]:
+        """Measurement index -> track index (Hungarian over gated Mahalanobis distances)."""
+        if not meas or not self.tracks:
+            return {}
+        cfg = self.cfg
+        big = 1e9
+        cost = np.full((len(meas), len(self.tracks)), big)
+        for k, tr in enumerate(self.tracks):
+            dt_seen = max(tr.t - tr.last_seen, 0.0)
+            for j, (c, _, R) in enumerate(meas):
+                e = c - tr.x[:2]
+                d2 = float(e @ np.linalg.solve(tr.P[:2, :2] + R, e))
+                # a jump: farther from the last seen centre than max_speed allows
+                jump = float(np.hypot(*(c - tr.history[-1]))) if tr.history else 0.0
+                reach = cfg.max_speed * max(dt_seen, 1e-3) + 3.0 * cfg.meas_std
+                if d2 <= cfg.gate ** 2 and jump <= reach:
+                    cost[j, k] = d2
+        rows, cols = linear_sum_assignment(cost)
+        return {int(j): int(k) for j, k in zip(rows, cols) if cost[j, k] < big}
+
+    def _birth(self, t: float, c: np.ndarray, r: float, R: np.ndarray) -> Track:
+        cfg = self.cfg
+        v0 = 0.5 * cfg.max_speed
+        P = np.zeros((4, 4))
+        P[:2, :2] = R
+        P[2, 2] = P[3, 3] = v0 ** 2
+        tr = Track(self._next_id, np.array([c[0], c[1], 0.0, 0.0]), P, t, r, last_seen=t,
+                   confirmed=cfg.confirm_hits <= 1, history=[np.array(c, float)])
+        self._next_id += 1
+        self.tracks.append(tr)
+        return tr
+
+    def _correct(self, tr: Track, c: np.ndarray, r: float, R: np.ndarray, t: float) -> None:
+        cfg = self.cfg
+        S = tr.P[:2, :2] + R
+        K = tr.P[:, :2] @ np.linalg.inv(S)
+        tr.x = tr.x + K @ (c - tr.x[:2])
+        tr.P = (np.eye(4) - K[:, :2] @ np.eye(2, 4)) @ tr.P
+        tr.P = 0.5 * (tr.P + tr.P.T)
+        tr.radius = 0.8 * tr.radius + 0.2 * r
+        tr.hits += 1
+        tr.last_seen = t
+        tr.history = (tr.history + [np.array(c, float)])[-10:]
+        if tr.hits >= cfg.confirm_hits:
+            tr.confirmed = True
+
+    # ------------------------------------------------------------------ outputs
+    def is_moving(self, tr: Track) -> bool:
+        """Confirmed, faster than moving_speed, and the speed is significant (more than two
+        standard deviations of the velocity estimate)."""
+        if not tr.confirmed:
+            return False
+        sv = math.sqrt(max(0.5 * (tr.P[2, 2] + tr.P[3, 3]), 0.0))
+        return tr.speed > self.cfg.moving_speed and tr.speed > 2.0 * sv
+
+    def moving(self) -> list[Track]:
+        return [tr for tr in self.tracks if self.is_moving(tr)]
+
+    def predicted(self, t: float) -> np.ndarray:
+        """Moving tracks predicted to time ``t`` [s]: (K, 7) rows of TRACK_COLUMNS."""
+        out = []
+        for tr in self.moving():
+            dt = max(t - tr.t, 0.0)
+            F, Q = cv_matrices(dt, self.cfg.accel_std)
+            x, P = F @ tr.x, F @ tr.P @ F.T + Q
+            sp = math.sqrt(max(0.5 * (P[0, 0] + P[1, 1]), 0.0))
+            sv = math.sqrt(max(0.5 * (P[2, 2] + P[3, 3]), 0.0))
+            out.append((x[0], x[1], x[2], x[3], tr.radius, sp, sv))
+        return np.array(out, float).reshape(-1, len(TRACK_COLUMNS))
+
+    def moving_mask(self) -> np.ndarray:
+        """Per point of the last scan: True where it belongs to a moving track."""
+        ids = np.array([tr.id for tr in self.moving()], dtype=np.int64)
+        return np.isin(self.labels, ids) if ids.size else np.zeros(len(self.labels), bool)

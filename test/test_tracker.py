@@ -1,0 +1,154 @@
+"""The moving-obstacle tracker on exact synthetic scans (ray-cast here, not by the simulator)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fusion_nav.core.errors import ConfigError
+from fusion_nav.core.maps.grid import GridMap
+from fusion_nav.core.navigation.config import TrackerConfig
+from fusion_nav.core.navigation.tracker import ObstacleTracker, cluster_scan, fit_circle
+
+BEAMS = 360
+
+
+def cast(origin, discs, boxes=(), beams=BEAMS, range_max=12.0):
+    """World points of the returns of a full-turn scan from ``origin`` (x, y) against discs
+    (x, y, r) and axis-aligned boxes (x0, y0, x1, y1), in beam order (misses left out)."""
+    o = np.asarray(origin, float)
+    ang = -math.pi + np.arange(beams) * 2.0 * math.pi / beams
+    d = np.stack((np.cos(ang), np.sin(ang)), axis=1)
+    best = np.full(beams, np.inf)
+    for cx, cy, r in discs:
+        rel = np.array([cx, cy]) - o
+        b = d @ rel
+        disc = b * b - (rel @ rel - r * r)
+        hit = np.where(disc >= 0.0, b - np.sqrt(np.maximum(disc, 0.0)), np.inf)
+        best = np.minimum(best, np.where(hit > 0.0, hit, np.inf))
+    for x0, y0, x1, y1 in boxes:
+        with np.errstate(divide='ignore', invalid='ignore'):
+            t1 = (np.array([x0, y0]) - o) / d
+            t2 = (np.array([x1, y1]) - o) / d
+        tmin = np.nanmax(np.minimum(t1, t2), axis=1)
+        tmax = np.nanmin(np.maximum(t1, t2), axis=1)
+        hit = np.where((tmax >= tmin) & (tmin > 0.0), tmin, np.inf)
+        best = np.minimum(best, hit)
+    ok = best <= range_max
+    return o + d[ok] * best[ok, None]
+
+
+def run(tracker, frames, pose_of=lambda t: (0.0, 0.0, 0.0), rate=10.0):
+    """Feed ``frames(t) -> (discs, boxes)`` for the given number of seconds."""
+    out = []
+    for k, t in enumerate(frames['times']):
+        discs, boxes = frames['world'](t)
+        pose = np.asarray(pose_of(t), float)
+        tracker.update(t, pose, cast(pose[:2], discs, boxes))
+        out.append([(tr.id, tr.x.copy(), tr.confirmed) for tr in tracker.tracks])
+    return out
+
+
+def test_cluster_and_circle_fit_are_exact():
+    pts = cast((0.0, 0.0), [(3.0, 1.0, 0.3)])
+    c, r, rms = fit_circle(pts)
+    assert np.allclose(c, [3.0, 1.0], atol=1e-9) and r == pytest.approx(0.3, abs=1e-9)
+    two = cast((0.0, 0.0), [(3.0, 0.0, 0.3), (-3.0, 0.0, 0.3)])
+    assert len(cluster_scan(two, 0.25)) == 2
+
+
+def test_crossing_disc_velocity_within_005_after_1s():
+    vx, vy = -0.1, 0.4                      # 0.41 m/s across the robot's x axis
+    trk = ObstacleTracker()
+    times = np.arange(0.0, 1.0 + 1e-9, 0.1)
+    run(trk, {'times': times,
+              'world': lambda t: ([(2.5 + vx * t, -1.5 + vy * t, 0.3)], [])})
+    moving = trk.moving()
+    assert len(moving) == 1
+    tr = moving[0]
+    assert math.hypot(tr.x[2] - vx, tr.x[3] - vy) <= 0.05
+    assert tr.radius == pytest.approx(0.3, abs=0.05)
+    pred = trk.predicted(1.5)
+    assert np.allclose(pred[0, :2], [2.5 + vx * 1.5, -1.5 + vy * 1.5], atol=0.05)
+
+
+def test_crossing_disc_seen_from_a_moving_robot():
+    """The robot drives at 0.4 m/s while the disc crosses: velocities are in the world."""
+    trk = ObstacleTracker()
+    times = np.arange(0.0, 1.5 + 1e-9, 0.3)      # the XQ-5's control period
+    run(trk, {'times': times, 'world': lambda t: ([(3.0, -1.5 + 0.5 * t, 0.3)], [])},
+        pose_of=lambda t: (0.4 * t, 0.0, 0.0))
+    (tr,) = trk.moving()
+    assert math.hypot(tr.x[2], tr.x[3] - 0.5) <= 0.05
+
+
+def test_two_crossing_discs_keep_their_identities():
+    """Two discs pass each other 0.9 m apart (centres), moving in opposite directions."""
+    trk = ObstacleTracker()
+    times = np.arange(0.0, 6.0 + 1e-9, 0.1)
+    world = lambda t: ([(1.0 + 0.5 * t, 2.0, 0.3), (4.0 - 0.5 * t, 2.9, 0.3)], [])  # noqa: E731
+    hist = run(trk, {'times': times, 'world': world})
+    first = {i: x for i, x, c in hist[15] if c}
+    assert len(first) == 2
+    a = min(first, key=lambda i: first[i][0])            # the one on the left at t = 1.5
+    b = max(first, key=lambda i: first[i][0])
+    last = {i: x for i, x, c in hist[-1]}
+    assert a in last and b in last
+    assert last[a][0] > 3.5 and last[a][2] > 0.4         # left one went right
+    assert last[b][0] < 1.5 and last[b][2] < -0.4
+    assert abs(last[a][1] - 2.0) < 0.1 and abs(last[b][1] - 2.9) < 0.1
+
+
+def test_static_clutter_never_moving():
+    """Boxes and discs that stand still, seen from a robot that drives past and turns,
+    never give a moving track (partial views make centroids wander)."""
+    trk = ObstacleTracker()
+    discs = [(3.0, 1.0, 0.3), (5.0, -1.0, 0.2)]
+    boxes = [(2.0, -1.6, 2.6, -1.0), (4.0, 1.2, 4.5, 2.0)]
+    times = np.arange(0.0, 12.0 + 1e-9, 0.1)
+    for t in times:
+        pose = np.array([0.5 * t, 0.2 * math.sin(t), 0.3 * t])
+        trk.update(t, pose, cast(pose[:2], discs, boxes))
+        assert trk.moving() == [], f't = {t:.1f}: {[(tr.id, tr.x) for tr in trk.moving()]}'
+    assert any(tr.confirmed for tr in trk.tracks)         # they are tracked, as static
+
+
+def test_map_walls_are_not_tracked():
+    data = np.zeros((60, 60), np.int8)
+    data[:, 40] = 100                                     # a wall at x = 4.0-4.1 m
+    grid = GridMap(data, 0.1, (-2.0, -3.0, 0.0))
+    trk = ObstacleTracker(TrackerConfig(max_extent=5.0))  # the wall would be one cluster
+    trk.set_map(grid)
+    pts = cast((0.0, 0.0), [(1.5, 0.0, 0.3)], boxes=[(2.0, -3.0, 2.1, 3.0)])
+    labels = trk.update(0.0, (0.0, 0.0, 0.0), pts)
+    assert len(trk.tracks) == 1 and (labels >= 0).sum() > 0
+    assert np.all(np.hypot(*(pts[labels >= 0] - (1.5, 0.0)).T) < 0.31)
+
+
+def test_jump_starts_a_new_track_and_bad_input_is_dropped():
+    trk = ObstacleTracker()
+    for k in range(6):
+        t = 0.1 * k
+        trk.update(t, (0, 0, 0), cast((0, 0), [(3.0, 0.3 * t, 0.3)]))
+    (old,) = trk.tracks
+    trk.update(0.6, (0, 0, 0), cast((0, 0), [(3.0, 2.5, 0.3)]))    # 2.3 m in 0.1 s
+    assert {tr.id for tr in trk.tracks} == {old.id, old.id + 1}
+    assert trk.tracks[0].x[:2] @ [0, 1] < 1.0                       # the old one coasts
+    bad = cast((0, 0), [(3.0, 2.5, 0.3)])
+    bad[::3] = np.nan
+    bad[1::5] = np.inf
+    trk.update(0.7, (0, 0, 0), bad)                                 # no crash
+    trk.update(0.8, (np.nan, 0, 0), bad)                            # ignored
+    trk.update(0.5, (0, 0, 0), bad)                                 # older: ignored
+    assert trk.t == pytest.approx(0.7)
+    for _ in range(3):
+        trk.update(2.0, (0, 0, 0), np.zeros((0, 2)))
+    assert trk.tracks == []                                         # unseen: dropped
+
+
+def test_config_is_validated():
+    with pytest.raises(ConfigError, match='gate'):
+        TrackerConfig(gate=-1.0)
+    with pytest.raises(ConfigError, match='confirm_hits'):
+        TrackerConfig(confirm_hits=0)
