@@ -1,5 +1,8 @@
 """Improved DWA: each equation's unit and the planner's behaviour."""
+import json
 import math
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +11,7 @@ from fusion_nav.core.control import dwa as D
 from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner
 from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.control.robot import RobotConfig, step
+from fusion_nav.core.control.predictive import MovingObstacles, last_line
 from fusion_nav.core.control.presets import load_preset
 
 PAPER, PAPER_DWA = load_preset('paper')
@@ -300,3 +304,103 @@ def test_bench_script_runs_and_prints_json():
                          capture_output=True, text=True, timeout=120, check=True)
     data = json.loads(out.stdout)
     assert data['steps'] == 11 and 30 <= data['trajectories'] <= 60 and data['median_step_ms'] > 0
+
+
+# --- moving obstacles: the predictive check ------------------------------------------
+
+REFERENCE = Path(__file__).parent / 'data' / 'dwa_reference.json'
+
+
+def _ref_planner(case):
+    robot, cfg = load_preset(case['preset'])
+    return DWAPlanner(robot, replace(cfg, clearance_method=case['method']))
+
+
+@pytest.mark.parametrize('case', json.loads(REFERENCE.read_text()),
+                         ids=lambda c: f"{c['preset']}-{c['method']}")
+def test_without_moving_obstacles_the_decision_is_bit_identical_to_the_paper_dwa(case):
+    """Stored decisions of the DWA before moving obstacles existed (data/make_dwa_reference.py
+    run on that code): every score and clearance bit for bit, with no moving obstacles, with
+    an empty set and with one far beyond reach."""
+    planner = _ref_planner(case)
+    args = (case['pose'], case['velocity'], case['goal'], np.array(case['obstacles']))
+    far = MovingObstacles(np.array([[100.0, 100.0, 0.1, 0.0, 0.3, 0.05, 0.1]]))
+    for moving in (None, MovingObstacles(np.zeros((0, 7))), far):
+        r = planner.compute(*args, moving=moving)
+        assert r.v.hex() == case['v'] and r.w.hex() == case['w'] and r.best == case['best']
+        assert [float(s).hex() for s in r.scores] == case['scores']
+        assert [float(c).hex() for c in r.clearance] == case['clearance']
+
+
+def _crossing(planner, method='grid'):
+    """The robot drives +x at 0.4 m/s; a disc 1.4 m ahead and 1.2 m to the right heads
+    across its path at 0.5 m/s (it reaches the path in 2.4 s, the margin earlier)."""
+    pose, vel, goal = np.array([0.0, 0.0, 0.0]), np.array([0.4, 0.0]), np.array([4.0, 0.0])
+    disc = np.array([[1.4, -1.2, 0.0, 0.5, 0.3, 0.02, 0.05]])
+    return pose, vel, goal, MovingObstacles(disc)
+
+
+@pytest.mark.parametrize('method', ['grid', 'kdtree'])
+def test_predicted_disc_blocks_the_arcs_that_meet_it_in_time(method):
+    """Oracle: each arc's poses checked here against the disc's position at the same time."""
+    robot, cfg = load_preset('xq5')
+    planner = DWAPlanner(robot, replace(cfg, clearance_method=method))
+    pose, vel, goal, moving = _crossing(planner)
+    r = planner.compute(pose, vel, goal, np.zeros((0, 2)), moving=moving, keep_trajectories=True)
+    x, y, vx, vy, rad, sp, sv = moving.rows[0]
+    tau = np.arange(r.trajectories.shape[1]) * planner.dt
+    live = tau <= moving.horizon + 1e-9
+    margin = np.minimum(moving.margin_sigmas * np.sqrt(sp ** 2 + (tau * sv) ** 2), moving.max_margin)
+    d = np.hypot(r.trajectories[..., 0] - (x + vx * tau), r.trajectories[..., 1] - (y + vy * tau))
+    hits = ((d - rad - planner.r_sum - margin <= 0.0) & live)[:, 1:].any(axis=1)
+    assert hits.any() and (~hits).any()
+    assert np.array_equal(r.colliding, hits)
+    assert not r.valid[hits].any()
+    # the static DWA (the disc as a still wall where it is now) picks an arc that meets it
+    static = planner.compute(pose, vel, goal, _disc_points(x, y, rad), keep_trajectories=True)
+    assert static.admissible and hits[static.best]
+
+
+def _disc_points(x, y, r, n=24):
+    a = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    return np.stack((x + r * np.cos(a), y + r * np.sin(a)), axis=1)
+
+
+def test_moving_points_count_only_for_the_start_pose():
+    """The disc's own scan points do not block the arcs (the disc is somewhere else by then)
+    but the start pose's clearance includes them."""
+    robot, cfg = load_preset('xq5')
+    planner = DWAPlanner(robot, cfg)
+    pts = _disc_points(0.9, 0.0, 0.3)              # right in front, moving away fast
+    moving = MovingObstacles(np.array([[0.9, 0.0, 1.0, 0.0, 0.3, 0.0, 0.0]]), points=pts)
+    r = planner.compute([0, 0, 0], [0.3, 0.0], [4.0, 0.0], np.zeros((0, 2)), moving=moving)
+    wall = planner.compute([0, 0, 0], [0.3, 0.0], [4.0, 0.0], pts)
+    assert r.valid.sum() > wall.valid.sum()
+    assert r.clearance.max() <= 0.9 - 0.3 - planner.r_sum + 1e-9
+
+
+def test_last_line_backs_away_from_a_disc_coming_head_on():
+    robot, cfg = load_preset('xq5')
+    planner = DWAPlanner(robot, cfg)
+    moving = MovingObstacles(np.array([[1.0, 0.0, -0.6, 0.0, 0.3, 0.02, 0.05]]), ids=(7,))
+    r = planner.compute([0, 0, 0], [0.0, 0.0], [4.0, 0.0], np.zeros((0, 2)), moving=moving)
+    assert not r.admissible
+    v, w, why = last_line(robot, np.zeros(3), np.zeros(2), moving, np.zeros((0, 2)),
+                          planner.dt, planner.steps, planner.r_sum)
+    assert v < 0.0 and why.startswith('emergency: backing away from moving obstacle 7')
+    wall = np.array([[-planner.r_sum - 0.02, y] for y in np.linspace(-1, 1, 41)])   # behind
+    v, w, why = last_line(robot, np.zeros(3), np.zeros(2), moving, wall,
+                          planner.dt, planner.steps, planner.r_sum)
+    assert v == 0.0 and why.startswith('emergency stop')
+
+
+def test_track_clearance_reference_agrees_with_the_kernel():
+    robot, cfg = load_preset('xq5')
+    rng = np.random.default_rng(3)
+    rows = np.column_stack((rng.uniform(-2, 2, (6, 2)), rng.uniform(-0.6, 0.6, (6, 2)),
+                            rng.uniform(0.2, 0.4, 6), rng.uniform(0, 0.1, (6, 2))))
+    moving = MovingObstacles(rows)
+    res = {m: DWAPlanner(robot, replace(cfg, clearance_method=m)).compute(
+        [0, 0, 0.3], [0.2, 0.1], [3, 1], np.zeros((0, 2)), moving=moving) for m in ('grid', 'kdtree')}
+    assert np.array_equal(res['grid'].colliding, res['kdtree'].colliding)
+    assert np.allclose(res['grid'].clearance, res['kdtree'].clearance, atol=1e-9)

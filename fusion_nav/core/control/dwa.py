@@ -28,6 +28,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 from ..errors import ConfigError
+from .predictive import N_COLUMNS, MovingObstacles, track_clearance
 from .robot import RobotConfig, _check_number, wrap_angle
 
 MAX_FIELD_CELLS = 250_000      # distance-field size cap (about 5 ms of EDT)
@@ -355,14 +356,18 @@ def _atan2(y, x):  # pragma: no cover - jit
 
 @njit(cache=True)
 def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper, r_sum, c0,
-                  gx, gy, dist_cap, unwrap, h_scale, c_scale, goal_radius, tc_len):  # pragma: no cover
+                  gx, gy, dist_cap, unwrap, h_scale, c_scale, goal_radius, tc_len,
+                  tracks, dt, horizon, n_sigma, max_margin):  # pragma: no cover
     """Per arc, in one pass over its points (start = index 0, clearance c0): the minimum
     clearance of points 1.. [m], the index of the first point with clearance <= 0 (-1: none),
     heading [deg] at the end and averaged, and trajcost - the formulas of
     point_clearance('grid'), heading_score and trajcost. The field value is replaced by the
     exact distance wherever it is below ``exact_below``. Once a point is within
-    ``goal_radius`` of the goal, it and the later points score heading 180."""
+    ``goal_radius`` of the goal, it and the later points score heading 180. Point k (time
+    k * dt) is also checked against the moving discs ``tracks`` (K, 7) at their predicted
+    positions (``predictive.track_clearance``; K = 0: no such check)."""
     n, t = trajs.shape[0], trajs.shape[1]
+    n_tracks = tracks.shape[0]
     rows, cols = field.shape
     first_hit = np.full(n, -1, dtype=np.int64)
     gr2 = goal_radius * goal_radius
@@ -398,6 +403,14 @@ def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper
                 if d < exact_below:
                     d = _nearest_sorted(x, y, obs_x, obs_y, exact_below, upper)
                 cl = min(d, upper) - r_sum
+                tau = k * dt
+                if n_tracks > 0 and tau <= horizon + 1e-9:
+                    for j in range(n_tracks):
+                        mg = min(n_sigma * np.sqrt(tracks[j, 5] ** 2 + (tau * tracks[j, 6]) ** 2),
+                                 max_margin)
+                        dx = x - (tracks[j, 0] + tracks[j, 2] * tau)
+                        dy = y - (tracks[j, 1] + tracks[j, 3] * tau)
+                        cl = min(cl, np.sqrt(dx * dx + dy * dy) - (tracks[j, 4] + r_sum + mg))
                 m_arc = min(m_arc, cl)
                 if cl <= 0.0 and first_hit[s] < 0:
                     first_hit[s] = k
@@ -533,10 +546,13 @@ class DWAPlanner:
         return last
 
     def _arc_terms(self, trajs: np.ndarray, obs: np.ndarray, goal: np.ndarray,
-                   c0: float, tc_len: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
-        """Per arc: min clearance of points 1.. [m], first colliding point index (-1: none),
-        heading at the end and mean [deg], trajcost."""
+                   c0: float, tc_len: np.ndarray | None = None,
+                   moving: MovingObstacles | None = None) -> tuple[np.ndarray, ...]:
+        """Per arc: min clearance of points 1.. [m] (static points and predicted moving
+        discs), first colliding point index (-1: none), heading at the end and mean [deg],
+        trajcost."""
         cfg = self.cfg
+        rows = moving.rows if moving is not None else np.zeros((0, N_COLUMNS))
         hs, cs = _trajcost_scales(cfg.trajcost_units, cfg.dist_cap)
         if tc_len is None:
             tc_len = np.full(trajs.shape[0], trajs.shape[1] - 1, dtype=np.int64)
@@ -563,9 +579,15 @@ class DWAPlanner:
                                  float(self.r_sum + margin), float(self.upper),
                                  float(self.r_sum), float(c0), float(goal[0]), float(goal[1]),
                                  float(cfg.dist_cap), cfg.heading_mode != 'end', hs, cs,
-                                 float(cfg.goal_radius), tc_len)
+                                 float(cfg.goal_radius), tc_len, rows, float(self.dt),
+                                 float(moving.horizon) if moving is not None else 0.0,
+                                 float(moving.margin_sigmas) if moving is not None else 0.0,
+                                 float(moving.max_margin) if moving is not None else 0.0)
         clear_pts = point_clearance(trajs[:, 1:, :2], obs, self.upper,
                                     cfg.clearance_method) - self.r_sum
+        if moving is not None and len(moving):
+            clear_pts = np.minimum(clear_pts, track_clearance(trajs, moving, self.dt,
+                                                              self.r_sum)[:, 1:])
         full = np.concatenate((np.full((trajs.shape[0], 1), c0), clear_pts), axis=1)
         head_pts = heading_score(trajs, goal, None if cfg.heading_mode == 'end' else trajs[0, 0, 2])
         near_goal = ((trajs[..., :2] - goal) ** 2).sum(-1) <= cfg.goal_radius ** 2
@@ -579,10 +601,14 @@ class DWAPlanner:
                 trajcost(head_pts, full, cfg.dist_cap, cfg.trajcost_units, reach, included))
 
     def compute(self, pose: object, velocity: object, local_goal: object, obstacles: object,
-                *, max_speed: float | None = None, keep_trajectories: bool = False) -> DWAResult:
+                *, max_speed: float | None = None, keep_trajectories: bool = False,
+                moving: MovingObstacles | None = None) -> DWAResult:
         """Choose (v, w) for robot ``pose`` (x, y, yaw), current ``velocity`` (v, w), a
         ``local_goal`` (x, y) and obstacle points (N, 2) in the world frame [m].
-        ``max_speed`` [m/s] optionally caps v (e.g. to brake for the final goal)."""
+        ``max_speed`` [m/s] optionally caps v (e.g. to brake for the final goal).
+        ``moving``: tracked moving obstacles, checked pose by pose at their predicted
+        positions (``core.control.predictive``); their points count only for the start
+        pose's clearance. None (or none moving) is the paper's DWA unchanged."""
         pose = np.asarray(pose, dtype=np.float64).reshape(-1)
         vel = np.asarray(velocity, dtype=np.float64).reshape(-1)
         goal = np.asarray(local_goal, dtype=np.float64).reshape(-1)
@@ -593,6 +619,8 @@ class DWAPlanner:
             raise ConfigError('pose, velocity and local_goal must be finite')
         obs = _as_points(obstacles)
         robot, cfg = self.robot, self.cfg
+        if moving is not None and not len(moving) and not moving.points.shape[0]:
+            moving = None
 
         v_lo, v_hi, w_lo, w_hi = window_bounds(robot, float(vel[0]), float(vel[1]))
         if max_speed is not None and np.isfinite(max_speed):
@@ -618,9 +646,12 @@ class DWAPlanner:
         n = len(samples)
         both = self.rollout_samples(pose, np.concatenate((samples, geo)) if slow.size else samples)
         trajs = both[:n]                                                     # (S, T, 3)
-        c0 = float(point_clearance(pose[None, :2], obs, self.upper, 'brute')[0]) - self.r_sum
+        c0_obs = obs if moving is None or not moving.points.shape[0] else \
+            np.concatenate((obs, moving.points))
+        c0 = float(point_clearance(pose[None, :2], c0_obs, self.upper, 'brute')[0]) - self.r_sum
         tc_len = self._trajcost_points(np.concatenate((samples[:, 0], geo[:, 0])), v_lo)
-        all_min, all_hit, all_head_end, all_head_mean, all_tc = self._arc_terms(both, obs, goal, c0, tc_len)
+        all_min, all_hit, all_head_end, all_head_mean, all_tc = self._arc_terms(
+            both, obs, goal, c0, tc_len, moving)
         arc_min, first_hit = all_min[:n], all_hit[:n]
         head_end, head_mean = all_head_end[:n], all_head_mean[:n]
         tc = all_tc[:n].copy()
