@@ -165,6 +165,7 @@ class Scenario:
     obstacles: int
     moving: int
     timeout_s: float
+    moving_speed: float = 0.3            # [m/s] of every moving disc of the run
 
 
 def default_timeout(distance_m: float, v_max: float) -> float:
@@ -174,12 +175,15 @@ def default_timeout(distance_m: float, v_max: float) -> float:
 
 def make_scenario(index: int, seed: int, maps: Sequence[MapInfo], obstacle_counts: Sequence[int],
                   moving_counts: Sequence[int], v_max: float,
-                  timeout_s: float | None = None) -> Scenario | None:
+                  timeout_s: float | None = None,
+                  moving_speed: tuple[float, float] = (0.3, 0.6)) -> Scenario | None:
     """Run ``index`` of the campaign ``seed`` on the usable ``maps`` (None: no pair found).
 
     The map is ``maps[index % M]``, the box count ``obstacle_counts[(index // M) % A]`` and
     the disc count ``moving_counts[(index // (M A)) % B]``, so M x A x B runs meet every
-    combination once.
+    combination once. The discs' speed is drawn from ``moving_speed`` (lo, hi) [m/s] after
+    everything else, so that the same index gives the same start, goal and boxes whatever
+    the disc count.
     """
     m, a = len(maps), len(obstacle_counts)
     info = maps[index % m]
@@ -191,12 +195,13 @@ def make_scenario(index: int, seed: int, maps: Sequence[MapInfo], obstacle_count
     s, g = pair
     yaw = round(float(rng.uniform(-math.pi, math.pi)), 4)
     dist = float(np.hypot(*(g - s)))
+    speed = round(float(rng.uniform(*moving_speed)), 3)
     timeout = timeout_s if timeout_s is not None else default_timeout(dist, v_max)
     return Scenario(index=index, map_path=info.path, map_name=info.name, seed=run_seed,
                     start=(float(s[0]), float(s[1]), yaw), goal=(float(g[0]), float(g[1])),
                     distance_m=round(dist, 4), obstacles=int(obstacle_counts[(index // m) % a]),
                     moving=int(moving_counts[(index // (m * a)) % len(moving_counts)]),
-                    timeout_s=float(timeout))
+                    timeout_s=float(timeout), moving_speed=speed)
 
 
 # ============================================================================ commands
@@ -293,15 +298,18 @@ def _grid(path: str) -> Any:
     return _GRIDS[path]
 
 
-def run_sim(sc: Scenario, preset: str, v_max: float) -> dict:
+def run_sim(sc: Scenario, preset: str, v_max: float, predictive: bool = True) -> dict:
     """One scenario through ``run_navigation``; a world that cannot be built or a first plan
-    that fails is 'skipped' with its reason, an unexpected exception an 'error'."""
+    that fails is 'skipped' with its reason, an unexpected exception an 'error'.
+    ``predictive=False`` turns the moving-obstacle tracker off (the DWA sees still walls)."""
     from fusion_nav.core import ConfigError, FusionNavError, PlanningError, run_navigation
+    from fusion_nav.core.navigation.config import TrackerConfig
     row = _base_row('sim', sc)
     try:
         res = run_navigation(_grid(sc.map_path), sc.start, sc.goal, preset=preset,
                              obstacles=sc.obstacles, moving=sc.moving, seed=sc.seed,
-                             timeout_s=sc.timeout_s)
+                             timeout_s=sc.timeout_s, moving_speed=sc.moving_speed,
+                             tracker_cfg=TrackerConfig(enabled=predictive))
     except ConfigError as exc:
         return _skipped(row, f'scenario not buildable: {exc}')
     except PlanningError as exc:
@@ -324,7 +332,9 @@ def run_sim(sc: Scenario, preset: str, v_max: float) -> dict:
                plan_time_s=float(res.plan_time_s),
                step_time_s=(float(res.wall_time_s - res.plan_time_s) / res.steps
                             if res.steps else None),
-               wall_time_s=float(res.wall_time_s))
+               wall_time_s=float(res.wall_time_s),
+               track_velocity_error_mps=res.to_dict()['track_velocity_error_mps'],
+               emergencies=sum(1 for e in res.events if e[2].startswith('emergency')))
     if outcome != 'success':          # what the sheet draws
         mt = np.asarray(res.moving_track)
         row.update(track=np.asarray(res.track)[:, :2].round(3).tolist(),
@@ -553,6 +563,11 @@ def summarise(rows: Sequence[dict]) -> dict:
         'step_time_median_s': _stat((r['step_time_s'] for r in counted), np.median),
         'step_time_max_s': _stat((r['step_time_s'] for r in counted), np.max),
         'wall_time_median_s': _stat((r['wall_time_s'] for r in counted), np.median),
+        'collision_runs_pct': 100.0 * len(collided) / len(counted) if counted else None,
+        'reached_pct': 100.0 * len(reached) / len(counted) if counted else None,
+        'track_velocity_error_median_mps': _stat(
+            (r.get('track_velocity_error_mps') for r in counted), np.median),
+        'emergency_runs': sum(1 for r in counted if r.get('emergencies')),
     }
 
 
@@ -614,6 +629,10 @@ def format_summary(mode: str, s: dict) -> list[str]:
         lines.append(f'step time (wall / steps)   median {ms(s["step_time_median_s"]):.2f} ms, '
                      f'max {ms(s["step_time_max_s"]):.2f} ms')
     lines.append(f'wall time per run          median {_f(s["wall_time_median_s"], ".1f", " s")}')
+    if s.get('track_velocity_error_median_mps') is not None:
+        lines.append('tracking velocity error    median of the runs\' medians '
+                     f'{s["track_velocity_error_median_mps"]:.3f} m/s; '
+                     f'{s["emergency_runs"]} run(s) with an emergency stop')
     return lines
 
 
@@ -689,6 +708,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help='unknown box counts to cycle over (default 0 2 4)')
     p.add_argument('--moving', type=int, nargs='+', default=[0, 2], metavar='N',
                    help='moving disc counts to cycle over (default 0 2; 0 for none)')
+    p.add_argument('--moving-speed', type=float, nargs=2, default=[0.3, 0.6],
+                   metavar=('LO', 'HI'), help='moving disc speed drawn per run in [LO, HI] '
+                   'm/s (default 0.3 0.6; sim mode; ROS runs use sim_base\'s moving_speed)')
+    p.add_argument('--static-dwa', action='store_true',
+                   help='sim mode: no moving-obstacle tracking (the DWA treats every scan '
+                   'point as a still wall), for comparison')
     p.add_argument('--timeout', type=float, default=None,
                    help='simulated seconds per run (default 3 x distance / v_max + 60 s)')
     p.add_argument('--rtf', type=float, default=4.0,
@@ -715,6 +740,8 @@ class Settings:
     rtf: float
     json: str | None
     sheet: str | None
+    moving_speed: tuple[float, float] = (0.3, 0.6)
+    predictive: bool = True
 
 
 def _check_out(path: str | None, what: str, suffix: str | None = None) -> None:
@@ -761,6 +788,9 @@ def parse_settings(argv: Sequence[str] | None) -> Settings:
     if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0.0):
         raise CampaignError(
             f'--timeout must be a finite number of seconds > 0, got {args.timeout}')
+    lo, hi = args.moving_speed
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi):
+        raise CampaignError(f'--moving-speed needs 0 <= LO <= HI, got {lo} {hi}')
     if not (math.isfinite(args.rtf) and args.rtf > 0.0):
         raise CampaignError(f'--rtf must be a finite number > 0, got {args.rtf}')
     try:
@@ -789,7 +819,8 @@ def parse_settings(argv: Sequence[str] | None) -> Settings:
                     preset=args.preset, v_max=float(robot.v_max), radius=float(robot.radius),
                     obstacles=list(args.obstacles),
                     moving=list(args.moving), timeout=args.timeout, rtf=float(args.rtf),
-                    json=args.json, sheet=args.sheet)
+                    json=args.json, sheet=args.sheet, moving_speed=(float(lo), float(hi)),
+                    predictive=not args.static_dwa)
 
 
 def _progress(total: int, desc: str):
@@ -843,15 +874,15 @@ def _sim_worker_init() -> None:
 
 
 def _sim_job(args: tuple) -> dict:
-    sc, preset, v_max = args
-    return run_sim(sc, preset, v_max)
+    sc, preset, v_max, predictive = args
+    return run_sim(sc, preset, v_max, predictive)
 
 
 def run_sim_mode(scenarios: Sequence[Scenario], settings: Settings) -> list[dict]:
     bar = _progress(len(scenarios), 'sim')
     printer = _Printer(settings, bar, [sc.index for sc in scenarios])
     rows: list[dict] = []
-    jobs = [(sc, settings.preset, settings.v_max) for sc in scenarios]
+    jobs = [(sc, settings.preset, settings.v_max, settings.predictive) for sc in scenarios]
     try:
         if settings.workers == 1 or len(jobs) == 1:
             for job in jobs:
@@ -958,7 +989,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     scenarios, no_pair = [], []
     for i in range(settings.runs):
         sc = make_scenario(i, settings.seed, settings.maps, settings.obstacles, settings.moving,
-                           settings.v_max, settings.timeout)
+                           settings.v_max, settings.timeout, settings.moving_speed)
         if sc is None:
             no_pair.append(i)
             print(f'run #{i} on {settings.maps[i % len(settings.maps)].name} skipped: '
@@ -992,7 +1023,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                             'workers': settings.workers, 'preset': settings.preset,
                             'v_max': settings.v_max, 'obstacles': settings.obstacles,
                             'moving': settings.moving, 'timeout': settings.timeout,
-                            'rtf': settings.rtf},
+                            'rtf': settings.rtf, 'moving_speed': list(settings.moving_speed),
+                            'predictive': settings.predictive},
                'maps': [{'path': m.path, 'name': m.name, 'usable': m.usable, 'reason': m.reason,
                          'free_area_m2': m.free_area_m2}
                         for m in settings.maps + settings.skipped_maps],

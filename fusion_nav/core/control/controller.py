@@ -26,6 +26,7 @@ from enum import Enum
 import numpy as np
 
 from .dwa import DWAConfig, DWAPlanner, DWAResult
+from .predictive import MovingObstacles, last_line
 from ..errors import ConfigError
 from .robot import RobotConfig, _check_number, wrap_angle
 
@@ -351,9 +352,13 @@ class FusionController:
         return ahead[min(1, len(ahead) - 1)]
 
     # --- the control step ----------------------------------------------------------------
-    def update(self, t: float, pose: object, velocity: object, obstacles: object) -> ControlOutput:
+    def update(self, t: float, pose: object, velocity: object, obstacles: object,
+               moving: MovingObstacles | None = None) -> ControlOutput:
         """One control step at time t [s] with the robot pose (x, y, yaw), its velocity
-        (v, w) and the sensed obstacle points (N, 2) in the world frame."""
+        (v, w) and the sensed obstacle points (N, 2) in the world frame. ``moving``: tracked
+        moving obstacles (their points not among ``obstacles``), which the DWA checks at
+        their predicted positions; when every arc would meet one, the last line brakes or
+        backs away (reason 'emergency ...')."""
         try:
             t = _check_number('t', t)
             p = np.asarray(pose, dtype=np.float64).reshape(-1)
@@ -399,7 +404,11 @@ class FusionController:
         if self.cfg.slow_near_goal:
             max_speed = math.sqrt(2.0 * self.robot.acc_v_max *
                                   max(d_goal - 0.5 * self.cfg.xy_goal_tolerance, 0.0))
-        res = self.dwa.compute(p, vel, local, obs, max_speed=max_speed)
+        res = self.dwa.compute(p, vel, local, obs, max_speed=max_speed, moving=moving)
+        emergency = None
+        if not res.admissible and moving is not None and len(moving):
+            emergency = last_line(self.robot, p, vel, moving, obs, self.dwa.dt,
+                                  self.dwa.steps, self.r_sum)
 
         if res.admissible:
             self._no_adm_since = None
@@ -422,6 +431,10 @@ class FusionController:
             self.status = NavStatus.BLOCKED
             self.reason = f'blocked: {stuck}'
             return ControlOutput(0.0, self._brake_w(vel), self.status, self.reason)
+        if emergency is not None:
+            self.reason = emergency[2]
+            return ControlOutput(emergency[0], emergency[1], NavStatus.FOLLOWING, self.reason,
+                                 np.array(local), res)
         reason = why or ('following path' if res.admissible else 'no admissible velocity: stop')
         self.reason = reason
         return ControlOutput(res.v, res.w, NavStatus.FOLLOWING, reason, np.array(local), res)

@@ -215,9 +215,8 @@ class TrackerConfig:
                                     'predicted position as an extra margin')
     max_margin: float = doc(0.4, 'at most this extra margin [m]')
     horizon: float = doc(2.0, 'predicted positions are checked this far ahead [s]')
-    emergency_distance: float = doc(1.5, 'when every arc collides, back away from a moving '
-                                         'obstacle in front that is nearer than this and '
-                                         'approaching [m]')
+    backup_speed: float = doc(0.2, 'when every arc collides, the robot may back away at '
+                                   'this speed if that puts the first contact later [m/s]')
 
     def __post_init__(self) -> None:
         check_fields(self, flags=('enabled',), integers=('min_points', 'confirm_hits'),
@@ -225,7 +224,7 @@ class TrackerConfig:
                                'accel_std', 'gate', 'max_speed', 'max_missed_time',
                                'min_radius', 'horizon'),
                      non_negative=('static_tolerance', 'moving_speed', 'margin_sigmas',
-                                   'max_margin', 'emergency_distance'))
+                                   'max_margin', 'backup_speed'))
         if self.confirm_hits < 1 or self.min_points < 1:
             raise ConfigError('TrackerConfig.confirm_hits and min_points must be >= 1, got '
                               f'{self.confirm_hits!r}, {self.min_points!r}')

@@ -11,6 +11,11 @@ Getting ``reset_distance`` closer to the goal than ever before the last failure 
 ladder over;
 ``max_recoveries`` per goal bounds the whole. Every method takes the caller's time [s]; the ROS node
 ``local_planner`` and the ROS-free ``run_navigation`` drive the same object.
+
+The supervisor owns the moving-obstacle tracker (``tracker.ObstacleTracker``): once per
+control step it feeds it the newest scan (with the static map of ``set_map``), and hands the
+controller the scan points without those of moving tracks plus the tracks' predicted discs,
+so that the DWA checks them at their future positions.
 """
 from __future__ import annotations
 
@@ -21,9 +26,12 @@ import numpy as np
 
 from ..control.controller import ControllerConfig, FusionController, NavStatus, segment_clear
 from ..control.dwa import DWAConfig, DWAResult
+from ..control.predictive import MovingObstacles
 from ..control.robot import RobotConfig, wrap_angle
-from .config import SupervisorConfig
+from ..maps.grid import GridMap
+from .config import SupervisorConfig, TrackerConfig
 from .global_navigator import Plan
+from .tracker import ObstacleTracker
 
 
 @dataclass
@@ -89,10 +97,14 @@ class LocalSupervisor:
 
     def __init__(self, robot: RobotConfig, dwa_cfg: DWAConfig | None = None,
                  ctrl_cfg: ControllerConfig | None = None,
-                 cfg: SupervisorConfig | None = None) -> None:
+                 cfg: SupervisorConfig | None = None,
+                 tracker_cfg: TrackerConfig | None = None) -> None:
         self.robot = robot
         self.cfg = cfg if cfg is not None else SupervisorConfig()
         self.ctrl = FusionController(robot, dwa_cfg, ctrl_cfg)
+        self.tracker = ObstacleTracker(tracker_cfg)
+        self.moving: MovingObstacles | None = None
+        self._tracked_stamp: float | None = None
         self.monitor = TrackMonitor(self.cfg)
         self.odom: tuple[float, np.ndarray, np.ndarray] | None = None
         self.scan: tuple[float, np.ndarray] | None = None
@@ -112,10 +124,17 @@ class LocalSupervisor:
         self._best_goal = self._best_at_failure = math.inf
         self._done_goal = 0
 
-    def configure(self, ctrl_cfg: ControllerConfig, cfg: SupervisorConfig) -> None:
-        """New controller and supervisor settings, taken from the next step on."""
+    def configure(self, ctrl_cfg: ControllerConfig, cfg: SupervisorConfig,
+                  tracker_cfg: TrackerConfig | None = None) -> None:
+        """New controller, supervisor (and tracker) settings, taken from the next step on."""
         self.ctrl.cfg = ctrl_cfg
         self.cfg = self.monitor.cfg = cfg
+        if tracker_cfg is not None:
+            self.tracker.configure(tracker_cfg)
+
+    def set_map(self, grid: GridMap | None) -> None:
+        """The static map: the tracker ignores the scan points it explains."""
+        self.tracker.set_map(grid)
 
     # ------------------------------------------------------------------ inputs
     def set_odom(self, stamp: float, pose, velocity) -> None:
@@ -180,6 +199,7 @@ class LocalSupervisor:
             return self._stop(self.status, f"{' and '.join(stale)} stale: stopped", zero=True)
         _, pose, vel = self.odom
         pts = self.scan[1]
+        static = self._track(t, pose, pts)
         if self.phase == 'wait_plan':
             if t - self._phase_t > self.cfg.plan_wait:
                 self.ctrl.resume()
@@ -187,7 +207,7 @@ class LocalSupervisor:
             return self._brake(vel)
         if self.phase in ('backup', 'rotate', 'wait'):
             return self._recover(t, pose, vel, pts)
-        out = self.ctrl.update(t, pose, vel, pts)
+        out = self.ctrl.update(t, pose, vel, static, self.moving)
         if out.status is NavStatus.REACHED:
             self._end('reached', out.reason)
             return Command(0.0, 0.0, 'reached', out.reason)
@@ -207,6 +227,27 @@ class LocalSupervisor:
             return self._brake(vel)
         self._set('following', out.reason)
         return Command(out.v, out.w, 'following', out.reason, out.dwa)
+
+    def _track(self, t: float, pose: np.ndarray, pts: np.ndarray) -> np.ndarray:
+        """Feed the tracker the newest scan (once per scan) and set ``moving``; returns the
+        scan points that are not on a moving track."""
+        tcfg = self.tracker.cfg
+        if not tcfg.enabled:
+            self.moving = None
+            return pts
+        stamp = self.scan[0]
+        if stamp != self._tracked_stamp:
+            self.tracker.update(stamp, pose, pts)
+            self._tracked_stamp = stamp
+        mask = self.tracker.moving_mask()
+        if len(mask) != len(pts):
+            mask = np.zeros(len(pts), bool)
+        ids = tuple(tr.id for tr in self.tracker.moving())
+        self.moving = MovingObstacles(self.tracker.predicted(t), pts[mask], ids,
+                                      horizon=tcfg.horizon, margin_sigmas=tcfg.margin_sigmas,
+                                      max_margin=tcfg.max_margin,
+                                      backup_speed=tcfg.backup_speed)
+        return pts[~mask]
 
     # ------------------------------------------------------------------ recovery
     def _fail(self, t: float, why: str) -> None:

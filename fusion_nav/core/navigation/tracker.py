@@ -292,3 +292,17 @@ class ObstacleTracker:
         """Per point of the last scan: True where it belongs to a moving track."""
         ids = np.array([tr.id for tr in self.moving()], dtype=np.int64)
         return np.isin(self.labels, ids) if ids.size else np.zeros(len(self.labels), bool)
+
+
+def velocity_errors(rows: np.ndarray, truth: np.ndarray, reach: float = 0.5) -> np.ndarray:
+    """Velocity errors [m/s] of tracked obstacles against ground truth: each row of ``rows``
+    (K, >= 4: x, y, vx, vy) is matched to the nearest true disc of ``truth`` (M, 5: x, y, r,
+    vx, vy) whose centre lies within ``reach`` [m]; unmatched rows are left out."""
+    rows = np.atleast_2d(np.asarray(rows, float))
+    truth = np.asarray(truth, float).reshape(-1, 5)
+    if not len(rows) or not len(truth):
+        return np.zeros(0)
+    d = np.hypot(rows[:, None, 0] - truth[None, :, 0], rows[:, None, 1] - truth[None, :, 1])
+    j = d.argmin(axis=1)
+    ok = d[np.arange(len(rows)), j] <= reach
+    return np.hypot(rows[ok, 2] - truth[j[ok], 3], rows[ok, 3] - truth[j[ok], 4])

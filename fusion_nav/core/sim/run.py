@@ -19,9 +19,10 @@ from ..control.scan import scan_to_points
 from ..errors import ConfigError, PlanningError
 from ..maps.grid import GridMap
 from ..navigation.config import (NavigatorConfig, ObstacleLayerConfig, PlannerConfig,
-                                 SupervisorConfig)
+                                 SupervisorConfig, TrackerConfig)
 from ..navigation.global_navigator import GlobalNavigator, NavEvent, Plan
 from ..navigation.supervisor import LocalSupervisor
+from ..navigation.tracker import velocity_errors
 from ..planning.astar import warm_up
 from ..planning.metrics import path_length, turning_angle_deg
 from .lidar import LidarConfig
@@ -86,6 +87,8 @@ class NavResult:
     moving_track: np.ndarray        # (T, M, 2) moving obstacle centres
     recoveries: int = 0             # recovery actions of the supervisor's ladder
     events: tuple = ()              # (t [s], status, reason) at every change
+    track_velocity_errors: tuple = ()   # [m/s] every control step's tracked moving obstacles
+    tracks: tuple = ()              # (t [s], (K, 7) predicted moving tracks) per control step
 
     @property
     def success(self) -> bool:
@@ -104,6 +107,8 @@ class NavResult:
         out['goal'] = list(self.goal)
         out['success'] = self.success
         out['obstacles'] = self.obstacles
+        errs = self.track_velocity_errors
+        out['track_velocity_error_mps'] = float(np.median(errs)) if len(errs) else None
         if arrays:
             out['track'] = self.track.tolist()
             out['plans'] = [np.asarray(p).tolist() for p in self.plans]
@@ -187,7 +192,8 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
                    navigator_cfg: NavigatorConfig | None = None,
                    layer_cfg: ObstacleLayerConfig | None = None,
                    supervisor_cfg: SupervisorConfig | None = None,
-                   scan_rate: float = 10.0) -> NavResult:
+                   scan_rate: float = 10.0,
+                   tracker_cfg: TrackerConfig | None = None) -> NavResult:
     """Navigate from ``start_pose`` (x, y, yaw) to ``goal_xy`` in the simulator.
 
     The global navigator plans on ``grid`` (the map the robot knows) and the local supervisor
@@ -202,7 +208,8 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     follow this (M, 2) polyline first (key points = its vertices) instead of planning.
     ``replan=False`` gives up at the first failure (no recovery). The lidar scans at
     ``scan_rate`` [Hz] (the obstacle layer's rate) and the supervisor runs every control period
-    (the preset's dt). Stops at reached / failed or after ``timeout_s`` simulated seconds
+    (the preset's dt); ``tracker_cfg`` sets the supervisor's moving-obstacle tracker
+    (``enabled=False``: the DWA sees every point as a still wall). Stops at reached / failed or after ``timeout_s`` simulated seconds
     (default 3 x planned length / v_max + 30 s), then brakes to a standstill (those steps are
     in the track and the travel time). Raises PlanningError if the first plan fails and
     ScenarioError (a ConfigError) if the scenario cannot be built.
@@ -224,7 +231,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     if not replan:
         sup_cfg = replace(sup_cfg, recoveries=())
     nav = GlobalNavigator(robot, pcfg, navigator_cfg, layer_cfg)
-    sup = LocalSupervisor(robot, dwa_cfg, controller_cfg, sup_cfg)
+    sup = LocalSupervisor(robot, dwa_cfg, controller_cfg, sup_cfg, tracker_cfg)
 
     truth = world_grid if world_grid is not None else grid
     spec = scenario if scenario is not None else ScenarioSpec(
@@ -237,6 +244,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
 
     warm_up()                      # the one-off numba cache load is not planning time
     nav.set_map(grid)
+    sup.set_map(grid)
     nav.set_pose(0.0, start)
     goal_id = nav.set_goal(0.0, goal, goal_yaw)
     plans: list[Plan] = []
@@ -262,6 +270,8 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     rec = _Recorder(sim, int(math.ceil(timeout_s / dt - 1e-9)) * n_sub)
     status, reason = 'timeout', f'no arrival within {timeout_s:g} s'
     events: list[tuple[float, str, str]] = []
+    v_errors: list[np.ndarray] = []
+    tracks: list[tuple[float, np.ndarray]] = []
 
     def sense() -> np.ndarray:
         pose = sim.pose
@@ -279,6 +289,9 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         sup.set_scan(t, scan_to_points(ranges, cfg.angle_min, cfg.increment, cfg.range_min,
                                        cfg.range_max, pose))
         cmd = sup.step(t)
+        if sup.moving is not None and len(sup.moving):
+            v_errors.append(velocity_errors(sup.moving.rows, sim.world.moving))
+            tracks.append((round(t, 2), sup.moving.rows.copy()))
         if not events or events[-1][1:] != (cmd.status, sup.reason):
             events.append((round(t, 2), cmd.status, sup.reason))
         if cmd.status in ('reached', 'failed'):
@@ -317,4 +330,6 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         planner=pcfg.algorithm if global_path is None else 'given', theta=float(dwa_cfg.theta),
         seed=int(seed), track=track, velocities=vels, plans=tuple(p.path for p in plans),
         key_points=tuple(p.key_points for p in plans), obstacles=world.describe(),
-        moving_track=mtrack, recoveries=sup.recoveries, events=tuple(events))
+        moving_track=mtrack, recoveries=sup.recoveries, events=tuple(events),
+        track_velocity_errors=tuple(np.concatenate(v_errors).tolist()) if v_errors else (),
+        tracks=tuple(tracks))
