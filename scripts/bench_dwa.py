@@ -5,6 +5,7 @@ About N sampled (v, w) trajectories of T poses each are scored against the B end
 simulated laser scan of a room with round obstacles. Example:
     python scripts/bench_dwa.py                      # 400 x 31 x 360
     python scripts/bench_dwa.py --trajectories 2000 --steps 56 --json
+    python scripts/bench_dwa.py --tracks 10          # + 10 moving discs checked in time
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner  # noqa: E402
+from fusion_nav.core.control.predictive import MovingObstacles  # noqa: E402
 from fusion_nav.core.control.robot import RobotConfig  # noqa: E402
 from fusion_nav.core.control.scan import scan_to_points  # noqa: E402
 
@@ -48,6 +50,19 @@ def synthetic_scan(pose: np.ndarray, beams: int, range_max: float = 12.0) -> np.
     return np.where(r <= range_max, r, np.inf)
 
 
+def moving_discs(count: int, seed: int = 0) -> MovingObstacles | None:
+    """``count`` moving discs (r 0.3 m, 0.3-0.6 m/s) 1-4 m around the robot, heading anywhere."""
+    if count == 0:
+        return None
+    rng = np.random.default_rng(seed)
+    dist, bearing = rng.uniform(1.0, 4.0, count), rng.uniform(-math.pi, math.pi, count)
+    speed, heading = rng.uniform(0.3, 0.6, count), rng.uniform(-math.pi, math.pi, count)
+    rows = np.column_stack((dist * np.cos(bearing), dist * np.sin(bearing),
+                            speed * np.cos(heading), speed * np.sin(heading),
+                            np.full(count, 0.3), np.full(count, 0.03), np.full(count, 0.05)))
+    return MovingObstacles(rows)
+
+
 def make_robot(trajectories: int, steps: int) -> RobotConfig:
     """A robot whose dynamic window holds about ``trajectories`` samples, horizon steps-1."""
     nw = max(2, int(round(math.sqrt(trajectories * 1.5))))
@@ -68,11 +83,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--beams', type=int, default=360, help='laser beams (obstacle points)')
     ap.add_argument('--repeats', type=int, default=200, help='timed steps')
     ap.add_argument('--method', default='grid', choices=('grid', 'kdtree'), help='clearance method')
+    ap.add_argument('--tracks', type=int, default=0,
+                    help='moving discs checked at their predicted positions (default 0)')
     ap.add_argument('--json', action='store_true', help='print one JSON object')
     args = ap.parse_args(argv)
-    if args.trajectories < 4 or args.steps < 2 or args.beams < 1 or args.repeats < 1:
-        print('error: need --trajectories >= 4, --steps >= 2, --beams >= 1, --repeats >= 1',
-              file=sys.stderr)
+    if args.trajectories < 4 or args.steps < 2 or args.beams < 1 or args.repeats < 1 \
+            or args.tracks < 0:
+        print('error: need --trajectories >= 4, --steps >= 2, --beams >= 1, --repeats >= 1, '
+              '--tracks >= 0', file=sys.stderr)
         return 2
 
     robot = make_robot(args.trajectories, args.steps)
@@ -82,13 +100,14 @@ def main(argv: list[str] | None = None) -> int:
     goal = np.array([6.0, 2.0])
     obstacles = scan_to_points(synthetic_scan(pose, args.beams), -math.pi,
                                2.0 * math.pi / args.beams, 0.15, 12.0, pose)
-    res = planner.compute(pose, velocity, goal, obstacles)
+    moving = moving_discs(args.tracks)
+    res = planner.compute(pose, velocity, goal, obstacles, moving=moving)
     for _ in range(20):
-        planner.compute(pose, velocity, goal, obstacles)
+        planner.compute(pose, velocity, goal, obstacles, moving=moving)
     times, cpu = [], []
     for _ in range(args.repeats):
         t0, c0 = time.perf_counter(), time.process_time()
-        planner.compute(pose, velocity, goal, obstacles)
+        planner.compute(pose, velocity, goal, obstacles, moving=moving)
         times.append((time.perf_counter() - t0) * 1e3)
         cpu.append((time.process_time() - c0) * 1e3)
     out = {
@@ -101,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         'obstacle_points': int(obstacles.shape[0]),
         'admissible_samples': int(res.valid.sum()),
         'method': args.method,
+        'tracks': args.tracks,
         'repeats': args.repeats,
         'python': platform.python_version(),
         'numpy': np.__version__,
@@ -111,7 +131,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"DWA step: median {out['median_step_ms']:.3f} ms (p90 {out['p90_step_ms']:.3f} ms, "
               f"CPU {out['median_step_cpu_ms']:.3f} ms), "
               f"{out['trajectories']} trajectories x {out['steps']} poses, "
-              f"{out['obstacle_points']} scan points, method {args.method}")
+              f"{out['obstacle_points']} scan points, {args.tracks} moving discs, "
+              f"method {args.method}")
     return 0
 
 

@@ -31,6 +31,7 @@ def test_invalid_start_up_parameter_ends_the_node_with_one_line(children):
     ('local_planner', 'recoveries', ['backup', 'spin_forever'], ['wait'], 'unknown recovery'),
     ('local_planner', 'xy_goal_tolerance', 0.0, 0.3, 'xy_goal_tolerance'),
     ('local_planner', 'scan_topic', 'other_scan', None, 'read-only'),
+    ('local_planner', 'tracker_gate', -1.0, 2.5, 'TrackerConfig.gate'),
 ])
 def test_ros2_param_set_refuses_invalid_values_with_the_reason(children, rclpy_context, node,
                                                                name, bad, good, words):

@@ -3,7 +3,9 @@
 Subscribes ``plan``, ``plan_key_points`` and ``plan_info`` (the three parts of one plan are
 matched by the plan's header stamp), the robot pose (``pose_topic``: the same source the
 global planner plans from, Odometry or PoseWithCovarianceStamped), ``odom`` for the velocity
-and ``scan`` (sensor-data QoS). Every control period (the preset's dt, Table 3: 0.1 s;
+``scan`` (sensor-data QoS) and ``map`` (latched: the static map, whose walls the
+moving-obstacle tracker ignores; without it every still cluster is tracked as static
+clutter). Every control period (the preset's dt, Table 3: 0.1 s;
 XQ-5: 0.3 s) it publishes ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped with
 ``cmd_vel_stamped``), ``local_plan`` (the chosen arc) and, with ``publish_candidates``, the
 admissible arcs as a MarkerArray on ``local_plan_candidates``. ``navigation_status``
@@ -18,7 +20,8 @@ published whenever it changes. Staleness is judged from the header stamps agains
 clock (simulated time under use_sim_time): zero velocity when the pose or the scan is older
 than its timeout, without an active plan, at the goal, and on shutdown. An empty ``plan``
 cancels; a 'failed' ``plan_info`` stops the robot with that reason. Parameters are generated
-from the core's ``ControllerConfig`` and ``SupervisorConfig``.
+from the core's ``ControllerConfig``, ``SupervisorConfig`` and ``TrackerConfig`` (prefixed
+``tracker_``).
 """
 from __future__ import annotations
 
@@ -26,7 +29,7 @@ import json
 
 import numpy as np
 from geometry_msgs.msg import Point, PoseWithCovarianceStamped, Twist, TwistStamped
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
@@ -36,15 +39,16 @@ from fusion_nav.core.control.controller import ControllerConfig
 from fusion_nav.core.control.dwa import DWAPlanner
 from fusion_nav.core.control.presets import load_preset
 from fusion_nav.core.control.scan import scan_to_points
-from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.navigation.config import SupervisorConfig
+from fusion_nav.core.errors import ConfigError, MapError
+from fusion_nav.core.navigation.config import SupervisorConfig, TrackerConfig
 from fusion_nav.core.navigation.global_navigator import Plan
 from fusion_nav.core.navigation.supervisor import LocalSupervisor
 from fusion_nav.nodes import resolve_preset, run_node
-from fusion_nav.nodes.convert import (array_to_path, laserscan_to_arrays, odometry_to_state,
+from fusion_nav.nodes.convert import (array_to_path, laserscan_to_arrays,
+                                      occupancy_grid_to_grid, odometry_to_state,
                                       path_to_array, pose_to_xyyaw, time_to_sec)
 from fusion_nav.nodes.params import ConfigParams, NodeParams, one_of, positive
-from fusion_nav.nodes.qos import DEFAULT_QOS, POSE_QOS, SENSOR_QOS, STATUS_QOS
+from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, POSE_QOS, SENSOR_QOS, STATUS_QOS
 
 NAME = 'local_planner'
 
@@ -68,6 +72,8 @@ NODE_PARAMS = {  # name: (default, description, check)
                   one_of('odometry', 'pose_with_covariance')),
     'odom_topic': ('odom', 'Odometry topic giving the velocity'),
     'scan_topic': ('scan', 'LaserScan topic'),
+    'map_topic': ('map', 'OccupancyGrid topic (latched) of the static map'),
+    'map_occupied_threshold': (65, 'OccupancyGrid values >= this are obstacles'),
 }
 
 
@@ -80,8 +86,10 @@ class LocalPlanner(Node):
         self.robot, self.dwa_cfg = load_preset(resolve_preset(p['preset']))
         self.ctrl_params = ConfigParams(self, ControllerConfig, on_change=self._on_config)
         self.sup_params = ConfigParams(self, SupervisorConfig, on_change=self._on_config)
+        self.tracker_params = ConfigParams(self, TrackerConfig, prefix='tracker_',
+                                           on_change=self._on_config)
         self.sup = LocalSupervisor(self.robot, self.dwa_cfg, self.ctrl_params.value,
-                                   self.sup_params.value)
+                                   self.sup_params.value, self.tracker_params.value)
         self._warm_up()
         self._candidates = DWAPlanner(self.robot, self.dwa_cfg) if p['publish_candidates'] else None
         self.period = p['control_period'] if p['control_period'] > 0.0 else self.robot.dt
@@ -109,13 +117,15 @@ class LocalPlanner(Node):
         elif p['pose_topic'] != p['odom_topic']:
             self.create_subscription(Odometry, p['pose_topic'], self._on_pose, POSE_QOS)
         self.create_subscription(LaserScan, p['scan_topic'], self._on_scan, SENSOR_QOS)
+        self.create_subscription(OccupancyGrid, p['map_topic'], self._on_map, MAP_QOS)
         self._timer = self.create_timer(self.period, self._on_timer)
         self._publish_status()
         self.get_logger().info(f'{self.robot.name} fusion controller, control period '
                                f'{self.period:g} s')
 
     def _on_config(self, _new) -> None:
-        self.sup.configure(self.ctrl_params.value, self.sup_params.value)
+        self.sup.configure(self.ctrl_params.value, self.sup_params.value,
+                           self.tracker_params.value)
 
     def _warm_up(self) -> None:
         """One throwaway control step, so that the DWA's compiled code (numba) is loaded
@@ -158,6 +168,15 @@ class LocalPlanner(Node):
             self.get_logger().warning(f'scan ignored: {exc}', throttle_duration_sec=5.0)
             return
         self.sup.set_scan(time_to_sec(msg.header.stamp), pts)
+
+    def _on_map(self, msg: OccupancyGrid) -> None:
+        try:
+            grid = occupancy_grid_to_grid(msg, self.p['map_occupied_threshold'],
+                                          self.p['map_topic'])
+        except MapError as exc:
+            self.get_logger().error(f'map ignored: {exc}')
+            return
+        self.sup.set_map(grid)
 
     def _on_part(self, kind: str, msg: Path) -> None:
         if kind == 'path' and not msg.poses:

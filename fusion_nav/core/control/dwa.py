@@ -28,7 +28,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 from ..errors import ConfigError
-from .predictive import N_COLUMNS, MovingObstacles, track_clearance
+from .predictive import MovingObstacles, track_clearance, track_points
 from .robot import RobotConfig, _check_number, wrap_angle
 
 MAX_FIELD_CELLS = 250_000      # distance-field size cap (about 5 ms of EDT)
@@ -357,17 +357,18 @@ def _atan2(y, x):  # pragma: no cover - jit
 @njit(cache=True)
 def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper, r_sum, c0,
                   gx, gy, dist_cap, unwrap, h_scale, c_scale, goal_radius, tc_len,
-                  tracks, dt, horizon, n_sigma, max_margin):  # pragma: no cover
+                  track_pts):  # pragma: no cover
     """Per arc, in one pass over its points (start = index 0, clearance c0): the minimum
     clearance of points 1.. [m], the index of the first point with clearance <= 0 (-1: none),
     heading [deg] at the end and averaged, and trajcost - the formulas of
     point_clearance('grid'), heading_score and trajcost. The field value is replaced by the
     exact distance wherever it is below ``exact_below``. Once a point is within
-    ``goal_radius`` of the goal, it and the later points score heading 180. Point k (time
-    k * dt) is also checked against the moving discs ``tracks`` (K, 7) at their predicted
-    positions (``predictive.track_clearance``; K = 0: no such check)."""
+    ``goal_radius`` of the goal, it and the later points score heading 180. Point k is also
+    checked against the moving discs at their predicted positions at its time,
+    ``track_pts`` (K, T, 3): x, y and reach (disc radius + r_sum + margin, < 0 beyond the
+    horizon) from ``predictive.track_points`` (K = 0: no such check)."""
     n, t = trajs.shape[0], trajs.shape[1]
-    n_tracks = tracks.shape[0]
+    n_tracks = track_pts.shape[0]
     rows, cols = field.shape
     first_hit = np.full(n, -1, dtype=np.int64)
     gr2 = goal_radius * goal_radius
@@ -403,14 +404,15 @@ def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper
                 if d < exact_below:
                     d = _nearest_sorted(x, y, obs_x, obs_y, exact_below, upper)
                 cl = min(d, upper) - r_sum
-                tau = k * dt
-                if n_tracks > 0 and tau <= horizon + 1e-9:
-                    for j in range(n_tracks):
-                        mg = min(n_sigma * np.sqrt(tracks[j, 5] ** 2 + (tau * tracks[j, 6]) ** 2),
-                                 max_margin)
-                        dx = x - (tracks[j, 0] + tracks[j, 2] * tau)
-                        dy = y - (tracks[j, 1] + tracks[j, 3] * tau)
-                        cl = min(cl, np.sqrt(dx * dx + dy * dy) - (tracks[j, 4] + r_sum + mg))
+                for j in range(n_tracks):
+                    reach = track_pts[j, k, 2]
+                    lim = cl + reach
+                    if reach >= 0.0 and lim > 0.0:
+                        dx = x - track_pts[j, k, 0]
+                        dy = y - track_pts[j, k, 1]
+                        q = dx * dx + dy * dy
+                        if q < lim * lim:
+                            cl = np.sqrt(q) - reach
                 m_arc = min(m_arc, cl)
                 if cl <= 0.0 and first_hit[s] < 0:
                     first_hit[s] = k
@@ -552,7 +554,7 @@ class DWAPlanner:
         discs), first colliding point index (-1: none), heading at the end and mean [deg],
         trajcost."""
         cfg = self.cfg
-        rows = moving.rows if moving is not None else np.zeros((0, N_COLUMNS))
+        track_pts = track_points(moving, trajs.shape[1], self.dt, self.r_sum)
         hs, cs = _trajcost_scales(cfg.trajcost_units, cfg.dist_cap)
         if tc_len is None:
             tc_len = np.full(trajs.shape[0], trajs.shape[1] - 1, dtype=np.int64)
@@ -579,10 +581,7 @@ class DWAPlanner:
                                  float(self.r_sum + margin), float(self.upper),
                                  float(self.r_sum), float(c0), float(goal[0]), float(goal[1]),
                                  float(cfg.dist_cap), cfg.heading_mode != 'end', hs, cs,
-                                 float(cfg.goal_radius), tc_len, rows, float(self.dt),
-                                 float(moving.horizon) if moving is not None else 0.0,
-                                 float(moving.margin_sigmas) if moving is not None else 0.0,
-                                 float(moving.max_margin) if moving is not None else 0.0)
+                                 float(cfg.goal_radius), tc_len, track_pts)
         clear_pts = point_clearance(trajs[:, 1:, :2], obs, self.upper,
                                     cfg.clearance_method) - self.r_sum
         if moving is not None and len(moving):

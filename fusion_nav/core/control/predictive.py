@@ -74,6 +74,24 @@ def track_clearance(trajs: np.ndarray, moving: MovingObstacles, dt: float,
     return out
 
 
+def track_points(moving: MovingObstacles | None, t: int, dt: float, r_sum: float) -> np.ndarray:
+    """(K, t, 3): each moving disc's predicted centre at times k * dt [s], k < t, and its
+    reach (radius + ``r_sum`` + margin) [m], -1 beyond the horizon; the compiled check's
+    input (K = 0 without moving obstacles)."""
+    if moving is None or not len(moving):
+        return np.zeros((0, t, 3))
+    tau = np.arange(t) * dt
+    rows = moving.rows
+    out = np.empty((len(rows), t, 3))
+    out[..., 0] = rows[:, 0:1] + rows[:, 2:3] * tau
+    out[..., 1] = rows[:, 1:2] + rows[:, 3:4] * tau
+    margin = np.minimum(moving.margin_sigmas * np.sqrt(rows[:, 5:6] ** 2
+                                                       + (tau * rows[:, 6:7]) ** 2),
+                        moving.max_margin)
+    out[..., 2] = np.where(tau <= moving.horizon + 1e-9, rows[:, 4:5] + r_sum + margin, -1.0)
+    return out
+
+
 def _profile_rollout(pose: np.ndarray, v0: float, w0: float, v_target: float, w_target: float,
                      robot: RobotConfig, dt: float, steps: int) -> np.ndarray:
     """Poses (steps + 1, 3) of a base that accelerates from (v0, w0) toward the target
