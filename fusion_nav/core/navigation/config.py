@@ -202,13 +202,15 @@ class TrackerConfig:
     max_extent: float = doc(1.2, 'clusters wider than this (walls, large boxes) are not '
                                  'tracked [m]')
     meas_std: float = doc(0.05, 'standard deviation of a cluster centre [m]')
-    accel_std: float = doc(0.5, 'process noise: standard deviation of the acceleration '
+    accel_std: float = doc(0.3, 'process noise: standard deviation of the acceleration '
                                 '[m/s^2]')
     gate: float = doc(3.5, 'Mahalanobis gate of an association [standard deviations]')
     max_speed: float = doc(1.5, 'associations implying a faster obstacle are refused '
                                 '(a jump starts a new track) [m/s]')
     confirm_hits: int = doc(3, 'associations before a track is confirmed')
     max_missed_time: float = doc(1.0, 'a track not seen for this long is dropped [s]')
+    coast_time: float = doc(0.4, 'a moving track not seen for this long is no longer handed '
+                                 'to the DWA (it is kept for re-association) [s]')
     moving_speed: float = doc(0.15, 'a confirmed track faster than this is moving [m/s]')
     min_radius: float = doc(0.1, 'smallest radius given to a tracked obstacle [m]')
     margin_sigmas: float = doc(2.0, 'the DWA keeps this many standard deviations of the '
@@ -223,7 +225,7 @@ class TrackerConfig:
                      positive=('max_range', 'cluster_gap', 'max_extent', 'meas_std',
                                'accel_std', 'gate', 'max_speed', 'max_missed_time',
                                'min_radius', 'horizon'),
-                     non_negative=('static_tolerance', 'moving_speed', 'margin_sigmas',
+                     non_negative=('static_tolerance', 'moving_speed', 'coast_time', 'margin_sigmas',
                                    'max_margin', 'backup_speed'))
         if self.confirm_hits < 1 or self.min_points < 1:
             raise ConfigError('TrackerConfig.confirm_hits and min_points must be >= 1, got '

@@ -274,7 +274,10 @@ class ObstacleTracker:
         return tr.speed > self.cfg.moving_speed and tr.speed > 2.0 * sv
 
     def moving(self) -> list[Track]:
-        return [tr for tr in self.tracks if self.is_moving(tr)]
+        """The moving tracks seen within coast_time of the last scan."""
+        t = self.t if self.t is not None else -math.inf
+        return [tr for tr in self.tracks
+                if self.is_moving(tr) and t - tr.last_seen <= self.cfg.coast_time + 1e-9]
 
     def predicted(self, t: float) -> np.ndarray:
         """Moving tracks predicted to time ``t`` [s]: (K, 7) rows of TRACK_COLUMNS."""
