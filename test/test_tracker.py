@@ -152,3 +152,58 @@ def test_config_is_validated():
         TrackerConfig(gate=-1.0)
     with pytest.raises(ConfigError, match='confirm_hits'):
         TrackerConfig(confirm_hits=0)
+
+
+# --- end to end: the supervisor's tracker and the predictive DWA in the simulator --------
+
+def _room():
+    data = np.zeros((80, 120), np.int8)
+    data[0, :] = data[-1, :] = 100
+    data[:, 0] = data[:, -1] = 100
+    return GridMap(data, 0.1)
+
+
+@pytest.mark.parametrize('disc', [(5.0, 0.6, 0.3), (4.5, 6.5, -0.3)])
+def test_predictive_dwa_avoids_a_crossing_disc_the_static_dwa_hits(disc):
+    """A disc crosses the straight path so that it meets the robot mid-way: with every scan
+    point a still wall the DWA drives into it; looking ahead in time it does not."""
+    from fusion_nav.core.sim.run import run_navigation
+    from fusion_nav.core.sim.scenario import ScenarioSpec
+    from fusion_nav.core.sim.world import MovingObstacle
+
+    x0, y0, vy = disc
+    runs = {}
+    for on in (False, True):
+        runs[on] = run_navigation(
+            _room(), (1.0, 4.0, 0.0), (10.0, 4.0), preset='xq5',
+            global_path=[(1.0, 4.0), (10.0, 4.0)], seed=0,
+            scenario=ScenarioSpec(moving=(MovingObstacle(x0, y0, 0.3, 0.0, vy),)),
+            tracker_cfg=TrackerConfig(enabled=on))
+    assert runs[False].collisions >= 1
+    assert runs[True].reached and runs[True].collisions == 0
+    assert runs[True].min_clearance_m > 0.0
+    errs = np.asarray(runs[True].track_velocity_errors)
+    assert errs.size and np.median(errs) <= 0.05          # ground truth of the simulator
+    assert runs[False].tracks == ()
+
+
+def test_supervisor_hands_moving_tracks_to_the_controller_not_their_points():
+    """Two scans of a disc in open space, then a confirmed moving track: its points are not
+    in the static points the DWA gets, but in ``moving.points``."""
+    from fusion_nav.core.control.presets import load_preset
+    from fusion_nav.core.navigation.global_navigator import Plan
+    from fusion_nav.core.navigation.supervisor import LocalSupervisor
+
+    robot, dwa = load_preset('xq5')
+    sup = LocalSupervisor(robot, dwa)
+    path = np.array([[0.0, 0.0], [6.0, 0.0]])
+    sup.on_plan(0.0, Plan(1, 1, 0.0, (6.0, 0.0), None, path, path, path, 'test', (0, 0, 0)))
+    for k in range(8):
+        t = 0.3 * k
+        sup.set_odom(t, (0.0, 0.0, 0.0), (0.0, 0.0))
+        sup.set_scan(t, cast((0.0, 0.0), [(3.0, -2.0 + 0.5 * t, 0.3)]))
+        cmd = sup.step(t)
+    assert sup.moving is not None and len(sup.moving) == 1
+    assert sup.moving.points.shape[0] == len(sup.scan[1])
+    assert abs(sup.moving.rows[0, 3] - 0.5) < 0.05
+    assert cmd.status == 'following'
