@@ -207,3 +207,32 @@ def test_supervisor_hands_moving_tracks_to_the_controller_not_their_points():
     assert sup.moving.points.shape[0] == len(sup.scan[1])
     assert abs(sup.moving.rows[0, 3] - 0.5) < 0.05
     assert cmd.status == 'following'
+
+
+def test_walls_of_a_coarse_map_are_not_tracked():
+    """On a 1 m grid the returns of a wall lie on the face of its cells, in the free cells
+    next to them."""
+    data = np.zeros((10, 10), np.int8)
+    data[0, :] = 100                                      # y in [-0.5, 0.5]
+    grid = GridMap(data, 1.0, (-0.5, -0.5, 0.0))
+    trk = ObstacleTracker()
+    trk.set_map(grid)
+    for k in range(10):
+        pose = (2.0 + 0.3 * k, 3.0, 0.0)
+        labels = trk.update(0.3 * k, pose, cast(pose[:2], [], boxes=[(-0.5, -0.5, 9.5, 0.5)]))
+        assert (labels < 0).all() and trk.tracks == []
+
+
+def test_a_bounce_keeps_the_track_and_is_followed_within_1_2_s():
+    """The disc reverses (a bounce off a wall), seen at the XQ-5's 0.3 s period: the jump
+    leaves the gate, but the same track follows it to the new velocity."""
+    trk = ObstacleTracker()
+    ids = set()
+    for k in range(13):
+        t = 0.3 * k
+        y = -1.5 + 0.5 * t if t <= 2.4 else -0.3 - 0.5 * (t - 2.4)
+        trk.update(t, (0.0, 0.0, 0.0), cast((0.0, 0.0), [(3.0, y, 0.3)]))
+        ids |= {tr.id for tr in trk.tracks}
+    (tr,) = trk.moving()
+    assert ids == {tr.id}
+    assert math.hypot(tr.x[2], tr.x[3] + 0.5) <= 0.1

@@ -205,6 +205,9 @@ class TrackerConfig:
     accel_std: float = doc(0.3, 'process noise: standard deviation of the acceleration '
                                 '[m/s^2]')
     gate: float = doc(3.5, 'Mahalanobis gate of an association [standard deviations]')
+    maneuver_gate: float = doc(2.0, 'an association farther than this from the prediction '
+                                    '(a turn, a bounce) resets the velocity\'s confidence '
+                                    '[standard deviations]')
     max_speed: float = doc(1.5, 'associations implying a faster obstacle are refused '
                                 '(a jump starts a new track) [m/s]')
     confirm_hits: int = doc(3, 'associations before a track is confirmed')
@@ -223,7 +226,7 @@ class TrackerConfig:
     def __post_init__(self) -> None:
         check_fields(self, flags=('enabled',), integers=('min_points', 'confirm_hits'),
                      positive=('max_range', 'cluster_gap', 'max_extent', 'meas_std',
-                               'accel_std', 'gate', 'max_speed', 'max_missed_time',
+                               'accel_std', 'gate', 'maneuver_gate', 'max_speed', 'max_missed_time',
                                'min_radius', 'horizon'),
                      non_negative=('static_tolerance', 'moving_speed', 'coast_time', 'margin_sigmas',
                                    'max_margin', 'backup_speed'))

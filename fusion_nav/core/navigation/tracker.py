@@ -14,7 +14,10 @@
    centroid and half the extent, the centroid's covariance widened by the points' spread;
 4. the centres are associated with the tracks' predicted positions by the Hungarian
    algorithm over Mahalanobis distances, gated at ``gate`` standard deviations and at
-   ``max_speed``; an unassociated centre starts a tentative track;
+   ``max_speed``; what is left is matched again by distance, a confirmed track to a centre
+   it can have reached at ``max_speed`` (a turn or a bounce); an association farther than
+   ``maneuver_gate`` from the prediction resets the velocity's confidence; an unassociated
+   centre starts a tentative track;
 5. each track is a constant-velocity Kalman filter (x, y, vx, vy) with white-acceleration
    process noise ``accel_std``; it is confirmed after ``confirm_hits`` associations and
    dropped after ``max_missed_time`` unseen.
@@ -114,6 +117,7 @@ class ObstacleTracker:
         self.labels = np.zeros(0, dtype=np.int64)     # per point of the last scan: track id, -1
         self._next_id = 1
         self._static: np.ndarray | None = None
+        self._occ: np.ndarray | None = None
         self._grid: GridMap | None = None
         self.t: float | None = None
 
@@ -133,6 +137,7 @@ class ObstacleTracker:
             self._static = None
             return
         occ = grid.occupied_mask()
+        self._occ = occ
         if occ.any():
             d = ndimage.distance_transform_edt(~occ, sampling=grid.resolution)
             self._static = d <= self.cfg.static_tolerance + 0.71 * grid.resolution
@@ -145,10 +150,26 @@ class ObstacleTracker:
         keep = np.isfinite(pts).all(axis=1)
         keep &= ((pts - pose[:2]) ** 2).sum(axis=1) <= self.cfg.max_range ** 2
         if self._static is not None and keep.any():
-            ij = self._grid.world_to_cell(np.where(keep[:, None], pts, 0.0))
-            inside = self._grid.in_bounds(ij)
+            g = self._grid
+            xy = np.where(keep[:, None], pts, 0.0)
+            ij = g.world_to_cell(xy)
+            inside = g.in_bounds(ij)
             on_map = np.zeros(len(pts), bool)
             on_map[inside] = ~self._static[ij[inside, 1], ij[inside, 0]]
+            # a point on a coarse cell's face lies in the free neighbour: test the squares
+            # of the occupied cells around it
+            local = g._to_map_frame(xy)
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    nb = ij + (di, dj)
+                    ok = on_map & g.in_bounds(nb)
+                    ok[ok] = self._occ[nb[ok, 1], nb[ok, 0]]
+                    if not ok.any():
+                        continue
+                    lo = nb[ok] * g.resolution
+                    gap = np.maximum(np.maximum(lo - local[ok], local[ok] - lo - g.resolution), 0.0)
+                    near = np.hypot(*gap.T) <= self.cfg.static_tolerance
+                    on_map[np.flatnonzero(ok)[near]] = False
             keep &= on_map
         return keep
 
@@ -236,7 +257,25 @@ class ObstacleTracker:
                 if d2 <= cfg.gate ** 2 and jump <= reach:
                     cost[j, k] = d2
         rows, cols = linear_sum_assignment(cost)
-        return {int(j): int(k) for j, k in zip(rows, cols) if cost[j, k] < big}
+        out = {int(j): int(k) for j, k in zip(rows, cols) if cost[j, k] < big}
+        # second pass, for what is left: a confirmed track and a centre it can have reached
+        # at max_speed since it was last seen (a turn or a bounce outside the gate)
+        free_m = [j for j in range(len(meas)) if j not in out]
+        free_t = [k for k, tr in enumerate(self.tracks)
+                  if k not in out.values() and tr.confirmed and tr.history]
+        if free_m and free_t:
+            cost2 = np.full((len(free_m), len(free_t)), big)
+            for b, k in enumerate(free_t):
+                tr = self.tracks[k]
+                reach = cfg.max_speed * max(tr.t - tr.last_seen, 1e-3) + 3.0 * cfg.meas_std
+                for a, j in enumerate(free_m):
+                    d = float(np.hypot(*(meas[j][0] - tr.history[-1])))
+                    if d <= reach:
+                        cost2[a, b] = d
+            for a, b in zip(*linear_sum_assignment(cost2)):
+                if cost2[a, b] < big:
+                    out[free_m[a]] = free_t[b]
+        return out
 
     def _birth(self, t: float, c: np.ndarray, r: float, R: np.ndarray) -> Track:
         cfg = self.cfg
@@ -252,6 +291,10 @@ class ObstacleTracker:
 
     def _correct(self, tr: Track, c: np.ndarray, r: float, R: np.ndarray, t: float) -> None:
         cfg = self.cfg
+        e = c - tr.x[:2]
+        if float(e @ np.linalg.solve(tr.P[:2, :2] + R, e)) > cfg.maneuver_gate ** 2:
+            # a turn or a bounce: forget the velocity estimate's confidence
+            tr.P[2:, 2:] += np.eye(2) * (0.5 * cfg.max_speed) ** 2
         S = tr.P[:2, :2] + R
         K = tr.P[:, :2] @ np.linalg.inv(S)
         tr.x = tr.x + K @ (c - tr.x[:2])
