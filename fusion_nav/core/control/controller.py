@@ -26,7 +26,7 @@ from enum import Enum
 import numpy as np
 
 from .dwa import DWAConfig, DWAPlanner, DWAResult
-from .predictive import MovingObstacles, last_line
+from .predictive import MovingObstacles, last_line, speed_limit
 from ..errors import ConfigError
 from .robot import RobotConfig, _check_number, wrap_angle
 
@@ -404,11 +404,14 @@ class FusionController:
         if self.cfg.slow_near_goal:
             max_speed = math.sqrt(2.0 * self.robot.acc_v_max *
                                   max(d_goal - 0.5 * self.cfg.xy_goal_tolerance, 0.0))
+        slow = speed_limit(moving, xy)
+        if math.isfinite(slow):
+            max_speed = slow if max_speed is None else min(max_speed, slow)
         res = self.dwa.compute(p, vel, local, obs, max_speed=max_speed, moving=moving)
         emergency = None
         if not res.admissible and moving is not None and len(moving):
             emergency = last_line(self.robot, p, vel, moving, obs, self.dwa.dt,
-                                  self.dwa.steps, self.r_sum)
+                                  self.dwa.steps, self.r_sum, (res.samples, res.first_contact))
 
         if res.admissible:
             self._no_adm_since = None

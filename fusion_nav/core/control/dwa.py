@@ -144,6 +144,7 @@ class DWAResult:
     best: int                           # index of the chosen sample, -1 when none was admissible
     terms: dict[str, np.ndarray] = field(default_factory=dict)  # normalised terms (S,)
     trajectories: np.ndarray | None = None  # (S, T, 3) when asked for
+    first_contact: np.ndarray | None = None  # (S,) [s] time of each arc's first contact, inf
 
 
 # --- the equations, one function each ----------------------------------------------------
@@ -690,7 +691,8 @@ class DWAPlanner:
         return DWAResult(v=v, w=w, trajectory=traj, admissible=bool(valid.any()), samples=samples,
                          scores=scores, valid=valid, colliding=colliding, clearance=clear,
                          best=best, terms=terms,
-                         trajectories=trajs if keep_trajectories else None)
+                         trajectories=trajs if keep_trajectories else None,
+                         first_contact=np.where(first_hit >= 0, first_hit * self.dt, np.inf))
 
     def _safe_turn(self, pose: np.ndarray, vel: np.ndarray, goal: np.ndarray, c0: float) -> float:
         """Nothing admissible: the command is v = 0. While the base still rolls (it brakes at

@@ -220,6 +220,10 @@ class TrackerConfig:
                                     'predicted position as an extra margin')
     max_margin: float = doc(0.4, 'at most this extra margin [m]')
     horizon: float = doc(2.0, 'predicted positions are checked this far ahead [s]')
+    slow_distance: float = doc(0.0, 'while a moving obstacle is predicted within this distance '
+                                    'of the robot in the horizon, drive at most slow_speed '
+                                    '[m]; 0: never')
+    slow_speed: float = doc(0.25, 'that speed [m/s]')
     backup_speed: float = doc(0.2, 'when every arc collides, the robot may back away at '
                                    'this speed if that puts the first contact later [m/s]')
 
@@ -229,7 +233,8 @@ class TrackerConfig:
                                'accel_std', 'gate', 'maneuver_gate', 'max_speed', 'max_missed_time',
                                'min_radius', 'horizon'),
                      non_negative=('static_tolerance', 'moving_speed', 'coast_time', 'margin_sigmas',
-                                   'max_margin', 'backup_speed'))
+                                   'max_margin', 'backup_speed', 'slow_distance',
+                                   'slow_speed'))
         if self.confirm_hits < 1 or self.min_points < 1:
             raise ConfigError('TrackerConfig.confirm_hits and min_points must be >= 1, got '
                               f'{self.confirm_hits!r}, {self.min_points!r}')

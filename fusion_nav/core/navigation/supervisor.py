@@ -246,7 +246,9 @@ class LocalSupervisor:
         self.moving = MovingObstacles(self.tracker.predicted(t), pts[mask], ids,
                                       horizon=tcfg.horizon, margin_sigmas=tcfg.margin_sigmas,
                                       max_margin=tcfg.max_margin,
-                                      backup_speed=tcfg.backup_speed)
+                                      backup_speed=tcfg.backup_speed,
+                                      slow_distance=tcfg.slow_distance,
+                                      slow_speed=tcfg.slow_speed)
         return pts[~mask]
 
     # ------------------------------------------------------------------ recovery
