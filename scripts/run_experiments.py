@@ -19,6 +19,12 @@
    smoothed path may pass some of them.
 4. Not in the paper (its future work): the same two algorithms on the paper map with 1 and 3
    moving discs crossing the reference path (``build_world`` again, the same for both).
+5. Not in the paper either: the fusion with the DWA that treats every scan point as a still
+   wall (static) against the DWA that tracks what moves and checks the discs' predicted
+   positions pose by pose (predictive), the same worlds per seed: 3 discs crossing the
+   reference path at 0.3 and at 0.5 m/s (``--only predictive`` runs this part alone into
+   ``PREDICTIVE.md`` / ``predictive.json``; figure ``fig_predictive.png``: tracks, predicted
+   positions and the robot's path).
 ``--sweep`` adds the alpha/gamma (beta 0.3) and beta (alpha 0.06) sweeps of Figs 9-10 on both
 DWA maps (theta 0 there: the three original terms are tuned first, as in the paper's order).
 
@@ -42,6 +48,7 @@ sys.path.insert(0, str(ROOT))
 
 from fusion_nav.core.maps.map_io import load_map  # noqa: E402
 from fusion_nav.core.control.presets import load_preset  # noqa: E402
+from fusion_nav.core.navigation.config import TrackerConfig  # noqa: E402
 from fusion_nav.core.sim.run import run_navigation  # noqa: E402
 from fusion_nav.core.sim.scenario import ScenarioError, ScenarioSpec, build_world  # noqa: E402
 
@@ -71,8 +78,14 @@ def job(spec: dict) -> dict:
     res = run_navigation(g, start, goal, planner=spec.get('planner', 'adaptive'),
                          preset=(robot, dwa), obstacles=spec.get('boxes', ()),
                          moving=spec.get('moving', ()), seed=spec.get('seed', 0),
-                         timeout_s=spec.get('timeout'), **kwargs)
+                         timeout_s=spec.get('timeout'),
+                         tracker_cfg=TrackerConfig(enabled=spec.get('tracker', True)), **kwargs)
     out = res.to_dict()
+    out['moving_track_steps'] = len(res.tracks)        # control steps with a moving track
+    if spec['tag'][0] == 'pv':
+        out['emergencies'] = sum(1 for e in res.events if e[2].startswith('emergency'))
+        out['tracks'] = [(t, rows[:, :7].round(3).tolist()) for t, rows in res.tracks]
+
     out.update(tag=spec['tag'], track=res.track[:, :2].round(3).tolist(),
                moving_track=res.moving_track[::5].round(3).tolist() if res.moving_track.shape[1] else [],
                plans=[np.asarray(p).round(3).tolist() for p in res.plans],
@@ -142,8 +155,108 @@ def moving_specs(counts, seeds: int) -> list[dict]:
                 specs.append({'tag': ('mv', name, n, seed), 'map': PAPER_MAP,
                               'start': (*PAPER_START, math.pi / 2), 'goal': PAPER_GOAL,
                               'planner': planner, 'theta': theta, 'weights': WEIGHTS,
-                              'moving': moving, 'seed': seed, 'timeout': 200.0})
+                              'moving': moving, 'seed': seed, 'timeout': 200.0,
+                              'tracker': False})
     return specs
+
+
+def predictive_specs(rows, seeds: int) -> list[dict]:
+    """The same moving worlds for the static and the predictive DWA: rows (discs, speed)."""
+    robot, _ = load_preset('paper')
+    specs = []
+    for n, speed in rows:
+        for seed in range(seeds):
+            try:
+                world = build_world(grid(PAPER_MAP), PAPER_START, PAPER_GOAL,
+                                    ScenarioSpec(moving=n, moving_radius=0.3, moving_speed=speed),
+                                    seed, robot.radius).world
+            except ScenarioError as exc:
+                print(f'skipped predictive scenario {n} discs, seed {seed}: {exc}',
+                      file=sys.stderr)
+                continue
+            for name, on in (('static', False), ('predictive', True)):
+                specs.append({'tag': ('pv', name, f'{n}@{speed:g}', seed), 'map': PAPER_MAP,
+                              'start': (*PAPER_START, math.pi / 2), 'goal': PAPER_GOAL,
+                              'planner': 'adaptive', 'theta': 2.0, 'weights': WEIGHTS,
+                              'moving': world.describe()['moving'], 'seed': seed,
+                              'timeout': 200.0, 'tracker': on})
+    return specs
+
+
+def save_tracking_figure(path: Path, r: dict, title: str) -> Path:
+    """One predictive run: the robot's path, the discs' true paths, and at a few moments the
+    tracked discs (estimated position, velocity) with their predicted positions over the
+    horizon (the DWA's lookahead)."""
+    from matplotlib.patches import Circle
+    from fusion_nav.sim_plotting import _pyplot, _save, draw_run
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 6.4))
+    p = Panel(r)
+    p.moving_track = np.array(r['moving_track']).reshape(len(r['moving_track']), -1, 2) \
+        if r.get('moving_track') else None
+    draw_run(ax, grid(PAPER_MAP), p, title)
+    tracks = r.get('tracks') or []
+    for t, rows in tracks[::max(1, len(tracks) // 8)]:
+        for x, y, vx, vy, rad, sp, sv in rows:
+            ax.add_patch(Circle((x, y), rad, fill=False, color='tab:purple', lw=1.0, zorder=7))
+            tau = np.linspace(0.0, 2.0, 5)
+            ax.plot(x + vx * tau, y + vy * tau, ':', color='tab:purple', lw=1.2, zorder=7)
+            ax.add_patch(Circle((x + 2 * vx, y + 2 * vy), rad + min(2 * np.hypot(sp, 2 * sv), 0.4),
+                                fill=False, ls='--', color='tab:purple', lw=0.6, zorder=7))
+            ax.annotate(f'{t:.0f} s', (x, y), fontsize=6, color='tab:purple', zorder=8)
+        k = min(int(round(t / 0.1)), len(p.track) - 1)      # the paper preset's 0.1 s step
+        ax.plot(*p.track[k], 'o', color='tab:blue', ms=4, zorder=8)
+        ax.annotate(f'{t:.0f} s', p.track[k], fontsize=6, color='tab:blue', zorder=8)
+    ax.plot([], [], ':', color='tab:purple', label='tracked disc, predicted 2 s')
+    ax.plot([], [], '--', color='tab:orange', label='true disc path')
+    ax.legend(fontsize=7, loc='lower right')
+    return _save(plt, fig, path, 110)
+
+
+def predictive_section(by: dict, seeds: int, out: Path) -> list[str]:
+    """Section 5: static vs predictive DWA on the same moving worlds."""
+    keys = sorted({k[2] for k in by if k[0] == 'pv'})
+    if not keys:
+        return []
+    rows = []
+    for key in keys:
+        for name in ('static', 'predictive'):
+            rs = [r for k, r in sorted(by.items()) if k[:3] == ('pv', name, key)]
+            ok = [r for r in rs if r['reached']]
+            errs = [r['track_velocity_error_mps'] for r in rs
+                    if r.get('track_velocity_error_mps') is not None]
+            n, speed = key.split('@')
+            rows.append([n, speed, name, f'{len(ok)}/{len(rs)}',
+                         f'{np.median([r["travel_time_s"] for r in ok]):.1f}' if ok else '-',
+                         sum(r['collisions'] > 0 for r in rs),
+                         f'{np.mean([r["collisions"] for r in rs]):.2f}',
+                         f'{np.median(errs):.3f}' if errs else '-',
+                         sum(1 for r in rs if r.get('emergencies'))])
+    parts = ['## 5. Static vs predictive DWA with moving discs (paper map)', '',
+             f'Fusion (adaptive A* + improved DWA, theta 2), {seeds} seeds per row, the same '
+             'world per seed for both. static: every scan point is a still wall (the DWA of '
+             'sections 1-4 without tracking); predictive: the supervisor tracks what moves '
+             '(constant-velocity Kalman filters on scan clusters the map does not explain) and '
+             'the DWA checks each arc pose by pose against the discs\' predicted positions at '
+             'the same time (margin growing with the prediction\'s uncertainty); when every arc '
+             'would meet one, it brakes, backs away or takes the arc whose contact comes last.',
+             '', md_table(['discs', 'speed (m/s)', 'DWA', 'reached', 'travel time median (s)',
+                           'runs with contact', 'contacts (mean)',
+                           'tracking velocity error median (m/s)', 'runs with an emergency'],
+                          rows), '']
+    static = [r for k, r in by.items() if k[0] in ('dwa', 'dwap', 't4')]
+    if static:
+        parts += [f'False moving tracks in the {len(static)} runs without moving obstacles '
+                  f'(sections 1-3): {sum(r.get("moving_track_steps", 0) > 0 for r in static)} '
+                  'runs had one at any step.', '']
+    pick = [r for k, r in sorted(by.items()) if k[:2] == ('pv', 'predictive') and r.get('tracks')]
+    if pick:
+        r = max(pick, key=lambda r: len(r['tracks']))
+        f = save_tracking_figure(out / 'fig_predictive.png', r,
+                                 f'predictive DWA, {r["tag"][2]} m/s seed {r["tag"][3]}: '
+                                 f'{_time(r)} s, {r["collisions"]} contacts')
+        parts += [f'![tracks and predictions]({f.name})', '']
+    return parts
 
 
 def sweep_specs() -> list[dict]:
@@ -342,6 +455,7 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
                                                    f'{r["collisions"]} coll.'))
         f = save_runs(out / 'fig_moving.png', panels, ncols=4)
         parts += [f'![moving obstacles]({f.name})', '']
+    parts += predictive_section(by, seeds, out)
     if 'sweep' in res:
         parts += ['## Parameter sweeps (Figs 9-10, theta 0)', '']
         for name in DWA_MAPS:
@@ -374,6 +488,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--quick', action='store_true', help='2 seeds, obstacle counts 1 and 4 only')
     parser.add_argument('--sweep', action='store_true', help='add the Figs 9-10 parameter sweeps')
     parser.add_argument('--workers', type=int, default=2, help='processes (at most 2)')
+    parser.add_argument('--only', choices=('predictive',), default=None,
+                        help='run only section 5 (into PREDICTIVE.md and predictive.json)')
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error('--seeds must be >= 1')
@@ -383,9 +499,24 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    prows = ((3, 0.3), (3, 0.5)) if not args.quick else ((3, 0.5),)
+    if args.only == 'predictive':
+        res = {'predictive': run_all(predictive_specs(prows, seeds), workers)}
+        by = {tuple(r['tag']): r for r in res['predictive']}
+        report = '\n'.join(['# Static vs predictive DWA', '',
+                            f'Generated by `python scripts/run_experiments.py --only predictive '
+                            f'--seeds {seeds}`' + (' (--quick)' if args.quick else '') + '.', '']
+                           + predictive_section(by, seeds, out)) + '\n'
+        (out / 'PREDICTIVE.md').write_text(report, encoding='utf-8')
+        slim = [{k: v for k, v in r.items() if k not in ('track', 'plans', 'moving_track', 'tracks')}
+                for r in res['predictive']]
+        (out / 'predictive.json').write_text(json.dumps(slim, indent=1), encoding='utf-8')
+        print(report)
+        return 0
     res = {'dwa': run_all(table2_specs((0.0, 1.0, 2.0, 3.0)), workers),
            'table4': run_all(table4_specs(counts, seeds), workers),
-           'moving': run_all(moving_specs((1, 3) if not args.quick else (2,), seeds), workers)}
+           'moving': run_all(moving_specs((1, 3) if not args.quick else (2,), seeds), workers),
+           'predictive': run_all(predictive_specs(prows, seeds), workers)}
     if args.sweep:
         res['sweep'] = run_all(sweep_specs(), workers)
     report = build_report(res, out, seeds, args.quick)
@@ -396,7 +527,8 @@ def main(argv: list[str] | None = None) -> int:
                f'wall with {workers} workers; control loop on the paper map (Table 4 runs): median '
                f'{np.median(rtf):.0f}x real time (min {min(rtf):.0f}x) per process.\n')
     (out / 'REPORT.md').write_text(report, encoding='utf-8')
-    slim = {k: [{kk: vv for kk, vv in r.items() if kk not in ('track', 'plans', 'moving_track')}
+    slim = {k: [{kk: vv for kk, vv in r.items()
+                 if kk not in ('track', 'plans', 'moving_track', 'tracks')}
                 for r in g]
             for k, g in res.items()}
     (out / 'results.json').write_text(json.dumps(slim, indent=1), encoding='utf-8')
