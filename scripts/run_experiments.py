@@ -508,8 +508,8 @@ def main(argv: list[str] | None = None) -> int:
                             f'--seeds {seeds}`' + (' (--quick)' if args.quick else '') + '.', '']
                            + predictive_section(by, seeds, out)) + '\n'
         (out / 'PREDICTIVE.md').write_text(report, encoding='utf-8')
-        slim = [{k: v for k, v in r.items() if k not in ('track', 'plans', 'moving_track', 'tracks')}
-                for r in res['predictive']]
+        drop = ('track', 'plans', 'moving_track', 'tracks')
+        slim = [{k: v for k, v in r.items() if k not in drop} for r in res['predictive']]
         (out / 'predictive.json').write_text(json.dumps(slim, indent=1), encoding='utf-8')
         print(report)
         return 0

@@ -350,7 +350,8 @@ def test_predicted_disc_blocks_the_arcs_that_meet_it_in_time(method):
     x, y, vx, vy, rad, sp, sv = moving.rows[0]
     tau = np.arange(r.trajectories.shape[1]) * planner.dt
     live = tau <= moving.horizon + 1e-9
-    margin = np.minimum(moving.margin_sigmas * np.sqrt(sp ** 2 + (tau * sv) ** 2), moving.max_margin)
+    margin = np.minimum(moving.margin_sigmas * np.sqrt(sp ** 2 + (tau * sv) ** 2),
+                        moving.max_margin)
     d = np.hypot(r.trajectories[..., 0] - (x + vx * tau), r.trajectories[..., 1] - (y + vy * tau))
     hits = ((d - rad - planner.r_sum - margin <= 0.0) & live)[:, 1:].any(axis=1)
     assert hits.any() and (~hits).any()
@@ -401,6 +402,7 @@ def test_track_clearance_reference_agrees_with_the_kernel():
                             rng.uniform(0.2, 0.4, 6), rng.uniform(0, 0.1, (6, 2))))
     moving = MovingObstacles(rows)
     res = {m: DWAPlanner(robot, replace(cfg, clearance_method=m)).compute(
-        [0, 0, 0.3], [0.2, 0.1], [3, 1], np.zeros((0, 2)), moving=moving) for m in ('grid', 'kdtree')}
+        [0, 0, 0.3], [0.2, 0.1], [3, 1], np.zeros((0, 2)), moving=moving)
+        for m in ('grid', 'kdtree')}
     assert np.array_equal(res['grid'].colliding, res['kdtree'].colliding)
     assert np.allclose(res['grid'].clearance, res['kdtree'].clearance, atol=1e-9)

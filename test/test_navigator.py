@@ -217,3 +217,41 @@ def test_replan_failures_keep_the_plan_then_give_up():
         kinds.append(nav.step(1.0 + k).kind)
     assert kinds == ['replan_failed', 'failed']
     assert nav.goal is None
+
+
+# ---------------------------------------------------------------- moving obstacles
+def _disc_scan(origin, cx, cy, r, beams=360):
+    """Returns of a full-turn scan from ``origin`` against one disc (world points)."""
+    ang = np.linspace(-math.pi, math.pi, beams, endpoint=False)
+    d = np.stack((np.cos(ang), np.sin(ang)), 1)
+    rel = np.array([cx, cy]) - np.asarray(origin, float)
+    b = d @ rel
+    disc = b * b - (rel @ rel - r * r)
+    t = np.where(disc >= 0.0, b - np.sqrt(np.maximum(disc, 0.0)), np.inf)
+    ok = np.isfinite(t) & (t > 0.0)
+    return np.asarray(origin, float) + d[ok] * t[ok, None]
+
+
+def test_a_disc_coming_head_on_gives_an_emergency_in_the_status_and_bad_input_stops():
+    """A disc drives at the robot at 0.6 m/s: the supervisor stops or backs away and says
+    'emergency' in its status; NaN/inf points are dropped; odometry that stops: stop."""
+    sup = LocalSupervisor(ROBOT, DWA)
+    sup.set_map(_room())
+    sup.on_plan(0.0, _plan())
+    pose, vel, reasons = np.array([2.0, 5.0, 0.0]), np.array([0.0, 0.0]), []
+    for k in range(12):
+        t = 0.3 * k
+        sup.set_odom(t, pose, vel)
+        pts = _disc_scan(pose[:2], 5.5 - 0.6 * t, 5.0, 0.3)
+        pts[::7] = np.nan
+        pts[1::9] = np.inf
+        sup.set_scan(t, pts)
+        cmd = sup.step(t)
+        reasons.append(sup.status_dict()['reason'])
+        if cmd.reason.startswith('emergency'):
+            assert cmd.v <= 0.0
+        vel = np.array([cmd.v, cmd.w])
+        pose = pose + [cmd.v * 0.3, 0.0, 0.0]
+    assert any(r.startswith('emergency') for r in reasons), reasons
+    cmd = sup.step(3.3 + 1.0)                   # odometry stopped 1 s ago
+    assert (cmd.v, cmd.w) == (0.0, 0.0) and 'pose' in cmd.reason and 'stale' in cmd.reason

@@ -52,7 +52,8 @@ class MovingObstacles:
         for name in ('horizon', 'margin_sigmas', 'max_margin', 'backup_speed', 'slow_distance'):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-                raise ConfigError(f'MovingObstacles.{name} must be a finite number >= 0, got {v!r}')
+                raise ConfigError(f'MovingObstacles.{name} must be a finite number >= 0, '
+                                  f'got {v!r}')
         ids = tuple(self.ids) if len(self.ids) == len(rows) else tuple(range(1, len(rows) + 1))
         object.__setattr__(self, 'ids', ids)
 

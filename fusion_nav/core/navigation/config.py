@@ -230,11 +230,11 @@ class TrackerConfig:
     def __post_init__(self) -> None:
         check_fields(self, flags=('enabled',), integers=('min_points', 'confirm_hits'),
                      positive=('max_range', 'cluster_gap', 'max_extent', 'meas_std',
-                               'accel_std', 'gate', 'maneuver_gate', 'max_speed', 'max_missed_time',
-                               'min_radius', 'horizon'),
-                     non_negative=('static_tolerance', 'moving_speed', 'coast_time', 'margin_sigmas',
-                                   'max_margin', 'backup_speed', 'slow_distance',
-                                   'slow_speed'))
+                               'accel_std', 'gate', 'maneuver_gate', 'max_speed',
+                               'max_missed_time', 'min_radius', 'horizon'),
+                     non_negative=('static_tolerance', 'moving_speed', 'coast_time',
+                                   'margin_sigmas', 'max_margin', 'backup_speed',
+                                   'slow_distance', 'slow_speed'))
         if self.confirm_hits < 1 or self.min_points < 1:
             raise ConfigError('TrackerConfig.confirm_hits and min_points must be >= 1, got '
                               f'{self.confirm_hits!r}, {self.min_points!r}')

@@ -167,7 +167,8 @@ class ObstacleTracker:
                     if not ok.any():
                         continue
                     lo = nb[ok] * g.resolution
-                    gap = np.maximum(np.maximum(lo - local[ok], local[ok] - lo - g.resolution), 0.0)
+                    gap = np.maximum(np.maximum(lo - local[ok], local[ok] - lo - g.resolution),
+                                     0.0)
                     near = np.hypot(*gap.T) <= self.cfg.static_tolerance
                     on_map[np.flatnonzero(ok)[near]] = False
             keep &= on_map
