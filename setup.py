@@ -14,6 +14,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
         ('share/' + PACKAGE + '/maps', glob('maps/*.yaml') + glob('maps/*.pgm') + glob('maps/*.png')),
     ],
     # The ROS-free core needs only these; rclpy and the message packages come from a ROS 2

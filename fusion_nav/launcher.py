@@ -22,7 +22,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-NODES = ('map_loader', 'sim_base', 'global_planner', 'local_planner')
+from fusion_nav import stack as stack_description
+from fusion_nav.stack import NODES, default_params_file  # noqa: F401 - part of this API
+
 EXIT_REACHED, EXIT_NOT_REACHED, EXIT_BAD_INPUT, EXIT_CRASH = 0, 1, 2, 3
 
 
@@ -50,9 +52,12 @@ def format_param(name: str, value) -> str:
 
 
 def node_command(node: str, params_file: str | os.PathLike | None = None,
-                 overrides: dict | None = None, python: str = sys.executable) -> list[str]:
-    """The argv that starts one node from this interpreter."""
+                 overrides: dict | None = None, python: str = sys.executable,
+                 namespace: str = '') -> list[str]:
+    """The argv that starts one node from this interpreter (in ``namespace`` if given)."""
     argv = [python, '-m', f'fusion_nav.nodes.{node}', '--ros-args']
+    if namespace:
+        argv += ['-r', f'__ns:={namespace}']
     if params_file:
         argv += ['--params-file', str(params_file)]
     for name, value in (overrides or {}).items():
@@ -216,6 +221,8 @@ class LaunchOptions:
     moving: int = 0
     seed: int = 0
     rtf: float | None = None                  # None: 4 with a goal (headless), 1 without
+    namespace: str = ''                       # '' or e.g. 'robot1': every node and topic
+    use_sim_time: bool = True
     timeout: float = 300.0                    # simulated seconds from goal to giving up
     metrics: str | None = None
     plot: str | None = None
@@ -228,30 +235,21 @@ class LaunchOptions:
         return float(self.rtf if self.rtf is not None else (4.0 if self.goal else 1.0))
 
 
-def default_params_file() -> Path:
-    """config/fusion_nav.yaml of the source tree, else of the installed share directory."""
-    here = Path(__file__).resolve().parents[1] / 'config' / 'fusion_nav.yaml'
-    if here.is_file():
-        return here
-    from fusion_nav.nodes import share_dir
-    share = share_dir()
-    base = share if share is not None else Path(sys.prefix) / 'share' / 'fusion_nav'
-    return base / 'config' / 'fusion_nav.yaml'
+def launch_values(opts: LaunchOptions) -> dict:
+    """The stack description's launch argument values (``fusion_nav.stack.ARGUMENTS``) of
+    one launcher run."""
+    return {'map': opts.map, 'params_file': opts.params or '',
+            'use_sim_time': bool(opts.use_sim_time), 'namespace': opts.namespace,
+            'world': opts.world or '', 'start': [float(v) for v in opts.start],
+            'obstacle_goal': [float(v) for v in opts.goal[:2]] if opts.goal else [],
+            'obstacles': int(opts.obstacles), 'moving': int(opts.moving),
+            'seed': int(opts.seed), 'rtf': opts.real_time_factor}
 
 
 def node_overrides(opts: LaunchOptions) -> dict[str, dict]:
-    """The ``-p`` parameters of every node for one run."""
-    goal = list(opts.goal[:2]) if opts.goal else list(opts.start[:2])
-    out = {
-        'map_loader': {'yaml_filename': str(Path(opts.map).resolve()), 'use_sim_time': True},
-        'sim_base': {'map_yaml': str(Path(opts.world or opts.map).resolve()),
-                     'initial_pose': [float(v) for v in opts.start],
-                     'random_obstacles': int(opts.obstacles), 'random_moving': int(opts.moving),
-                     'obstacle_goal': [float(v) for v in goal], 'seed': int(opts.seed),
-                     'real_time_factor': opts.real_time_factor, 'publish_clock': True},
-        'global_planner': {'use_sim_time': True},
-        'local_planner': {'use_sim_time': True},
-    }
+    """The ``-p`` parameters of every node for one run (the stack description's, plus the
+    caller's ``extra``)."""
+    out = stack_description.node_parameters(launch_values(opts))
     for node, params in opts.extra.items():
         out.setdefault(node, {}).update(params)
     return out
@@ -294,11 +292,13 @@ class Stack:
                 load_map(self.opts.world)
         except FusionNavError as exc:
             raise LaunchError(str(exc), EXIT_BAD_INPUT) from None
-        params = Path(self.opts.params) if self.opts.params else default_params_file()
+        values = launch_values(self.opts)
+        params = stack_description.params_file(values)
         if not params.is_file():
             raise LaunchError(f'params file {params} not found', EXIT_BAD_INPUT)
+        namespace = stack_description.node_namespace(values)
         for name, over in node_overrides(self.opts).items():
-            self.children.start(name, node_command(name, params, over))
+            self.children.start(name, node_command(name, params, over, namespace=namespace))
         self._start_monitor()
         self._wait_ready(ready_timeout)
 
@@ -312,7 +312,9 @@ class Stack:
                            if k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.monitor = Monitor(context=self.context)
+        self.monitor = Monitor(context=self.context, use_sim_time=self.opts.use_sim_time,
+                               namespace=stack_description.node_namespace(
+                                   launch_values(self.opts)) or None)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
 
@@ -456,6 +458,9 @@ def build_parser():
     p.add_argument('--plot', default=None, help='write a PNG of the run here')
     p.add_argument('--log-dir', default=None, help='node logs (default: a temporary directory)')
     p.add_argument('--verbose', action='store_true', help='node logs on this terminal')
+    p.add_argument('--namespace', default='', help='namespace of every node and topic')
+    p.add_argument('--use-sim-time', default='true', choices=('true', 'false'),
+                   help='simulated time driven by sim_base (default true)')
     return p
 
 
@@ -481,9 +486,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f'launch: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
     install_signal_handlers()
-    opts = LaunchOptions(map=args.map, params=args.params, start=tuple(args.start),
+    return run(options_from_args(args))
+
+
+def options_from_args(args) -> LaunchOptions:
+    """The ``LaunchOptions`` of parsed ``build_parser`` arguments."""
+    return LaunchOptions(map=args.map, params=args.params, start=tuple(args.start),
                          goal=tuple(args.goal) if args.goal else None, world=args.world,
                          obstacles=args.obstacles, moving=args.moving, seed=args.seed,
                          rtf=args.rtf, timeout=args.timeout, metrics=args.metrics,
-                         plot=args.plot, log_dir=args.log_dir, verbose=args.verbose)
-    return run(opts)
+                         plot=args.plot, log_dir=args.log_dir, verbose=args.verbose,
+                         namespace=args.namespace, use_sim_time=args.use_sim_time == 'true')

@@ -57,6 +57,7 @@ def test_install_layout(install_base):
     assert (share / 'fusion_nav' / 'package.xml').is_file()
     assert (share / 'fusion_nav' / 'maps' / 'paper_30x30.yaml').is_file()
     assert any((share / 'fusion_nav' / 'config').glob('*.yaml'))
+    assert (share / 'fusion_nav' / 'launch' / 'fusion_nav.launch.py').is_file()
 
 
 def test_installed_nodes_start_from_the_installed_params_file(install_base, children, rclpy_context,

@@ -25,8 +25,10 @@ class Monitor(Node):
 
     track_dt = 0.3   # [s] the track is sampled at the XQ-5 control period for the metrics
 
-    def __init__(self, name: str = 'fusion_nav_launcher', **kwargs) -> None:
-        super().__init__(name, parameter_overrides=[Parameter('use_sim_time', value=True)], **kwargs)
+    def __init__(self, name: str = 'fusion_nav_launcher', use_sim_time: bool = True,
+                 **kwargs) -> None:
+        super().__init__(name, parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)],
+                         **kwargs)
         self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', DEFAULT_QOS)
         self.create_subscription(String, 'navigation_status', self._on_status, STATUS_QOS)
         self.create_subscription(String, 'plan_info', self._on_info, STATUS_QOS)

@@ -9,7 +9,9 @@ other node then runs with use_sim_time), and the ground truth: ``/sim/obstacles`
 ``/sim/collisions`` (std_msgs/UInt32, latched, contacts so far) and ``/sim/world``
 (std_msgs/String JSON, latched: the obstacle lists). Frames: in simulation the odometry
 frame coincides with ``map`` (odometry is exact, the robot starts at ``initial_pose`` in map
-coordinates). The robot stops when no command arrived for ``cmd_timeout`` simulated seconds.
+coordinates); with tf2_ros it broadcasts ``map -> odom`` (identity) and ``odom -> base_link``
+with every odometry message and the static ``base_link -> base_scan`` (``nodes/tf_publish``;
+frame names are parameters). The robot stops when no command arrived for ``cmd_timeout`` simulated seconds.
 Physics runs in a thread paced by the wall clock; when the machine cannot keep up the
 simulation slows down instead of jumping. With ``lockstep`` it also waits for the controller:
 it never runs more than ``lockstep_horizon`` simulated seconds past the last command, so a
@@ -34,6 +36,7 @@ from std_msgs.msg import String, UInt32
 from visualization_msgs.msg import Marker, MarkerArray
 
 from fusion_nav.core.errors import ConfigError
+from fusion_nav.core.sim.frames import Frames
 from fusion_nav.core.sim.lidar import LidarConfig
 from fusion_nav.core.maps.map_io import load_map
 from fusion_nav.core.control.presets import load_preset
@@ -43,6 +46,7 @@ from fusion_nav.nodes import resolve_data_file, resolve_preset, run_node
 from fusion_nav.nodes.convert import (arrays_to_laserscan, sec_to_time, state_to_odometry,
                                       xyyaw_to_pose)
 from fusion_nav.nodes.qos import CLOCK_QOS, DEFAULT_QOS, SENSOR_QOS, STATUS_QOS
+from fusion_nav.nodes.tf_publish import TfPublisher
 
 NAME = 'sim_base'
 PARAMS = {  # name: (default, description)
@@ -73,6 +77,7 @@ PARAMS = {  # name: (default, description)
     'lockstep_horizon': (0.35, 'simulated seconds the physics may run ahead of the last command'),
     'cmd_vel_stamped': (False, 'subscribe geometry_msgs/TwistStamped instead of Twist'),
     'truth_rate': (5.0, 'ground-truth marker rate [Hz]'),
+    'map_frame': ('map', 'global frame (map -> odom is the identity in simulation)'),
     'odom_frame': ('odom', 'odometry frame (coincides with map in simulation)'),
     'base_frame': ('base_link', 'robot frame'),
     'scan_frame': ('base_scan', 'lidar frame (at the robot centre)'),
@@ -129,6 +134,8 @@ class SimBase(Node):
         self.pub_collisions = self.create_publisher(UInt32, 'sim/collisions', STATUS_QOS)
         self.pub_world = self.create_publisher(String, 'sim/world', STATUS_QOS)
         self.pub_status = self.create_publisher(String, 'sim/status', STATUS_QOS)
+        self.frames = Frames(p['map_frame'], p['odom_frame'], p['base_frame'], p['scan_frame'])
+        self.tf = TfPublisher(self, self.frames, self._stamp())
         cmd_type = TwistStamped if p['cmd_vel_stamped'] else Twist
         self.create_subscription(cmd_type, 'cmd_vel', self._on_cmd, DEFAULT_QOS)
         describe = self.sim.world.describe()
@@ -184,12 +191,13 @@ class SimBase(Node):
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=stamp))
         self.pub_odom.publish(state_to_odometry(self.sim.pose, self.sim.velocity, stamp,
-                                                self.p['odom_frame'], self.p['base_frame']))
+                                                self.frames.odom, self.frames.base))
+        self.tf.publish(stamp, self.sim.pose)
         if k % self._scan_every == 0:
             cfg = self.sim.lidar.cfg
             self.pub_scan.publish(arrays_to_laserscan(
                 self.sim.scan(), cfg.angle_min, cfg.increment, cfg.range_min, cfg.range_max,
-                stamp, self.p['scan_frame'], cfg.period))
+                stamp, self.frames.scan, cfg.period))
         if self.sim.collisions != self._collisions:
             if self._collisions >= 0:
                 self.get_logger().warning(f'collision #{self.sim.collisions} at '
@@ -211,7 +219,7 @@ class SimBase(Node):
 
         def marker(ns, k, shape, x, y, sx, sy, rgba):
             m = Marker(ns=ns, id=k, type=shape, action=Marker.ADD)
-            m.header.frame_id = 'map'
+            m.header.frame_id = self.frames.map
             m.header.stamp = stamp
             m.pose = xyyaw_to_pose(x, y, 0.0)
             m.scale.x, m.scale.y, m.scale.z = float(sx), float(sy), 0.5

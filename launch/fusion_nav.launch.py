@@ -1,0 +1,32 @@
+"""``ros2 launch fusion_nav fusion_nav.launch.py [map:=...] [namespace:=robot1] ...``
+
+Starts the four fusion_nav nodes (map_loader, sim_base, global_planner, local_planner) with
+the launch arguments, node parameters and params file of ``fusion_nav.stack``, the same
+description ``scripts/launch.py`` starts its nodes from. Send goals on ``goal_pose`` (RViz
+"2D Goal Pose"). Needs a ROS 2 Jazzy install (launch, launch_ros).
+"""
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from fusion_nav import stack
+
+
+def _nodes(context, *args, **kwargs):
+    texts = {a.name: LaunchConfiguration(a.name).perform(context) for a in stack.ARGUMENTS}
+    values = stack.parse_arguments(texts)
+    params = str(stack.params_file(values))
+    namespace = stack.node_namespace(values)
+    overrides = stack.node_parameters(values)
+    extra = {'namespace': namespace} if namespace else {}
+    return [Node(package='fusion_nav', executable=name, output='screen',
+                 parameters=[params, overrides[name]], **extra)
+            for name in stack.NODES]
+
+
+def generate_launch_description():
+    arguments = [DeclareLaunchArgument(a.name, default_value=a.default,
+                                       description=a.description)
+                 for a in stack.ARGUMENTS]
+    return LaunchDescription(arguments + [OpaqueFunction(function=_nodes)])
