@@ -36,6 +36,7 @@ setup(
             'global_planner = fusion_nav.nodes.global_planner:main',
             'local_planner = fusion_nav.nodes.local_planner:main',
             'sim_base = fusion_nav.nodes.sim_base:main',
+            'recorder = fusion_nav.nodes.recorder:main',
             'fusion_nav = fusion_nav.__main__:main',
             'fusion_nav_launch = fusion_nav.launcher:main',
         ],

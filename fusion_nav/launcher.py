@@ -223,6 +223,7 @@ class LaunchOptions:
     rtf: float | None = None                  # None: 4 with a goal (headless), 1 without
     namespace: str = ''                       # '' or e.g. 'robot1': every node and topic
     use_sim_time: bool = True
+    record: str | None = None                 # a new rosbag2 directory: record the run
     timeout: float = 300.0                    # simulated seconds from goal to giving up
     metrics: str | None = None
     plot: str | None = None
@@ -243,7 +244,7 @@ def launch_values(opts: LaunchOptions) -> dict:
             'world': opts.world or '', 'start': [float(v) for v in opts.start],
             'obstacle_goal': [float(v) for v in opts.goal[:2]] if opts.goal else [],
             'obstacles': int(opts.obstacles), 'moving': int(opts.moving),
-            'seed': int(opts.seed), 'rtf': opts.real_time_factor}
+            'seed': int(opts.seed), 'rtf': opts.real_time_factor, 'record': opts.record or ''}
 
 
 def node_overrides(opts: LaunchOptions) -> dict[str, dict]:
@@ -253,6 +254,32 @@ def node_overrides(opts: LaunchOptions) -> dict[str, dict]:
     for node, params in opts.extra.items():
         out.setdefault(node, {}).update(params)
     return out
+
+
+def check_outputs(opts: LaunchOptions) -> None:
+    """LaunchError (bad input) when ``--record`` cannot be written, before any node starts."""
+    if opts.record:
+        from fusion_nav.bag.writer import check_output
+        from fusion_nav.core.errors import RecordingError
+        try:
+            check_output(opts.record)
+        except RecordingError as exc:
+            raise LaunchError(str(exc), EXIT_BAD_INPUT) from None
+
+
+def recording_summary(path: str) -> str:
+    """One line on what the recorder wrote to ``path`` and what it dropped."""
+    from fusion_nav.bag.writer import read_stats
+    stats = read_stats(path)
+    if stats is None:
+        return f'recording {path}: no recorder counts in the bag (did the recorder start?)'
+    topics = stats['topics']
+    written = sum(s['written'] for s in topics.values())
+    dropped = {n: s['dropped'] for n, s in topics.items() if s['dropped']}
+    cpu = stats.get('cpu_fraction')
+    return (f'recorded {written} messages to {path} ('
+            + (f'DROPPED per topic: {dropped}' if dropped else '0 dropped')
+            + (f', recorder {100 * cpu:.1f} % of one core' if cpu is not None else '') + ')')
 
 
 class LaunchError(Exception):
@@ -281,6 +308,7 @@ class Stack:
         self.context = None
         self.monitor = None
         self.executor = None
+        self.recording = False               # a recorder was started (its bag is ours)
 
     # ------------------------------------------------------------------ lifecycle
     def start(self, ready_timeout: float = 90.0) -> None:
@@ -296,9 +324,11 @@ class Stack:
         params = stack_description.params_file(values)
         if not params.is_file():
             raise LaunchError(f'params file {params} not found', EXIT_BAD_INPUT)
+        check_outputs(self.opts)
         namespace = stack_description.node_namespace(values)
         for name, over in node_overrides(self.opts).items():
             self.children.start(name, node_command(name, params, over, namespace=namespace))
+            self.recording = self.recording or name == 'recorder'
         self._start_monitor()
         self._wait_ready(ready_timeout)
 
@@ -313,6 +343,7 @@ class Stack:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.monitor = Monitor(context=self.context, use_sim_time=self.opts.use_sim_time,
+                               recorder=bool(self.opts.record),
                                namespace=stack_description.node_namespace(
                                    launch_values(self.opts)) or None)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -387,6 +418,7 @@ class Stack:
 def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
     """Start the stack, drive to ``opts.goal`` (or wait for Ctrl-C), report; the exit status."""
     stack = Stack(opts, env)
+    code = None
     try:
         print(f'starting {", ".join(NODES)} (ROS_DOMAIN_ID={stack.children.env.get("ROS_DOMAIN_ID", "0")}, '
               f'discovery {stack.children.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, '
@@ -403,12 +435,16 @@ def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
         metrics = stack.metrics(outcome)
     except LaunchError as exc:
         print(f'launch: {exc}', file=sys.stderr, flush=True)
-        return exc.code
+        code = exc.code
     except KeyboardInterrupt:
         print('launch: interrupted, stopping the nodes', file=sys.stderr, flush=True)
-        return 130
+        code = 130
     finally:
         stack.close()
+    if stack.recording:                    # also after Ctrl-C: what was recorded, what dropped
+        print(recording_summary(opts.record), file=out, flush=True)
+    if code is not None:
+        return code
     print(format_summary(metrics), file=out, flush=True)
     if stack.children.log_dir is not None:
         print(f'node logs in {stack.children.log_dir}', file=out, flush=True)
@@ -461,6 +497,8 @@ def build_parser():
     p.add_argument('--namespace', default='', help='namespace of every node and topic')
     p.add_argument('--use-sim-time', default='true', choices=('true', 'false'),
                    help='simulated time driven by sim_base (default true)')
+    p.add_argument('--record', default=None, metavar='PATH',
+                   help='record the run to this new rosbag2 (MCAP) directory')
     return p
 
 
@@ -485,8 +523,14 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f'launch: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
+    opts = options_from_args(args)
+    try:
+        check_outputs(opts)
+    except LaunchError as exc:
+        print(f'launch: {exc}', file=sys.stderr)
+        return exc.code
     install_signal_handlers()
-    return run(options_from_args(args))
+    return run(opts)
 
 
 def options_from_args(args) -> LaunchOptions:
@@ -496,4 +540,5 @@ def options_from_args(args) -> LaunchOptions:
                          obstacles=args.obstacles, moving=args.moving, seed=args.seed,
                          rtf=args.rtf, timeout=args.timeout, metrics=args.metrics,
                          plot=args.plot, log_dir=args.log_dir, verbose=args.verbose,
-                         namespace=args.namespace, use_sim_time=args.use_sim_time == 'true')
+                         namespace=args.namespace, use_sim_time=args.use_sim_time == 'true',
+                         record=args.record)

@@ -63,6 +63,8 @@ ARGUMENTS = (
     Argument('moving', '0', 'int', '--moving', 'random moving obstacles'),
     Argument('seed', '0', 'int', '--seed', 'seed of the random obstacles and the lidar noise'),
     Argument('rtf', '1.0', 'float', '--rtf', 'real-time factor of the simulation'),
+    Argument('record', '', 'str', '--record',
+             'record the run to this new rosbag2 (MCAP) directory (empty: no recording)'),
 )
 ARGUMENT_NAMES = tuple(a.name for a in ARGUMENTS)
 
@@ -112,13 +114,16 @@ def node_namespace(values: dict) -> str:
 
 
 def node_parameters(values: dict) -> dict[str, dict]:
-    """The parameters every node gets on top of the params file, from typed argument values
-    (``defaults()`` updated with the caller's)."""
+    """The nodes to start (``NODES``, with ``recorder`` first when recording) and the
+    parameters each gets on top of the params file, from typed argument values (``defaults()``
+    updated with the caller's)."""
     v = dict(defaults(), **values)
     sim_time = bool(v['use_sim_time'])
     start = [float(x) for x in v['start']]
     goal = [float(x) for x in (v['obstacle_goal'] or start)][:2]
-    return {
+    out = {} if not v['record'] else {     # first: it hears the others from their start
+        'recorder': {'output': str(Path(v['record']).absolute()), 'use_sim_time': sim_time}}
+    out.update({
         'map_loader': {'yaml_filename': _path(v['map']), 'use_sim_time': sim_time},
         'sim_base': {'map_yaml': _path(v['world'] or v['map']),
                      'initial_pose': start,
@@ -127,4 +132,5 @@ def node_parameters(values: dict) -> dict[str, dict]:
                      'real_time_factor': float(v['rtf']), 'publish_clock': sim_time},
         'global_planner': {'use_sim_time': sim_time},
         'local_planner': {'use_sim_time': sim_time},
-    }
+    })
+    return out

@@ -1,6 +1,7 @@
 """``ros2 launch fusion_nav fusion_nav.launch.py [map:=...] [namespace:=robot1] ...``
 
-Starts the four fusion_nav nodes (map_loader, sim_base, global_planner, local_planner) with
+Starts the four fusion_nav nodes (map_loader, sim_base, global_planner, local_planner; and
+the recorder with ``record:=<new bag directory>``) with
 the launch arguments, node parameters and params file of ``fusion_nav.stack``, the same
 description ``scripts/launch.py`` starts its nodes from. Send goals on ``goal_pose`` (RViz
 "2D Goal Pose"). Needs a ROS 2 Jazzy install (launch, launch_ros).
@@ -22,7 +23,7 @@ def _nodes(context, *args, **kwargs):
     extra = {'namespace': namespace} if namespace else {}
     return [Node(package='fusion_nav', executable=name, output='screen',
                  parameters=[params, overrides[name]], **extra)
-            for name in stack.NODES]
+            for name in overrides]
 
 
 def generate_launch_description():

@@ -27,3 +27,8 @@ class InvalidEndpointError(PlanningError, ValueError):
 
 class NoPathError(PlanningError):
     """Start and goal are valid but no collision-free path connects them."""
+
+
+class RecordingError(FusionNavError):
+    """A recording (rosbag2) or live-view output cannot be used: the path exists or is not
+    writable, the port is taken."""

@@ -18,7 +18,7 @@ def _raise_interrupt(signum, frame):  # noqa: ARG001 - signal handler signature
 
 
 def run_node(factory: Callable[[], object], name: str, args: list[str] | None = None,
-             threads: int = 1) -> int:
+             threads: int = 1, events_executor: bool = False) -> int:
     """The Jazzy main pattern for one node; returns the process exit status.
 
     init / try spin / except (KeyboardInterrupt, ExternalShutdownException) / finally
@@ -27,6 +27,8 @@ def run_node(factory: Callable[[], object], name: str, args: list[str] | None = 
     KeyboardInterrupt (rclpy's own handlers would shut the context down first). A
     ``FusionNavError`` (a bad map, a bad configuration) or a ROS parameter error (``-p x:=4``
     for a double) is reported as one error line and exit status 1, not a traceback.
+    ``events_executor``: rclpy's EventsExecutor (its C++ event loop costs far less per
+    message; used by the recorder) where this rclpy has it.
     """
     import rclpy
     from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
@@ -41,6 +43,13 @@ def run_node(factory: Callable[[], object], name: str, args: list[str] | None = 
     signal.signal(signal.SIGTERM, _raise_interrupt)
     node = None
     executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else SingleThreadedExecutor()
+    if events_executor:
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            executor = EventsExecutor()
     status = 0
     try:
         node = factory()

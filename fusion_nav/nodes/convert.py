@@ -16,6 +16,7 @@ from sensor_msgs.msg import LaserScan
 
 from fusion_nav.core.errors import MapError
 from fusion_nav.core.maps.grid import FREE, OCCUPIED, UNKNOWN, GridMap
+from fusion_nav.core.sim.frames import path_yaws  # noqa: F401 - part of this module's API
 
 
 # ----------------------------------------------------------------------------- time, angles
@@ -97,17 +98,6 @@ def occupancy_grid_to_grid(msg: OccupancyGrid, occupied_threshold: int = 65,
 
 
 # ----------------------------------------------------------------------------- paths
-def path_yaws(xy: np.ndarray) -> np.ndarray:
-    """Heading [rad] along a polyline (N, 2): each point faces the next, the last the previous."""
-    xy = np.asarray(xy, dtype=float)
-    n = len(xy)
-    if n < 2:
-        return np.zeros(n)
-    d = np.diff(xy, axis=0)
-    yaw = np.arctan2(d[:, 1], d[:, 0])
-    return np.append(yaw, yaw[-1])
-
-
 def array_to_path(points: np.ndarray, stamp: Time | None = None, frame_id: str = 'map',
                   final_yaw: float | None = None) -> Path:
     """(N, 2) or (N, 3) world points to nav_msgs/Path.

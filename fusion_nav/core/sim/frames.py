@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numpy as np
+
 from fusion_nav.core.errors import ConfigError
 
 
@@ -53,3 +55,15 @@ def dynamic_transforms(frames: Frames, pose) -> list[Transform2D]:
 def static_transforms(frames: Frames) -> list[Transform2D]:
     """``base_link -> base_scan``: the lidar at the robot centre."""
     return [Transform2D(frames.base, frames.scan, 0.0, 0.0, 0.0)]
+
+
+def path_yaws(xy: np.ndarray) -> np.ndarray:
+    """Heading [rad] along a polyline (N, 2): each point faces the next, the last the previous
+    (the orientations of a published path)."""
+    xy = np.asarray(xy, dtype=float)
+    n = len(xy)
+    if n < 2:
+        return np.zeros(n)
+    d = np.diff(xy, axis=0)
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    return np.append(yaw, yaw[-1])

@@ -1,0 +1,184 @@
+"""recorder: the stack's topics into a rosbag2 MCAP file (``--record PATH`` of the launcher).
+
+Subscribes every topic of ``fusion_nav.bag.topics`` (relative names, so in a namespace they
+are that namespace's) raw: the serialised bytes go into the bag as they came, no decoding.
+Callbacks only queue; a writer thread writes, so a slow disk never stalls the subscriptions.
+Timestamps are the receive time on the node's clock (simulated time under use_sim_time).
+Without tf2_msgs (the PyPI wheels) ``/tf`` and ``/tf_static`` are derived from ``/odom``
+and the frame parameters (``core.sim.frames``: the transforms sim_base broadcasts with tf2). At
+exit the counts (received, written, dropped per topic) and the recorder's CPU time are logged
+and stored in the bag's metadata (``bag.writer.read_stats``).
+"""
+from __future__ import annotations
+
+import importlib
+import queue
+import resource
+import threading
+import time
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from fusion_nav.bag.topics import BY_NAME, TOPICS, TopicQos
+from fusion_nav.bag.cdr import read_odometry, tf_message
+from fusion_nav.bag.writer import BagWriter
+from fusion_nav.core.errors import ConfigError, RecordingError
+from fusion_nav.core.sim.frames import Frames, dynamic_transforms, static_transforms
+from fusion_nav.nodes import run_node
+
+NAME = 'recorder'
+PARAMS = {
+    'output': ('', 'bag directory to create (rosbag2, MCAP)'),
+    'topics': ([''], 'relative topic names to record (empty: every fusion_nav topic)'),
+    'queue_size': (100000, 'messages waiting for the writer thread before any is dropped'),
+    'depth': (100, 'history depth of every subscription'),
+    'map_frame': ('map', 'global frame of the derived TF (without tf2_msgs)'),
+    'scan_frame': ('base_scan', 'lidar frame of the derived static TF (without tf2_msgs)'),
+}
+
+
+def _cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def _message_class(msgtype: str):
+    """The rclpy message class of 'pkg/msg/Name', or None when the package is not installed."""
+    pkg, _, name = msgtype.split('/')
+    try:
+        return getattr(importlib.import_module(f'{pkg}.msg'), name)
+    except (ImportError, AttributeError):
+        return None
+
+
+def subscription_qos(qos: TopicQos, depth: int) -> QoSProfile:
+    """A subscription matching a publisher offering ``qos`` (latched topics deliver their last
+    message to the late-joining recorder)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=max(depth, qos.depth),
+        reliability=ReliabilityPolicy.RELIABLE if qos.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if qos.transient_local
+                    else DurabilityPolicy.VOLATILE))
+
+
+class Recorder(Node):
+    """Raw subscriptions -> queue -> writer thread -> rosbag2 MCAP."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NAME, **kwargs)
+        for name, (default, text) in PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=text))
+        p = {name: self.get_parameter(name).value for name in PARAMS}
+        names = [n for n in p['topics'] if n] or [t.name for t in TOPICS]
+        unknown = [n for n in names if n not in BY_NAME]
+        if unknown:
+            raise ConfigError(f'parameter topics: unknown topic(s) {unknown}; known: '
+                              f'{sorted(BY_NAME)}')
+        if not p['output']:
+            raise ConfigError('parameter output is empty: give the bag directory to create')
+        self.map_frame, self.scan_frame = p['map_frame'], p['scan_frame']
+        self._frames = None                # ((odom frame, base frame), Frames) of /odom
+        try:
+            self.bag = BagWriter(p['output'], self.get_namespace(),
+                                 tuple(BY_NAME[n] for n in names))
+        except RecordingError as exc:
+            raise ConfigError(str(exc)) from None
+        self.queue: queue.Queue = queue.Queue(maxsize=int(p['queue_size']))
+        self.received = {n: 0 for n in names}
+        self.dropped = {n: 0 for n in names}
+        self.derive_tf = False
+        for name in names:
+            topic = BY_NAME[name]
+            cls = _message_class(topic.msgtype)
+            if cls is None and name in ('tf', 'tf_static'):
+                self.derive_tf = 'odom' in names
+                continue
+            if cls is None:
+                self.get_logger().warning(f'{topic.msgtype} is not installed: {name} not recorded')
+                continue
+            self.create_subscription(cls, name, self._callback(name),
+                                     subscription_qos(topic.qos, int(p['depth'])), raw=True)
+        if self.derive_tf:
+            self.get_logger().info('tf2_msgs is not installed: /tf and /tf_static in the bag are '
+                                   'derived from /odom')
+        self._thread = threading.Thread(target=self._write_loop, name='bag_writer', daemon=True)
+        self._cpu0, self._wall0 = _cpu_s(), time.monotonic()
+        self._thread.start()
+        self._closed = False
+        self.get_logger().info(f'recording {len(names)} topics to {p["output"]}')
+
+    def _callback(self, name: str):
+        put, received, dropped = self.queue.put_nowait, self.received, self.dropped
+        clock = self.get_clock()
+
+        def on_message(data: bytes) -> None:
+            received[name] += 1
+            try:
+                put((name, clock.now().nanoseconds, data))
+            except queue.Full:
+                dropped[name] += 1
+        return on_message
+
+    # ------------------------------------------------------------------ writer thread
+    def _write_loop(self) -> None:
+        while True:
+            item = self.queue.get()
+            if item is None:
+                return
+            name, t_ns, data = item
+            self.bag.write_raw(name, t_ns, data)
+            if self.derive_tf:
+                self._derive_tf(name, t_ns, data)
+
+    def _derive_tf(self, name: str, t_ns: int, data: bytes) -> None:
+        if name != 'odom':
+            return
+        stamp_ns, odom_frame, base_frame, pose = read_odometry(data)
+        if self._frames is None or self._frames[0] != (odom_frame, base_frame):
+            self._frames = ((odom_frame, base_frame),
+                            Frames(self.map_frame, odom_frame, base_frame, self.scan_frame))
+        frames = self._frames[1]
+        if self.bag.counts.get('tf_static') == 0:
+            self.bag.write_raw('tf_static', t_ns, tf_message(static_transforms(frames), stamp_ns))
+        if 'tf' in self.bag.counts:
+            self.bag.write_raw('tf', t_ns, tf_message(dynamic_transforms(frames, pose), stamp_ns))
+
+    # ------------------------------------------------------------------ the end
+    def stats(self) -> dict:
+        cpu, wall = _cpu_s() - self._cpu0, time.monotonic() - self._wall0
+        return {'topics': {n: {'received': self.received.get(n, 0), 'written': c,
+                               'dropped': self.dropped.get(n, 0)}
+                           for n, c in self.bag.counts.items()},
+                'cpu_s': round(cpu, 3), 'wall_s': round(wall, 3),
+                'cpu_fraction': round(cpu / wall, 4) if wall > 0 else None}
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self.queue.put(None)
+        self._thread.join()
+        stats = self.stats()
+        self.bag.close(stats)
+        dropped = {n: s['dropped'] for n, s in stats['topics'].items() if s['dropped']}
+        total = sum(s['written'] for s in stats['topics'].values())
+        self.get_logger().info(
+            f'{total} messages written to {self.bag.path}; '
+            + (f'DROPPED {dropped}' if dropped else 'none dropped')
+            + f'; CPU {stats["cpu_s"]:.2f} s in {stats["wall_s"]:.1f} s '
+              f'({100 * (stats["cpu_fraction"] or 0):.1f} % of one core)')
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point ``recorder``."""
+    return run_node(Recorder, NAME, args, events_executor=True)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
