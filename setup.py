@@ -23,6 +23,7 @@ setup(
     extras_require={
         'ros': ['ros-jazzy-rclpy[fastrtps]>=7.1', 'ros-jazzy-common-interfaces>=5.3'],
         'plot': ['matplotlib>=3.8'],
+        'viz': ['rosbags>=0.11', 'foxglove-sdk>=0.30'],
     },
     zip_safe=True,
     maintainer='fusion_nav developers',

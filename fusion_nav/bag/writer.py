@@ -42,8 +42,14 @@ def check_output(path: str | os.PathLike) -> Path:
     parent = p.absolute().parent
     while not parent.exists():
         parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise RecordingError(f'cannot write the bag {p}: {parent} is not a writable directory')
+    if not parent.is_dir():
+        raise RecordingError(f'cannot write the bag {p}: {parent} is not a directory')
+    try:                                   # a real probe: permissions, read-only or odd mounts
+        import tempfile
+        os.rmdir(tempfile.mkdtemp(prefix='.fusion_nav_probe_', dir=parent))
+    except OSError as exc:
+        raise RecordingError(f'cannot write the bag {p}: {parent}: '
+                             f'{exc.strerror or exc}') from None
     return p
 
 
@@ -93,11 +99,14 @@ class BagWriter:
 
     def __init__(self, path: str | os.PathLike, namespace: str = '',
                  topics: tuple[Topic, ...] = TOPICS) -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
         self.path = check_output(path)
         self.topics = {t.name: t for t in topics}
         self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self.writer.open()
+        try:
+            self.writer.open()
+        except (OSError, WriterError) as exc:
+            raise RecordingError(f'cannot write the bag {self.path}: {exc}') from None
         ts = typestore()
         self.conns = {t.name: self.writer.add_connection(
             absolute(t.name, namespace), t.msgtype, typestore=ts,

@@ -52,6 +52,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument('--no-replan', action='store_true', help='stop when blocked instead of replanning')
     p.add_argument('--plot', default=None, metavar='OUT.png', help='draw the run to a PNG')
     p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.add_argument('--record', default=None, metavar='PATH',
+                   help='record the run to this new rosbag2 (MCAP) directory, simulated time')
 
     def error(message: str) -> None:                  # one line, exit 2
         print(f'{PROG}: error: {message}', file=sys.stderr)
@@ -83,13 +85,24 @@ def run(args: argparse.Namespace) -> int:
         grid = load_map(args.map)
     except (MapError, OSError) as exc:
         return _fail(str(exc))
+    recording = None
+    if args.record:
+        from ..core.errors import RecordingError
+        try:
+            from ..bag.sim_record import SimRecording
+            recording = SimRecording(args.record)
+        except RecordingError as exc:
+            return _fail(str(exc))
+        except ImportError as exc:
+            return _fail(f'--record needs the rosbags package ({exc})')
     try:
         result = run_navigation(grid, args.start, args.goal, planner=args.planner,
                                 preset=args.preset, theta=args.theta, obstacles=args.obstacles,
                                 moving=args.moving, seed=args.seed, timeout_s=args.timeout,
                                 passage_margin=args.passage_margin,
                                 replan=not args.no_replan,
-                                lidar_cfg=LidarConfig(noise_std=args.lidar_noise))
+                                lidar_cfg=LidarConfig(noise_std=args.lidar_noise),
+                                observer=recording)
     except (InvalidEndpointError, ConfigError) as exc:
         return _fail(str(exc))
     except NoPathError as exc:
@@ -100,6 +113,11 @@ def run(args: argparse.Namespace) -> int:
         return 1
     except FusionNavError as exc:
         return _fail(str(exc))
+    finally:
+        if recording is not None:
+            recording.close()
+            print(f'{PROG}: recorded {sum(recording.counts.values())} messages to '
+                  f'{args.record}', file=sys.stderr)
     if args.plot:
         try:
             from ..sim_plotting import save_runs

@@ -37,6 +37,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.sim.frames import Frames
+from fusion_nav.core.sim.truth import HEIGHT, ground_truth_shapes
 from fusion_nav.core.sim.lidar import LidarConfig
 from fusion_nav.core.maps.map_io import load_map
 from fusion_nav.core.control.presets import load_preset
@@ -215,28 +216,14 @@ class SimBase(Node):
 
     def _markers(self, stamp) -> MarkerArray:
         out = MarkerArray()
-        world = self.sim.world
-
-        def marker(ns, k, shape, x, y, sx, sy, rgba):
-            m = Marker(ns=ns, id=k, type=shape, action=Marker.ADD)
+        for shape in ground_truth_shapes(self.sim.world, self.sim.pose, self.sim.robot.radius):
+            m = Marker(ns=shape.ns, id=shape.id, type=shape.type, action=Marker.ADD)
             m.header.frame_id = self.frames.map
             m.header.stamp = stamp
-            m.pose = xyyaw_to_pose(x, y, 0.0)
-            m.scale.x, m.scale.y, m.scale.z = float(sx), float(sy), 0.5
-            m.color.r, m.color.g, m.color.b, m.color.a = rgba
-            return m
-        for k, (x0, y0, x1, y1) in enumerate(world.box_array):
-            out.markers.append(marker('unknown', k, Marker.CUBE, (x0 + x1) / 2, (y0 + y1) / 2,
-                                      x1 - x0, y1 - y0, (0.9, 0.5, 0.1, 0.9)))
-        for k, (x, y, r) in enumerate(world.circle_array):
-            out.markers.append(marker('unknown', 1000 + k, Marker.CYLINDER, x, y, 2 * r, 2 * r,
-                                      (0.9, 0.5, 0.1, 0.9)))
-        for k, (x, y, r) in enumerate(world.moving_circles()):
-            out.markers.append(marker('moving', k, Marker.CYLINDER, x, y, 2 * r, 2 * r,
-                                      (0.8, 0.1, 0.1, 0.9)))
-        x, y, _ = self.sim.pose
-        d = 2 * self.sim.robot.radius
-        out.markers.append(marker('robot', 0, Marker.CYLINDER, x, y, d, d, (0.1, 0.4, 0.9, 0.8)))
+            m.pose = xyyaw_to_pose(shape.x, shape.y, 0.0)
+            m.scale.x, m.scale.y, m.scale.z = shape.size_x, shape.size_y, HEIGHT
+            m.color.r, m.color.g, m.color.b, m.color.a = shape.rgba
+            out.markers.append(m)
         return out
 
     # ------------------------------------------------------------------ physics thread

@@ -187,7 +187,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
                    navigator_cfg: NavigatorConfig | None = None,
                    layer_cfg: ObstacleLayerConfig | None = None,
                    supervisor_cfg: SupervisorConfig | None = None,
-                   scan_rate: float = 10.0) -> NavResult:
+                   scan_rate: float = 10.0, observer=None) -> NavResult:
     """Navigate from ``start_pose`` (x, y, yaw) to ``goal_xy`` in the simulator.
 
     The global navigator plans on ``grid`` (the map the robot knows) and the local supervisor
@@ -205,7 +205,11 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     (the preset's dt). Stops at reached / failed or after ``timeout_s`` simulated seconds
     (default 3 x planned length / v_max + 30 s), then brakes to a standstill (those steps are
     in the track and the travel time). Raises PlanningError if the first plan fails and
-    ScenarioError (a ConfigError) if the scenario cannot be built.
+    ScenarioError (a ConfigError) if the scenario cannot be built. ``observer(kind, t, data)``,
+    if given, sees the run as it happens (e.g. to record it): 'start' (sim, grid, goal,
+    goal_yaw, lidar config) once, 'plan' (plan) for every plan, 'state' (sim, ranges: None
+    while braking) after every physics step and 'command' (cmd, status, reason) every
+    control period.
     """
     wall0 = time.perf_counter()
     robot, dwa_cfg = _resolve_preset(preset, theta)
@@ -234,6 +238,9 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     cfg = lidar_cfg if lidar_cfg is not None else LidarConfig()
     sim = Simulator(world, robot, cfg, seed=seed, initial_pose=start)
     angles = cfg.angle_min + cfg.increment * np.arange(cfg.beams)
+    observe = observer if observer is not None else (lambda kind, t, data: None)
+    observe('start', 0.0, {'sim': sim, 'grid': grid, 'goal': goal, 'goal_yaw': goal_yaw,
+                           'lidar': cfg})
 
     warm_up()                      # the one-off numba cache load is not planning time
     nav.set_map(grid)
@@ -254,6 +261,8 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
             path=path, key_points=path, raw_path=path, trigger='given', start=tuple(start))))
     plan_time = time.perf_counter() - t0
     _deliver(sup, 0.0, first, plans)
+    for plan in plans:
+        observe('plan', 0.0, {'plan': plan})
     dt = robot.dt
     n_sub = max(1, round(dt * scan_rate))
     h = dt / n_sub
@@ -272,6 +281,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
 
     loop0 = time.perf_counter()
     ranges = sense()
+    observe('state', sim.time, {'sim': sim, 'ranges': ranges})
     while sim.time < timeout_s - 1e-9:
         t = sim.time
         pose = sim.pose
@@ -279,18 +289,23 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
         sup.set_scan(t, scan_to_points(ranges, cfg.angle_min, cfg.increment, cfg.range_min,
                                        cfg.range_max, pose))
         cmd = sup.step(t)
+        observe('command', t, {'cmd': cmd, 'status': cmd.status, 'reason': sup.reason})
         if not events or events[-1][1:] != (cmd.status, sup.reason):
             events.append((round(t, 2), cmd.status, sup.reason))
         if cmd.status in ('reached', 'failed'):
             status, reason = cmd.status, cmd.reason
             break
         nav.on_status(t, sup.status_dict())
+        n_plans = len(plans)
         _deliver(sup, t, nav.step(t), plans)
+        for plan in plans[n_plans:]:
+            observe('plan', t, {'plan': plan})
         nav.tick(t)
         for _ in range(n_sub):
             sim.step(cmd.v, cmd.w, h)
             rec.record()
             ranges = sense()
+            observe('state', sim.time, {'sim': sim, 'ranges': ranges})
     if status != 'reached':                          # brake to a standstill (recorded)
         steps = math.ceil(max(robot.v_max / robot.acc_v_max,
                               robot.w_max / robot.acc_w_max) / h) + 2
@@ -299,6 +314,7 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
                 break
             sim.step(0.0, 0.0, h)
             rec.record()
+            observe('state', sim.time, {'sim': sim, 'ranges': None})
     now = time.perf_counter()
     track, vels, mtrack = rec.track[:rec.n], rec.vels[:rec.n], rec.moving[:rec.n]
     m = track_metrics(track, vels, h)
