@@ -148,8 +148,9 @@ class Recorder(Node):
     # ------------------------------------------------------------------ the end
     def stats(self) -> dict:
         cpu, wall = _cpu_s() - self._cpu0, time.monotonic() - self._wall0
+        derived = ('tf', 'tf_static') if self.derive_tf else ()
         return {'topics': {n: {'received': self.received.get(n, 0), 'written': c,
-                               'dropped': self.dropped.get(n, 0)}
+                               'dropped': self.dropped.get(n, 0), 'derived': n in derived}
                            for n, c in self.bag.counts.items()},
                 'cpu_s': round(cpu, 3), 'wall_s': round(wall, 3),
                 'cpu_fraction': round(cpu / wall, 4) if wall > 0 else None}

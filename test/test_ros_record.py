@@ -1,0 +1,92 @@
+"""The ROS stack's recorder (``--record``): a paper-map run recorded and read back with rosbags.
+
+Oracles: the simulator's rates (odometry every 1/odom_rate s of simulated time, a scan every
+1/scan_rate s; so no missing stamp means nothing was dropped), the plans the launcher's
+monitor received, the scans a probe node in the test received (same stamp, same ranges).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ros_fixtures import REPO
+from test_bag import assert_topics_and_qos, read_bag, stamp_s
+
+pytest.importorskip('rclpy')
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+from fusion_nav.bag.writer import read_stats  # noqa: E402
+from fusion_nav.launcher import LaunchOptions, Stack, recording_summary  # noqa: E402
+
+PAPER = str(REPO / 'maps' / 'paper_30x30.yaml')
+GOAL = (23.0, 25.0)
+ODOM_DT, SCAN_DT = 1.0 / 50.0, 1.0 / 10.0   # sim_base's odom_rate and scan_rate defaults
+
+
+def test_recorded_run_has_every_message_the_stack_sent(ros_env, tmp_path):
+    import rclpy
+    from sensor_msgs.msg import LaserScan
+
+    from fusion_nav.nodes.qos import SENSOR_QOS
+    bag = tmp_path / 'run'
+    opts = LaunchOptions(map=PAPER, goal=GOAL, rtf=4.0, log_dir=str(tmp_path / 'logs'),
+                         record=str(bag), extra={'sim_base': {'lockstep': True}})
+    stack = Stack(opts, env=ros_env)
+    probe_scans = []
+    try:
+        stack.start()
+        probe = rclpy.create_node('scan_probe', context=stack.context)
+        probe.create_subscription(LaserScan, 'scan', probe_scans.append, SENSOR_QOS)
+        stack.executor.add_node(probe)
+        stack.send_goal(*GOAL)
+        outcome = stack.wait_outcome(260.0)
+        plans = [p.copy() for p in stack.monitor.plans]
+    finally:
+        stack.close()
+    assert outcome == 'reached'
+    conns, msgs = read_bag(bag)
+    assert_topics_and_qos(conns)
+    stats = read_stats(bag)
+    for name, s in stats['topics'].items():
+        assert s['dropped'] == 0, (name, s)
+        if not s['derived']:
+            assert s['received'] == s['written'], (name, s)
+    assert '0 dropped' in recording_summary(str(bag))
+    # odometry and scans: every stamp from the first recorded to the last, none missing
+    for topic, dt in (('/odom', ODOM_DT), ('/scan', SCAN_DT)):
+        t = np.array([stamp_s(m) for _, m in msgs[topic]])
+        steps = np.round(np.diff(t) / dt)
+        assert (steps == 1).all(), (topic, np.unique(steps, return_counts=True))
+        assert len(t) == round((t[-1] - t[0]) / dt) + 1
+        assert t[-1] - t[0] > 60.0                          # the whole drive is in the bag
+    assert len(msgs['/tf']) == len(msgs['/odom'])
+    # commands once per control period of simulated time while driving
+    t_cmd = np.array([t for t, _ in msgs['/cmd_vel']]) * 1e-9
+    period = np.median(np.diff(t_cmd))
+    assert len(t_cmd) == pytest.approx((t_cmd[-1] - t_cmd[0]) / period + 1, abs=3)
+    # what the monitor and the probe received is in the bag, equal
+    recorded = [np.array([[p.pose.position.x, p.pose.position.y] for p in m.poses])
+                for _, m in msgs['/plan'] if m.poses]
+    assert len(recorded) == len(plans) >= 1
+    for mine, ref in zip(recorded, plans):
+        assert np.allclose(mine, ref)
+    by_stamp = {round(stamp_s(m), 6): m for _, m in msgs['/scan']}
+    assert len(probe_scans) > 100
+    for scan in probe_scans[::50]:
+        rec = by_stamp[round(scan.header.stamp.sec + 1e-9 * scan.header.stamp.nanosec, 6)]
+        assert np.array_equal(rec.ranges, np.asarray(scan.ranges, np.float32))
+        assert rec.header.frame_id == scan.header.frame_id == 'base_scan'
+    order = []
+    from rosbags.rosbag2 import Reader
+    with Reader(bag) as reader:
+        order = [t for _, t, _ in reader.messages()]
+    assert order == sorted(order)
+    # derived TF: map -> odom -> base_link at the odometry's pose
+    _, last_tf = msgs['/tf'][-1]
+    _, last_odom = msgs['/odom'][-1]
+    base = next(t for t in last_tf.transforms if t.child_frame_id == 'base_link')
+    assert base.header.frame_id == 'odom'
+    assert base.transform.translation.x == pytest.approx(last_odom.pose.pose.position.x)
+    [static] = [m for _, m in msgs['/tf_static']]
+    assert [(t.header.frame_id, t.child_frame_id) for t in static.transforms] == \
+        [('base_link', 'base_scan')]
