@@ -11,7 +11,6 @@ and stored in the bag's metadata (``bag.writer.read_stats``).
 """
 from __future__ import annotations
 
-import importlib
 import queue
 import resource
 import threading
@@ -19,14 +18,14 @@ import time
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from fusion_nav.bag.topics import BY_NAME, TOPICS, TopicQos
+from fusion_nav.bag.topics import BY_NAME, TOPICS
 from fusion_nav.bag.cdr import read_odometry, tf_message
 from fusion_nav.bag.writer import BagWriter
 from fusion_nav.core.errors import ConfigError, RecordingError
 from fusion_nav.core.sim.frames import Frames, dynamic_transforms, static_transforms
 from fusion_nav.nodes import run_node
+from fusion_nav.nodes.raw_topics import message_class, subscription_qos
 
 NAME = 'recorder'
 PARAMS = {
@@ -42,25 +41,6 @@ PARAMS = {
 def _cpu_s() -> float:
     r = resource.getrusage(resource.RUSAGE_SELF)
     return r.ru_utime + r.ru_stime
-
-
-def _message_class(msgtype: str):
-    """The rclpy message class of 'pkg/msg/Name', or None when the package is not installed."""
-    pkg, _, name = msgtype.split('/')
-    try:
-        return getattr(importlib.import_module(f'{pkg}.msg'), name)
-    except (ImportError, AttributeError):
-        return None
-
-
-def subscription_qos(qos: TopicQos, depth: int) -> QoSProfile:
-    """A subscription matching a publisher offering ``qos`` (latched topics deliver their last
-    message to the late-joining recorder)."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=max(depth, qos.depth),
-        reliability=ReliabilityPolicy.RELIABLE if qos.reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=(DurabilityPolicy.TRANSIENT_LOCAL if qos.transient_local
-                    else DurabilityPolicy.VOLATILE))
 
 
 class Recorder(Node):
@@ -91,7 +71,7 @@ class Recorder(Node):
         self.derive_tf = False
         for name in names:
             topic = BY_NAME[name]
-            cls = _message_class(topic.msgtype)
+            cls = message_class(topic.msgtype)
             if cls is None and name in ('tf', 'tf_static'):
                 self.derive_tf = 'odom' in names
                 continue
