@@ -38,6 +38,7 @@ setup(
             'local_planner = fusion_nav.nodes.local_planner:main',
             'sim_base = fusion_nav.nodes.sim_base:main',
             'recorder = fusion_nav.nodes.recorder:main',
+            'foxglove_bridge = fusion_nav.nodes.foxglove_bridge:main',
             'fusion_nav = fusion_nav.__main__:main',
             'fusion_nav_launch = fusion_nav.launcher:main',
         ],

@@ -224,6 +224,8 @@ class LaunchOptions:
     namespace: str = ''                       # '' or e.g. 'robot1': every node and topic
     use_sim_time: bool = True
     record: str | None = None                 # a new rosbag2 directory: record the run
+    foxglove: int | None = None               # port of the live Foxglove view
+    foxglove_host: str = '127.0.0.1'
     timeout: float = 300.0                    # simulated seconds from goal to giving up
     metrics: str | None = None
     plot: str | None = None
@@ -244,7 +246,8 @@ def launch_values(opts: LaunchOptions) -> dict:
             'world': opts.world or '', 'start': [float(v) for v in opts.start],
             'obstacle_goal': [float(v) for v in opts.goal[:2]] if opts.goal else [],
             'obstacles': int(opts.obstacles), 'moving': int(opts.moving),
-            'seed': int(opts.seed), 'rtf': opts.real_time_factor, 'record': opts.record or ''}
+            'seed': int(opts.seed), 'rtf': opts.real_time_factor, 'record': opts.record or '',
+            'foxglove': int(opts.foxglove or 0), 'foxglove_host': opts.foxglove_host}
 
 
 def node_overrides(opts: LaunchOptions) -> dict[str, dict]:
@@ -257,14 +260,18 @@ def node_overrides(opts: LaunchOptions) -> dict[str, dict]:
 
 
 def check_outputs(opts: LaunchOptions) -> None:
-    """LaunchError (bad input) when ``--record`` cannot be written, before any node starts."""
-    if opts.record:
-        from fusion_nav.bag.writer import check_output
-        from fusion_nav.core.errors import RecordingError
-        try:
+    """LaunchError (bad input) when ``--record`` cannot be written or the ``--foxglove`` port
+    cannot be listened on, before any node starts."""
+    from fusion_nav.core.errors import RecordingError
+    try:
+        if opts.record:
+            from fusion_nav.bag.writer import check_output
             check_output(opts.record)
-        except RecordingError as exc:
-            raise LaunchError(str(exc), EXIT_BAD_INPUT) from None
+        if opts.foxglove:
+            from fusion_nav.viewer import check_port
+            check_port(opts.foxglove_host, opts.foxglove)
+    except RecordingError as exc:
+        raise LaunchError(str(exc), EXIT_BAD_INPUT) from None
 
 
 def recording_summary(path: str) -> str:
@@ -308,7 +315,12 @@ class Stack:
         self.context = None
         self.monitor = None
         self.executor = None
-        self.recording = False               # a recorder was started (its bag is ours)
+        self.started: list[str] = []         # the nodes this stack started
+
+    @property
+    def recording(self) -> bool:
+        """A recorder was started (its bag is ours)."""
+        return 'recorder' in self.started
 
     # ------------------------------------------------------------------ lifecycle
     def start(self, ready_timeout: float = 90.0) -> None:
@@ -328,7 +340,7 @@ class Stack:
         namespace = stack_description.node_namespace(values)
         for name, over in node_overrides(self.opts).items():
             self.children.start(name, node_command(name, params, over, namespace=namespace))
-            self.recording = self.recording or name == 'recorder'
+            self.started.append(name)
         self._start_monitor()
         self._wait_ready(ready_timeout)
 
@@ -343,7 +355,8 @@ class Stack:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.monitor = Monitor(context=self.context, use_sim_time=self.opts.use_sim_time,
-                               recorder=bool(self.opts.record),
+                               listeners=tuple(n for n in ('recorder', 'foxglove_bridge')
+                                               if n in self.started),
                                namespace=stack_description.node_namespace(
                                    launch_values(self.opts)) or None)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -424,6 +437,9 @@ def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
               f'discovery {stack.children.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, '
               f'{opts.real_time_factor:g}x real time)', file=out, flush=True)
         stack.start()
+        if opts.foxglove:
+            print(f'Foxglove view on ws://{opts.foxglove_host}:{opts.foxglove} (Foxglove app: '
+                  f'Open connection -> Foxglove WebSocket)', file=out, flush=True)
         if not opts.goal:
             print('stack up: send goals on /goal_pose (RViz "2D Goal Pose"); Ctrl-C stops it',
                   file=out, flush=True)
@@ -499,6 +515,10 @@ def build_parser():
                    help='simulated time driven by sim_base (default true)')
     p.add_argument('--record', default=None, metavar='PATH',
                    help='record the run to this new rosbag2 (MCAP) directory')
+    p.add_argument('--foxglove', nargs='?', type=int, const=8765, default=None, metavar='PORT',
+                   help='live view: a Foxglove WebSocket server on PORT (default 8765)')
+    p.add_argument('--foxglove-host', default='127.0.0.1', metavar='HOST',
+                   help='address of the Foxglove view (default 127.0.0.1; 0.0.0.0: all)')
     return p
 
 
@@ -541,4 +561,5 @@ def options_from_args(args) -> LaunchOptions:
                          rtf=args.rtf, timeout=args.timeout, metrics=args.metrics,
                          plot=args.plot, log_dir=args.log_dir, verbose=args.verbose,
                          namespace=args.namespace, use_sim_time=args.use_sim_time == 'true',
-                         record=args.record)
+                         record=args.record, foxglove=args.foxglove,
+                         foxglove_host=args.foxglove_host)

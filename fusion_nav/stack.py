@@ -65,6 +65,10 @@ ARGUMENTS = (
     Argument('rtf', '1.0', 'float', '--rtf', 'real-time factor of the simulation'),
     Argument('record', '', 'str', '--record',
              'record the run to this new rosbag2 (MCAP) directory (empty: no recording)'),
+    Argument('foxglove', '0', 'int', '--foxglove',
+             'port of the live Foxglove view, ws://foxglove_host:port (0: no view)'),
+    Argument('foxglove_host', '127.0.0.1', 'str', '--foxglove-host',
+             'address the Foxglove view listens on (0.0.0.0: every interface)'),
 )
 ARGUMENT_NAMES = tuple(a.name for a in ARGUMENTS)
 
@@ -114,15 +118,19 @@ def node_namespace(values: dict) -> str:
 
 
 def node_parameters(values: dict) -> dict[str, dict]:
-    """The nodes to start (``NODES``, with ``recorder`` first when recording) and the
+    """The nodes to start (``NODES``, after ``recorder`` and ``foxglove_bridge`` when asked) and the
     parameters each gets on top of the params file, from typed argument values (``defaults()``
     updated with the caller's)."""
     v = dict(defaults(), **values)
     sim_time = bool(v['use_sim_time'])
     start = [float(x) for x in v['start']]
     goal = [float(x) for x in (v['obstacle_goal'] or start)][:2]
-    out = {} if not v['record'] else {     # first: it hears the others from their start
-        'recorder': {'output': str(Path(v['record']).absolute()), 'use_sim_time': sim_time}}
+    out = {}                               # listeners first: they hear the others from the start
+    if v['record']:
+        out['recorder'] = {'output': str(Path(v['record']).absolute()), 'use_sim_time': sim_time}
+    if v['foxglove']:
+        out['foxglove_bridge'] = {'port': int(v['foxglove']), 'host': v['foxglove_host'],
+                                  'use_sim_time': sim_time}
     out.update({
         'map_loader': {'yaml_filename': _path(v['map']), 'use_sim_time': sim_time},
         'sim_base': {'map_yaml': _path(v['world'] or v['map']),

@@ -26,7 +26,7 @@ class Monitor(Node):
     track_dt = 0.3   # [s] the track is sampled at the XQ-5 control period for the metrics
 
     def __init__(self, name: str = 'fusion_nav_launcher', use_sim_time: bool = True,
-                 recorder: bool = False, **kwargs) -> None:
+                 listeners: tuple[str, ...] = (), **kwargs) -> None:
         super().__init__(name, parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)],
                          **kwargs)
         self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', DEFAULT_QOS)
@@ -37,7 +37,7 @@ class Monitor(Node):
         self.create_subscription(UInt32, 'sim/collisions', self._on_collisions, STATUS_QOS)
         self.create_subscription(String, 'sim/world', self._on_world, STATUS_QOS)
         self.create_subscription(String, 'sim/status', self._on_sim_status, STATUS_QOS)
-        self.recorder = recorder           # the stack is up only once the recorder listens
+        self.listeners = listeners         # nodes (recorder, ...) that must listen first
         self.min_clearance: float | None = None
         self.status: dict | None = None
         self.statuses: list[dict] = []
@@ -81,9 +81,9 @@ class Monitor(Node):
             out.append('global_planner on /goal_pose and /plan_info (ready)')
         if self.status is None or not self._has('plan', 'local_planner', True):
             out.append('local_planner on /plan and /navigation_status')
-        if self.recorder and not (self._has('odom', 'recorder', True)
-                                  and self._has('cmd_vel', 'recorder', True)):
-            out.append('recorder on /odom and /cmd_vel')
+        for node in self.listeners:
+            if not (self._has('odom', node, True) and self._has('cmd_vel', node, True)):
+                out.append(f'{node} on /odom and /cmd_vel')
         return out
 
     def stack_ready(self) -> bool:
