@@ -37,11 +37,13 @@ def watch(port: int, wanted: tuple[str, ...], out: dict, timeout: float = 60.0) 
     with websockets_sync.connect(f'ws://127.0.0.1:{port}', open_timeout=20,
                                  subprotocols=['foxglove.sdk.v1']) as ws:
         t0 = time.monotonic()
-        channels, subs = {}, {}
-        out['first'] = {}
+        channels, subs = out['channels'], {}
         deadline = t0 + timeout
         while time.monotonic() < deadline and len(out['first']) < len(wanted):
-            msg = ws.recv(timeout=max(0.1, deadline - time.monotonic()))
+            try:
+                msg = ws.recv(timeout=max(0.1, deadline - time.monotonic()))
+            except TimeoutError:
+                break
             if isinstance(msg, str):
                 op = json.loads(msg)
                 if op.get('op') == 'advertise':
@@ -60,14 +62,13 @@ def watch(port: int, wanted: tuple[str, ...], out: dict, timeout: float = 60.0) 
                 topic = subs.get(sub_id)
                 if topic is not None and topic not in out['first']:
                     out['first'][topic] = (bytes(msg[13:]), time.monotonic() - t0)
-        out['channels'] = channels
 
 
 def test_client_sees_channels_and_receives_map_and_scan(ros_env, tmp_path):
     port = free_port()
     opts = LaunchOptions(map=PAPER, rtf=1.0, log_dir=str(tmp_path / 'logs'), foxglove=port)
     stack = Stack(opts, env=ros_env)
-    out: dict = {}
+    out: dict = {'channels': {}, 'first': {}}
     try:
         stack.start()
         thread = threading.Thread(target=watch, args=(port, ('/map', '/scan'), out))
@@ -78,6 +79,7 @@ def test_client_sees_channels_and_receives_map_and_scan(ros_env, tmp_path):
     finally:
         stack.close()
     channels = out['channels']
+    assert set(out['first']) == {'/map', '/scan'}, sorted(out['first'])
     for topic in TOPICS:
         ch = channels[f'/{topic.name}']
         assert ch['encoding'] == 'cdr' and ch['schemaEncoding'] == 'ros2msg'

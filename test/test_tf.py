@@ -74,7 +74,8 @@ def test_sim_base_transforms_place_the_robot_and_the_lidar(node, fake_tf2):
     tf.publish(sec_to_time(1.5), pose)
     [dynamic] = sent['dynamic']
     chain = {t.child_frame_id: t for t in dynamic}
-    assert chain['odom_x'].header.frame_id == 'world' and chain['robot'].header.frame_id == 'odom_x'
+    assert chain['odom_x'].header.frame_id == 'world'
+    assert chain['robot'].header.frame_id == 'odom_x'
     assert all(t.header.stamp.sec == 1 and t.header.stamp.nanosec == 500_000_000 for t in dynamic)
     # a point 1 m ahead of the lidar lies 1 m along +y from (4, 2) in the world frame
     p = _apply(static[0], 1.0, 0.0)
