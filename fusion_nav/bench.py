@@ -72,7 +72,9 @@ def table1(map_path: str | Path = DEFAULT_MAP, repeats: int = 200, start=PAPER_S
         results = [run() for run in runs]
     times = [[] for _ in ROWS]
     walls = [[] for _ in ROWS]
-    for _ in range(repeats):              # interleaved, so that load drifts hit every row alike
+    from fusion_nav.progress import progress
+    for _ in progress(range(repeats), total=repeats, desc='table 1', unit='repeat'):
+        # interleaved, so that load drifts hit every row alike
         for k, run in enumerate(runs):
             t0 = time.perf_counter()
             results[k] = run()

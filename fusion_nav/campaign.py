@@ -794,14 +794,8 @@ def parse_settings(argv: Sequence[str] | None) -> Settings:
 
 def _progress(total: int, desc: str):
     """A tqdm bar on a terminal's stderr, else (or without tqdm) a silent stand-in."""
-    if sys.stderr.isatty():
-        try:
-            from tqdm import tqdm
-            tqdm.monitor_interval = 0            # no monitor thread (worker processes fork)
-            return tqdm(total=total, desc=desc, unit='run', file=sys.stderr, leave=False)
-        except ImportError:
-            pass
-    return SimpleNamespace(update=lambda n=1: None, close=lambda: None, write=None)
+    from fusion_nav.progress import progress
+    return progress(total=total, desc=desc, unit='run')
 
 
 class _Printer:

@@ -119,8 +119,8 @@ def node_namespace(values: dict) -> str:
 
 def node_parameters(values: dict) -> dict[str, dict]:
     """The nodes to start (``NODES``, after ``recorder`` and ``foxglove_bridge`` when asked)
-    and the parameters each gets on top of the params file, from typed argument values (``defaults()``
-    updated with the caller's)."""
+    and the parameters each gets on top of the params file, from typed argument values
+    (``defaults()`` updated with the caller's)."""
     v = dict(defaults(), **values)
     sim_time = bool(v['use_sim_time'])
     start = [float(x) for x in v['start']]

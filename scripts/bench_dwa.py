@@ -86,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(20):
         planner.compute(pose, velocity, goal, obstacles)
     times, cpu = [], []
-    for _ in range(args.repeats):
+    from fusion_nav.progress import progress
+    for _ in progress(range(args.repeats), total=args.repeats, desc='dwa steps', unit='step'):
         t0, c0 = time.perf_counter(), time.process_time()
         planner.compute(pose, velocity, goal, obstacles)
         times.append((time.perf_counter() - t0) * 1e3)

@@ -255,13 +255,17 @@ def plot_scaling(rows: list[dict], path: str) -> None:
 
 
 def scaling_main(args) -> int:
+    from fusion_nav.progress import progress
     rows = []
+    bar = progress(total=len(args.sizes) * len(args.maps), desc='scaling', unit='map')
     for size in args.sizes:
         for kind in args.maps:
+            bar.update()
             pairs = args.pairs if size <= 2000 else min(args.pairs, args.big_pairs)
             rows += scaling_run(kind, size, pairs, args.algorithms, args.heuristic)
             print(format_scaling([r for r in rows if r['size'] == size and r['map'] == kind]
                                  ).split('\n', 2)[-1], flush=True)
+    bar.close()
     print()
     print(format_scaling(rows))
     if args.plot:

@@ -133,11 +133,15 @@ def main(argv=None) -> int:
     if 'ROS_DOMAIN_ID' not in os.environ:
         os.environ['ROS_DOMAIN_ID'] = str(DomainLock().domain_id)   # held until exit
     log_dir = Path(tempfile.mkdtemp(prefix='bench_ros_'))
+    from fusion_nav.progress import progress
     out = {'latency': [], 'rtf': []}
+    bar = progress(total=(0 if args.skip_latency else len(CASES))
+                   + (0 if args.skip_rtf else len(args.rtf)), desc='bench_ros', unit='case')
     if not args.skip_latency:
         print('goal on /goal_pose -> first /plan (wall time, robot parked at the start)')
         for name in CASES:
             r = measure_latency(name, args.repeats, log_dir)
+            bar.update()
             out['latency'].append(r)
             print(f"  {name:10s} median {r['median_ms']:7.1f} ms  min {r['min_ms']:7.1f}  "
                   f"max {r['max_ms']:7.1f}  (target < {r['target_ms']:.0f} ms: "
@@ -146,11 +150,13 @@ def main(argv=None) -> int:
         print('full stack, paper map (5, 2) -> (23, 25), XQ-5 preset')
         for rtf in args.rtf:
             r = run_rtf(rtf, log_dir)
+            bar.update()
             out['rtf'].append(r)
             print(f"  rtf {rtf:4g}: reached={r['reached']} collisions={r['collisions']} "
                   f"travel {r['travel_time_s']:.1f} s sim, length {r['length_m']:.2f} m, "
                   f"turning {r['turning_angle_deg']:.0f} deg, {r['plans']} plan(s), "
                   f"wall {r['wall_s']:.1f} s", flush=True)
+    bar.close()
     print(f'node logs in {log_dir}')
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + '\n')

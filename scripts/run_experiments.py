@@ -81,10 +81,13 @@ def job(spec: dict) -> dict:
 
 
 def run_all(specs: list[dict], workers: int) -> list[dict]:
+    """Every spec's result, in order; a progress bar on a terminal."""
+    from fusion_nav.progress import progress
     if workers <= 1:
-        return [job(s) for s in specs]
+        return [job(s) for s in progress(specs, total=len(specs), desc='runs', unit='run')]
     with mp.get_context('fork').Pool(workers) as pool:
-        return pool.map(job, specs, chunksize=1)
+        return list(progress(pool.imap(job, specs, chunksize=1), total=len(specs), desc='runs',
+                             unit='run'))
 
 
 # ----------------------------------------------------------------------------- specs
