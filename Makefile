@@ -28,6 +28,7 @@ bench: venv
 	$(BIN)/python scripts/bench_planners.py
 	$(BIN)/python scripts/bench_dwa.py
 	$(BIN)/python scripts/bench_ros.py
+	$(BIN)/python scripts/bench_record.py
 
 # seeded scenarios on every map, one table; e.g. make campaign ARGS='--runs 12 --moving 0'
 campaign: venv
