@@ -152,3 +152,38 @@ def test_sim_run_recorded_with_simulated_time_reads_back(tmp_path):
     assert order == sorted(order) and times[-1] == pytest.approx(result.travel_time_s * 1e9)
     assert msgs['/map'][0][1].info.width == 30
     assert msgs['/sim/obstacles'] and read_stats(tmp_path / 'run')['source'] == 'sim'
+
+
+def test_replayed_view_places_the_scan_on_the_walls_through_tf(tmp_path):
+    """The bag alone (map, /tf chain, /scan) puts the lidar's returns on occupied cells or on
+    the ground-truth obstacles: the transforms are right and consistent."""
+    from fusion_nav.bag.sim_record import SimRecording
+    from fusion_nav.bag.view import render
+    from fusion_nav.core.maps.map_io import load_map
+    from fusion_nav.core.sim.run import run_navigation
+
+    grid = load_map(PAPER)
+    rec = SimRecording(tmp_path / 'run')
+    try:
+        result = run_navigation(grid, (5.0, 2.0, 1.57), (23.0, 25.0), obstacles=2, seed=1,
+                                observer=rec)
+    finally:
+        rec.close()
+    boxes = np.asarray(result.obstacles['boxes'], float).reshape(-1, 4)
+    occupied = grid.occupied_mask()
+    for at in (10.0, 40.0, 70.0):
+        scene = render(tmp_path / 'run', tmp_path / f'view_{at:g}.png', at)
+        assert (tmp_path / f'view_{at:g}.png').stat().st_size > 10_000
+        pts = scene['scan_xy']
+        assert len(pts) > 50 and scene['scan_root_frame'] == 'map'
+        ij = grid.world_to_cell(pts)
+        near_wall = np.zeros(len(pts), bool)
+        for di in (-1, 0, 1):                              # within one cell of a wall
+            for dj in (-1, 0, 1):
+                k = ij + np.array([di, dj])
+                inside = grid.in_bounds(k)
+                near_wall[inside] |= occupied[k[inside, 1], k[inside, 0]]
+        dx = np.maximum(np.maximum(boxes[:, None, 0] - pts[:, 0], pts[:, 0] - boxes[:, None, 2]), 0)
+        dy = np.maximum(np.maximum(boxes[:, None, 1] - pts[:, 1], pts[:, 1] - boxes[:, None, 3]), 0)
+        near_box = (np.hypot(dx, dy) < 0.05).any(axis=0)
+        assert (near_wall | near_box).mean() > 0.98, at

@@ -1,0 +1,30 @@
+#!/usr/bin/env python3
+"""Draw a recorded fusion_nav run (a rosbag2 from --record) as a top view PNG.
+
+    python scripts/plot_bag.py BAG OUT.png [--at SECONDS]
+"""
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='plot_bag.py', description=__doc__.splitlines()[0])
+    ap.add_argument('bag')
+    ap.add_argument('out')
+    ap.add_argument('--at', type=float, default=None, help='simulated time [s] (default: middle)')
+    args = ap.parse_args(argv)
+    if not (Path(args.bag) / 'metadata.yaml').is_file():
+        print(f'plot_bag.py: {args.bag} is not a rosbag2 directory (no metadata.yaml)',
+              file=sys.stderr)
+        return 2
+    from fusion_nav.bag.view import render
+    s = render(args.bag, args.out, args.at)
+    print(f'wrote {args.out} (t = {s["t"]:.1f} s)')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
