@@ -90,3 +90,45 @@ def test_recorded_run_has_every_message_the_stack_sent(ros_env, tmp_path):
     [static] = [m for _, m in msgs['/tf_static']]
     assert [(t.header.frame_id, t.child_frame_id) for t in static.transforms] == \
         [('base_link', 'base_scan')]
+
+
+def test_recorder_in_a_namespace_names_topics_as_on_the_graph(children, tmp_path):
+    """sim_base and the recorder under /robot1: the bag has /robot1/odom etc., every odometry
+    stamp from the first to the last, and SIGINT ends the recorder with a complete bag."""
+    import os
+    import signal
+    import time
+
+    from fusion_nav.launcher import node_command
+    bag = tmp_path / 'ns_run'
+    rec = children.start('recorder', node_command('recorder', None, {
+        'output': str(bag), 'use_sim_time': True}, namespace='/robot1'))
+    children.start('sim_base', node_command('sim_base', None, {
+        'map_yaml': PAPER, 'initial_pose': [5.0, 2.0, 1.57], 'real_time_factor': 2.0},
+        namespace='/robot1'))
+    deadline = time.monotonic() + 60.0
+    log = tmp_path / 'logs' / 'recorder.log'
+    while time.monotonic() < deadline and rec.proc.poll() is None:
+        time.sleep(0.5)
+        if log.exists() and 'recording' in log.read_text():
+            break
+    time.sleep(6.0)                                      # ~12 s of simulated time
+    os.killpg(rec.proc.pid, signal.SIGINT)
+    assert rec.proc.wait(timeout=30) == 0, children.log_tail(rec, 20)
+    conns, msgs = read_bag(bag)
+    assert_topics_and_qos(conns, namespace='/robot1')
+    t = np.array([stamp_s(m) for _, m in msgs['/robot1/odom']])
+    assert len(t) > 100
+    assert (np.round(np.diff(t) / ODOM_DT) == 1).all()
+    assert msgs['/robot1/sim/world'] and msgs['/robot1/tf_static']
+    assert 'written' in children.log_tail(rec, 3)        # the closing summary line
+
+
+def test_dropped_messages_are_reported_per_topic(tmp_path):
+    from fusion_nav.bag.writer import BagWriter
+    bag = BagWriter(tmp_path / 'b')
+    bag.close({'topics': {'odom': {'received': 10, 'written': 7, 'dropped': 3},
+                          'scan': {'received': 5, 'written': 5, 'dropped': 0}},
+               'cpu_fraction': 0.05})
+    line = recording_summary(str(tmp_path / 'b'))
+    assert "DROPPED per topic: {'odom': 3}" in line and '5.0 % of one core' in line
