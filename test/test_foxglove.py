@@ -71,7 +71,7 @@ def test_client_sees_channels_and_receives_map_and_scan(ros_env, tmp_path):
     out: dict = {'channels': {}, 'first': {}}
     try:
         stack.start()
-        thread = threading.Thread(target=watch, args=(port, ('/map', '/scan'), out))
+        thread = threading.Thread(target=watch, args=(port, ('/map', '/scan', '/scene'), out))
         thread.start()
         while thread.is_alive():
             stack.spin(0.5)
@@ -79,7 +79,8 @@ def test_client_sees_channels_and_receives_map_and_scan(ros_env, tmp_path):
     finally:
         stack.close()
     channels = out['channels']
-    assert set(out['first']) == {'/map', '/scan'}, sorted(out['first'])
+    assert set(out['first']) == {'/map', '/scan', '/scene'}, sorted(out['first'])
+    assert channels['/scene']['schemaName'] == 'foxglove.SceneUpdate'
     for topic in TOPICS:
         ch = channels[f'/{topic.name}']
         assert ch['encoding'] == 'cdr' and ch['schemaEncoding'] == 'ros2msg'
@@ -108,3 +109,20 @@ def test_port_in_use_is_one_line_and_exit_2(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and str(port) in lines[0] and 'in use' in lines[0], proc.stderr
     assert 'starting' not in proc.stdout
+
+
+def test_ground_truth_scene_has_the_boxes_and_the_footprint():
+    from fusion_nav.bag.writer import build
+    from fusion_nav.viewer import scene_update
+
+    def marker(ns, kind, x, y, sx, sy):
+        return {'header': {'frame_id': 'map', 'stamp': {'sec': 3}}, 'ns': ns, 'type': kind,
+                'pose': {'position': {'x': x, 'y': y}, 'orientation': {'w': 1.0}},
+                'scale': {'x': sx, 'y': sy, 'z': 0.5}, 'color': {'r': 1.0, 'a': 1.0}}
+    text = repr(scene_update(build('visualization_msgs/msg/MarkerArray', markers=[
+        marker('unknown', 1, 1.0, 2.0, 0.5, 0.75), marker('robot', 3, 4.0, 5.0, 0.5, 0.5)])))
+    assert text.count('SceneEntity') == 2 and 'id: "unknown"' in text and 'id: "robot"' in text
+    assert 'CubePrimitive { pose: Some(Pose { position: Some(Vector3 { x: 1.0, y: 2.0' in text
+    assert 'size: Some(Vector3 { x: 0.5, y: 0.75, z: 0.5 })' in text
+    assert 'CylinderPrimitive { pose: Some(Pose { position: Some(Vector3 { x: 4.0, y: 5.0' in text
+    assert text.count('frame_id: "map"') == 2

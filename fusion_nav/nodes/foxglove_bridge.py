@@ -5,7 +5,9 @@ plan, the ground truth's obstacles and robot footprint as a MarkerArray, TF) is 
 raw and forwarded as it came: CDR with its ``ros2msg`` schema, which the Foxglove app decodes
 itself. Latched topics (the map, the plans, the static TF, ...) are sent again to a client
 that subscribes later, so it sees the map at once. Without tf2_msgs (the PyPI wheels) ``/tf``
-and ``/tf_static`` are derived from ``/odom`` as the recorder does. The launcher runs it in
+and ``/tf_static`` are derived from ``/odom`` as the recorder does. The ground truth is also
+sent as a Foxglove scene on ``/scene`` (the obstacles and the robot's footprint as boxes and
+cylinders). The launcher runs it in
 its own process (``--foxglove [PORT]``, ``--foxglove-host``); ``python -m
 fusion_nav.nodes.foxglove_bridge --ros-args -p port:=8765`` runs it as a node.
 """
@@ -19,7 +21,7 @@ from rclpy.node import Node
 from fusion_nav.bag.cdr import read_odometry, tf_message
 from fusion_nav.bag.topics import TOPICS, absolute
 from fusion_nav.core.errors import RecordingError
-from fusion_nav.viewer import DEFAULT_PORT, check_port
+from fusion_nav.viewer import DEFAULT_PORT, check_port, scene_update
 from fusion_nav.core.sim.frames import Frames, dynamic_transforms, static_transforms
 from fusion_nav.nodes.raw_topics import message_class, subscription_qos
 
@@ -104,6 +106,7 @@ class FoxgloveBridge(Node):
         self.server, self.latch = server, latch
         self.map_frame, self.scan_frame = p['map_frame'], p['scan_frame']
         import foxglove
+        import foxglove.channels
 
         from fusion_nav.bag.writer import typestore
         ts = typestore()
@@ -124,6 +127,8 @@ class FoxgloveBridge(Node):
                 continue
             self.create_subscription(cls, topic.name, self._callback(topic.name),
                                      subscription_qos(topic.qos, 10), raw=True)
+        self.scene = foxglove.channels.SceneUpdateChannel(absolute('scene', ns))
+        self._ts = ts
         self._frames = None
         self.get_logger().info(f'Foxglove view on ws://{p["host"]}:{p["port"]} (open it in the '
                                f'Foxglove app: Open connection -> Foxglove WebSocket)')
@@ -143,6 +148,9 @@ class FoxgloveBridge(Node):
             self._send(name, data, t_ns)
             if self.derive_tf and name == 'odom':
                 self._send_tf(data, t_ns)
+            elif name == 'sim/obstacles':
+                markers = self._ts.deserialize_cdr(data, 'visualization_msgs/msg/MarkerArray')
+                self.scene.log(scene_update(markers), log_time=t_ns)
         return on_message
 
     def _send_tf(self, data: bytes, t_ns: int) -> None:
