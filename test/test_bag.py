@@ -102,12 +102,16 @@ def test_cli_refuses_a_bag_path_that_exists_before_running(tmp_path, prog):
     assert list((tmp_path / 'old').iterdir()) == []
 
 
-def test_sim_run_recorded_with_simulated_time_reads_back(tmp_path):
+@pytest.fixture(scope='module')
+def sim_bag(tmp_path_factory):
+    """One recorded ``run_navigation`` (a box on the path), with what the run saw: (bag
+    path, result, scans [(t, ranges)], number of commands)."""
     from fusion_nav.bag.sim_record import SimRecording
     from fusion_nav.core.maps.map_io import load_map
     from fusion_nav.core.sim.run import run_navigation
 
-    rec = SimRecording(tmp_path / 'run')
+    path = tmp_path_factory.mktemp('sim') / 'run'
+    rec = SimRecording(path)
     seen = {'scan': [], 'command': 0}
 
     def tee(kind, t, data):
@@ -121,8 +125,13 @@ def test_sim_run_recorded_with_simulated_time_reads_back(tmp_path):
                                 seed=1, observer=tee)
     finally:
         rec.close()
+    return path, result, seen
+
+
+def test_sim_run_recorded_with_simulated_time_reads_back(sim_bag):
+    bag, result, seen = sim_bag
     assert result.reached
-    conns, msgs = read_bag(tmp_path / 'run')
+    conns, msgs = read_bag(bag)
     assert_topics_and_qos(conns)
     # one odometry per physics step, at the poses of the run's own track, stamped in sim time
     odom = msgs['/odom']
@@ -147,32 +156,25 @@ def test_sim_run_recorded_with_simulated_time_reads_back(tmp_path):
     assert len(msgs['/cmd_vel']) == seen['command']
     # bag time is simulated time, and it runs forward
     times = sorted(t for topic in msgs.values() for t, _ in topic)
-    with Reader(tmp_path / 'run') as reader:
+    with Reader(bag) as reader:
         order = [t for _, t, _ in reader.messages()]
     assert order == sorted(order) and times[-1] == pytest.approx(result.travel_time_s * 1e9)
     assert msgs['/map'][0][1].info.width == 30
-    assert msgs['/sim/obstacles'] and read_stats(tmp_path / 'run')['source'] == 'sim'
+    assert msgs['/sim/obstacles'] and read_stats(bag)['source'] == 'sim'
 
 
-def test_replayed_view_places_the_scan_on_the_walls_through_tf(tmp_path):
+def test_replayed_view_places_the_scan_on_the_walls_through_tf(sim_bag, tmp_path):
     """The bag alone (map, /tf chain, /scan) puts the lidar's returns on occupied cells or on
     the ground-truth obstacles: the transforms are right and consistent."""
-    from fusion_nav.bag.sim_record import SimRecording
     from fusion_nav.bag.view import render
     from fusion_nav.core.maps.map_io import load_map
-    from fusion_nav.core.sim.run import run_navigation
 
+    bag, result, _ = sim_bag
     grid = load_map(PAPER)
-    rec = SimRecording(tmp_path / 'run')
-    try:
-        result = run_navigation(grid, (5.0, 2.0, 1.57), (23.0, 25.0), obstacles=2, seed=1,
-                                observer=rec)
-    finally:
-        rec.close()
     boxes = np.asarray(result.obstacles['boxes'], float).reshape(-1, 4)
     occupied = grid.occupied_mask()
     for at in (10.0, 40.0, 70.0):
-        scene = render(tmp_path / 'run', tmp_path / f'view_{at:g}.png', at)
+        scene = render(bag, tmp_path / f'view_{at:g}.png', at)
         assert (tmp_path / f'view_{at:g}.png').stat().st_size > 10_000
         pts = scene['scan_xy']
         assert len(pts) > 50 and scene['scan_root_frame'] == 'map'
