@@ -1,5 +1,10 @@
 """Start the four fusion_nav nodes as child processes and drive one navigation run.
 
+The nodes, their parameters and the launch arguments come from ``fusion_nav.stack`` (the same
+description ``launch/fusion_nav.launch.py`` uses); ``--record BAG`` adds the recorder node,
+``--foxglove [PORT]`` the Foxglove bridge, both started first and checked (path, port) before
+any node starts.
+
 ROS 2 launch is not in the PyPI wheels, so this module does its job: each node runs as
 ``python -m fusion_nav.nodes.<name> --ros-args --params-file ... -p ...`` in its own process
 group, with the caller's environment passed on whole (the wheels need LD_LIBRARY_PATH) plus
