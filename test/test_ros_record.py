@@ -132,3 +132,55 @@ def test_dropped_messages_are_reported_per_topic(tmp_path):
                'cpu_fraction': 0.05})
     line = recording_summary(str(tmp_path / 'b'))
     assert "DROPPED per topic: {'odom': 3}" in line and '5.0 % of one core' in line
+
+
+def test_a_bag_that_cannot_be_written_counts_drops_and_says_why(rclpy_context, tmp_path):
+    """The disk fills up mid-run: the recorder keeps draining, counts what it could not write
+    as dropped, and the bag's counts and the summary line say so."""
+    import time
+
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from fusion_nav.nodes.convert import sec_to_time, state_to_odometry
+    from fusion_nav.nodes.qos import DEFAULT_QOS
+    from fusion_nav.nodes.recorder import Recorder
+    rec = Recorder(context=rclpy_context, parameter_overrides=[
+        Parameter('output', value=str(tmp_path / 'full')), Parameter('topics', value=['odom'])])
+    writes = {'n': 0}
+    real = rec.bag.write_raw
+
+    def write_raw(*args):
+        writes['n'] += 1
+        if writes['n'] > 5:
+            raise OSError(28, 'No space left on device')
+        real(*args)
+    rec.bag.write_raw = write_raw
+    node = rclpy.create_node('odom_source', context=rclpy_context)
+    pub = node.create_publisher(Odometry, 'odom', DEFAULT_QOS)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(rec)
+    executor.add_node(node)
+    try:
+        deadline = time.monotonic() + 30.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        for k in range(20):
+            pub.publish(state_to_odometry((k * 0.1, 0.0, 0.0), (0.1, 0.0), sec_to_time(k * 0.02)))
+            executor.spin_once(timeout_sec=0.05)
+        deadline = time.monotonic() + 10.0
+        while rec.received['odom'] < 20 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        rec.close()
+    finally:
+        executor.shutdown()
+        rec.destroy_node()
+        node.destroy_node()
+    stats = read_stats(tmp_path / 'full')
+    assert rec.received['odom'] == 20
+    assert stats['topics']['odom'] == {'received': 20, 'written': 5, 'dropped': 15,
+                                       'derived': False}
+    assert 'No space left' in stats['write_error']
+    assert "DROPPED per topic: {'odom': 15}" in recording_summary(str(tmp_path / 'full'))

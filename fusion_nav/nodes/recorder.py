@@ -58,6 +58,9 @@ class Recorder(Node):
                               f'{sorted(BY_NAME)}')
         if not p['output']:
             raise ConfigError('parameter output is empty: give the bag directory to create')
+        if p['queue_size'] < 1 or p['depth'] < 1:
+            raise ConfigError(f"parameters queue_size and depth must be >= 1, got "
+                              f"{p['queue_size']} and {p['depth']}")
         self.map_frame, self.scan_frame = p['map_frame'], p['scan_frame']
         self._frames = None                # ((odom frame, base frame), Frames) of /odom
         try:
@@ -68,6 +71,7 @@ class Recorder(Node):
         self.queue: queue.Queue = queue.Queue(maxsize=int(p['queue_size']))
         self.received = {n: 0 for n in names}
         self.dropped = {n: 0 for n in names}
+        self.write_error: str | None = None  # the bag could not be written (disk full, ...)
         self.derive_tf = False
         for name in names:
             topic = BY_NAME[name]
@@ -108,9 +112,18 @@ class Recorder(Node):
             if item is None:
                 return
             name, t_ns, data = item
-            self.bag.write_raw(name, t_ns, data)
-            if self.derive_tf:
-                self._derive_tf(name, t_ns, data)
+            if self.write_error is not None:
+                self.dropped[name] += 1
+                continue
+            try:
+                self.bag.write_raw(name, t_ns, data)
+                if self.derive_tf:
+                    self._derive_tf(name, t_ns, data)
+            except Exception as exc:  # noqa: BLE001 - keep draining, report at the end
+                self.write_error = f'{type(exc).__name__}: {exc}'
+                self.dropped[name] += 1
+                self.get_logger().error(f'cannot write {self.bag.path}: {self.write_error}; '
+                                        f'counting every further message as dropped')
 
     def _derive_tf(self, name: str, t_ns: int, data: bytes) -> None:
         if name != 'odom':
@@ -142,12 +155,17 @@ class Recorder(Node):
         self.queue.put(None)
         self._thread.join()
         stats = self.stats()
-        self.bag.close(stats)
+        if self.write_error is not None:
+            stats['write_error'] = self.write_error
+        try:
+            self.bag.close(stats)
+        except Exception as exc:  # noqa: BLE001 - the summary line still says what happened
+            self.get_logger().error(f'cannot finish {self.bag.path}: {exc}')
         dropped = {n: s['dropped'] for n, s in stats['topics'].items() if s['dropped']}
         total = sum(s['written'] for s in stats['topics'].values())
-        self.get_logger().info(
-            f'{total} messages written to {self.bag.path}; '
-            + (f'DROPPED {dropped}' if dropped else 'none dropped')
+        log = self.get_logger().warning if dropped else self.get_logger().info
+        log(f'{total} messages written to {self.bag.path}; '
+            + (f'DROPPED per topic {dropped}' if dropped else 'none dropped')
             + f'; CPU {stats["cpu_s"]:.2f} s in {stats["wall_s"]:.1f} s '
               f'({100 * (stats["cpu_fraction"] or 0):.1f} % of one core)')
 
