@@ -14,6 +14,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
         ('share/' + PACKAGE + '/maps', glob('maps/*.yaml') + glob('maps/*.pgm') + glob('maps/*.png')),
     ],
     # The ROS-free core needs only these; rclpy and the message packages come from a ROS 2
@@ -22,6 +23,7 @@ setup(
     extras_require={
         'ros': ['ros-jazzy-rclpy[fastrtps]>=7.1', 'ros-jazzy-common-interfaces>=5.3'],
         'plot': ['matplotlib>=3.8'],
+        'viz': ['rosbags>=0.11', 'foxglove-sdk>=0.30'],
     },
     zip_safe=True,
     maintainer='fusion_nav developers',
@@ -35,6 +37,8 @@ setup(
             'global_planner = fusion_nav.nodes.global_planner:main',
             'local_planner = fusion_nav.nodes.local_planner:main',
             'sim_base = fusion_nav.nodes.sim_base:main',
+            'recorder = fusion_nav.nodes.recorder:main',
+            'foxglove_bridge = fusion_nav.nodes.foxglove_bridge:main',
             'fusion_nav = fusion_nav.__main__:main',
             'fusion_nav_launch = fusion_nav.launcher:main',
         ],

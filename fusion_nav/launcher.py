@@ -1,5 +1,10 @@
 """Start the four fusion_nav nodes as child processes and drive one navigation run.
 
+The nodes, their parameters and the launch arguments come from ``fusion_nav.stack`` (the same
+description ``launch/fusion_nav.launch.py`` uses); ``--record BAG`` adds the recorder node,
+``--foxglove [PORT]`` the Foxglove bridge, both started first and checked (path, port) before
+any node starts.
+
 ROS 2 launch is not in the PyPI wheels, so this module does its job: each node runs as
 ``python -m fusion_nav.nodes.<name> --ros-args --params-file ... -p ...`` in its own process
 group, with the caller's environment passed on whole (the wheels need LD_LIBRARY_PATH) plus
@@ -22,7 +27,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-NODES = ('map_loader', 'sim_base', 'global_planner', 'local_planner')
+from fusion_nav import stack as stack_description
+from fusion_nav.stack import NODES, default_params_file  # noqa: F401 - part of this API
+
 EXIT_REACHED, EXIT_NOT_REACHED, EXIT_BAD_INPUT, EXIT_CRASH = 0, 1, 2, 3
 
 
@@ -50,9 +57,12 @@ def format_param(name: str, value) -> str:
 
 
 def node_command(node: str, params_file: str | os.PathLike | None = None,
-                 overrides: dict | None = None, python: str = sys.executable) -> list[str]:
-    """The argv that starts one node from this interpreter."""
+                 overrides: dict | None = None, python: str = sys.executable,
+                 namespace: str = '') -> list[str]:
+    """The argv that starts one node from this interpreter (in ``namespace`` if given)."""
     argv = [python, '-m', f'fusion_nav.nodes.{node}', '--ros-args']
+    if namespace:
+        argv += ['-r', f'__ns:={namespace}']
     if params_file:
         argv += ['--params-file', str(params_file)]
     for name, value in (overrides or {}).items():
@@ -216,6 +226,11 @@ class LaunchOptions:
     moving: int = 0
     seed: int = 0
     rtf: float | None = None                  # None: 4 with a goal (headless), 1 without
+    namespace: str = ''                       # '' or e.g. 'robot1': every node and topic
+    use_sim_time: bool = True
+    record: str | None = None                 # a new rosbag2 directory: record the run
+    foxglove: int | None = None               # port of the live Foxglove view
+    foxglove_host: str = '127.0.0.1'
     timeout: float = 300.0                    # simulated seconds from goal to giving up
     metrics: str | None = None
     plot: str | None = None
@@ -228,33 +243,55 @@ class LaunchOptions:
         return float(self.rtf if self.rtf is not None else (4.0 if self.goal else 1.0))
 
 
-def default_params_file() -> Path:
-    """config/fusion_nav.yaml of the source tree, else of the installed share directory."""
-    here = Path(__file__).resolve().parents[1] / 'config' / 'fusion_nav.yaml'
-    if here.is_file():
-        return here
-    from fusion_nav.nodes import share_dir
-    share = share_dir()
-    base = share if share is not None else Path(sys.prefix) / 'share' / 'fusion_nav'
-    return base / 'config' / 'fusion_nav.yaml'
+def launch_values(opts: LaunchOptions) -> dict:
+    """The stack description's launch argument values (``fusion_nav.stack.ARGUMENTS``) of
+    one launcher run."""
+    return {'map': opts.map, 'params_file': opts.params or '',
+            'use_sim_time': bool(opts.use_sim_time), 'namespace': opts.namespace,
+            'world': opts.world or '', 'start': [float(v) for v in opts.start],
+            'obstacle_goal': [float(v) for v in opts.goal[:2]] if opts.goal else [],
+            'obstacles': int(opts.obstacles), 'moving': int(opts.moving),
+            'seed': int(opts.seed), 'rtf': opts.real_time_factor, 'record': opts.record or '',
+            'foxglove': int(opts.foxglove or 0), 'foxglove_host': opts.foxglove_host}
 
 
 def node_overrides(opts: LaunchOptions) -> dict[str, dict]:
-    """The ``-p`` parameters of every node for one run."""
-    goal = list(opts.goal[:2]) if opts.goal else list(opts.start[:2])
-    out = {
-        'map_loader': {'yaml_filename': str(Path(opts.map).resolve()), 'use_sim_time': True},
-        'sim_base': {'map_yaml': str(Path(opts.world or opts.map).resolve()),
-                     'initial_pose': [float(v) for v in opts.start],
-                     'random_obstacles': int(opts.obstacles), 'random_moving': int(opts.moving),
-                     'obstacle_goal': [float(v) for v in goal], 'seed': int(opts.seed),
-                     'real_time_factor': opts.real_time_factor, 'publish_clock': True},
-        'global_planner': {'use_sim_time': True},
-        'local_planner': {'use_sim_time': True},
-    }
+    """The ``-p`` parameters of every node for one run (the stack description's, plus the
+    caller's ``extra``)."""
+    out = stack_description.node_parameters(launch_values(opts))
     for node, params in opts.extra.items():
         out.setdefault(node, {}).update(params)
     return out
+
+
+def check_outputs(opts: LaunchOptions) -> None:
+    """LaunchError (bad input) when ``--record`` cannot be written or the ``--foxglove`` port
+    cannot be listened on, before any node starts."""
+    from fusion_nav.core.errors import RecordingError
+    try:
+        if opts.record:
+            from fusion_nav.bag.writer import check_output
+            check_output(opts.record)
+        if opts.foxglove:
+            from fusion_nav.viewer import check_port
+            check_port(opts.foxglove_host, opts.foxglove)
+    except RecordingError as exc:
+        raise LaunchError(str(exc), EXIT_BAD_INPUT) from None
+
+
+def recording_summary(path: str) -> str:
+    """One line on what the recorder wrote to ``path`` and what it dropped."""
+    from fusion_nav.bag.writer import read_stats
+    stats = read_stats(path)
+    if stats is None:
+        return f'recording {path}: no recorder counts in the bag (did the recorder start?)'
+    topics = stats['topics']
+    written = sum(s['written'] for s in topics.values())
+    dropped = {n: s['dropped'] for n, s in topics.items() if s['dropped']}
+    cpu = stats.get('cpu_fraction')
+    return (f'recorded {written} messages to {path} ('
+            + (f'DROPPED per topic: {dropped}' if dropped else '0 dropped')
+            + (f', recorder {100 * cpu:.1f} % of one core' if cpu is not None else '') + ')')
 
 
 class LaunchError(Exception):
@@ -283,6 +320,12 @@ class Stack:
         self.context = None
         self.monitor = None
         self.executor = None
+        self.started: list[str] = []         # the nodes this stack started
+
+    @property
+    def recording(self) -> bool:
+        """A recorder was started (its bag is ours)."""
+        return 'recorder' in self.started
 
     # ------------------------------------------------------------------ lifecycle
     def start(self, ready_timeout: float = 90.0) -> None:
@@ -294,11 +337,15 @@ class Stack:
                 load_map(self.opts.world)
         except FusionNavError as exc:
             raise LaunchError(str(exc), EXIT_BAD_INPUT) from None
-        params = Path(self.opts.params) if self.opts.params else default_params_file()
+        values = launch_values(self.opts)
+        params = stack_description.params_file(values)
         if not params.is_file():
             raise LaunchError(f'params file {params} not found', EXIT_BAD_INPUT)
+        check_outputs(self.opts)
+        namespace = stack_description.node_namespace(values)
         for name, over in node_overrides(self.opts).items():
-            self.children.start(name, node_command(name, params, over))
+            self.children.start(name, node_command(name, params, over, namespace=namespace))
+            self.started.append(name)
         self._start_monitor()
         self._wait_ready(ready_timeout)
 
@@ -312,7 +359,11 @@ class Stack:
                            if k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.monitor = Monitor(context=self.context)
+        self.monitor = Monitor(context=self.context, use_sim_time=self.opts.use_sim_time,
+                               listeners=tuple(n for n in ('recorder', 'foxglove_bridge')
+                                               if n in self.started),
+                               namespace=stack_description.node_namespace(
+                                   launch_values(self.opts)) or None)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
 
@@ -385,11 +436,15 @@ class Stack:
 def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
     """Start the stack, drive to ``opts.goal`` (or wait for Ctrl-C), report; the exit status."""
     stack = Stack(opts, env)
+    code = None
     try:
         print(f'starting {", ".join(NODES)} (ROS_DOMAIN_ID={stack.children.env.get("ROS_DOMAIN_ID", "0")}, '
               f'discovery {stack.children.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, '
               f'{opts.real_time_factor:g}x real time)', file=out, flush=True)
         stack.start()
+        if opts.foxglove:
+            print(f'Foxglove view on ws://{opts.foxglove_host}:{opts.foxglove} (Foxglove app: '
+                  f'Open connection -> Foxglove WebSocket)', file=out, flush=True)
         if not opts.goal:
             print('stack up: send goals on /goal_pose (RViz "2D Goal Pose"); Ctrl-C stops it',
                   file=out, flush=True)
@@ -401,12 +456,16 @@ def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
         metrics = stack.metrics(outcome)
     except LaunchError as exc:
         print(f'launch: {exc}', file=sys.stderr, flush=True)
-        return exc.code
+        code = exc.code
     except KeyboardInterrupt:
         print('launch: interrupted, stopping the nodes', file=sys.stderr, flush=True)
-        return 130
+        code = 130
     finally:
         stack.close()
+    if stack.recording:                    # also after Ctrl-C: what was recorded, what dropped
+        print(recording_summary(opts.record), file=out, flush=True)
+    if code is not None:
+        return code
     print(format_summary(metrics), file=out, flush=True)
     if stack.children.log_dir is not None:
         print(f'node logs in {stack.children.log_dir}', file=out, flush=True)
@@ -456,6 +515,15 @@ def build_parser():
     p.add_argument('--plot', default=None, help='write a PNG of the run here')
     p.add_argument('--log-dir', default=None, help='node logs (default: a temporary directory)')
     p.add_argument('--verbose', action='store_true', help='node logs on this terminal')
+    p.add_argument('--namespace', default='', help='namespace of every node and topic')
+    p.add_argument('--use-sim-time', default='true', choices=('true', 'false'),
+                   help='simulated time driven by sim_base (default true)')
+    p.add_argument('--record', default=None, metavar='PATH',
+                   help='record the run to this new rosbag2 (MCAP) directory')
+    p.add_argument('--foxglove', nargs='?', type=int, const=8765, default=None, metavar='PORT',
+                   help='live view: a Foxglove WebSocket server on PORT (default 8765)')
+    p.add_argument('--foxglove-host', default='127.0.0.1', metavar='HOST',
+                   help='address of the Foxglove view (default 127.0.0.1; 0.0.0.0: all)')
     return p
 
 
@@ -480,10 +548,23 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f'launch: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
+    opts = options_from_args(args)
+    try:
+        check_outputs(opts)
+    except LaunchError as exc:
+        print(f'launch: {exc}', file=sys.stderr)
+        return exc.code
     install_signal_handlers()
-    opts = LaunchOptions(map=args.map, params=args.params, start=tuple(args.start),
+    return run(opts)
+
+
+def options_from_args(args) -> LaunchOptions:
+    """The ``LaunchOptions`` of parsed ``build_parser`` arguments."""
+    return LaunchOptions(map=args.map, params=args.params, start=tuple(args.start),
                          goal=tuple(args.goal) if args.goal else None, world=args.world,
                          obstacles=args.obstacles, moving=args.moving, seed=args.seed,
                          rtf=args.rtf, timeout=args.timeout, metrics=args.metrics,
-                         plot=args.plot, log_dir=args.log_dir, verbose=args.verbose)
-    return run(opts)
+                         plot=args.plot, log_dir=args.log_dir, verbose=args.verbose,
+                         namespace=args.namespace, use_sim_time=args.use_sim_time == 'true',
+                         record=args.record, foxglove=args.foxglove,
+                         foxglove_host=args.foxglove_host)

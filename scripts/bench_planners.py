@@ -341,6 +341,7 @@ def plot_scaling(rows: list[dict], path: str) -> None:
 
 
 def scaling_main(args) -> int:
+    from fusion_nav.progress import progress
     if args.from_json:                       # merge earlier runs: one table and one figure
         rows = [r for f in args.from_json for r in json.loads(Path(f).read_text())['scaling']]
         print(format_scaling(rows))
@@ -356,12 +357,15 @@ def scaling_main(args) -> int:
             print(f'wrote {args.json}')
         return 0
     rows = []
+    bar = progress(total=len(args.sizes) * len(args.maps), desc='scaling', unit='map')
     for size in args.sizes:
         for kind in args.maps:
+            bar.update()
             pairs = args.pairs if size <= 2000 else min(args.pairs, args.big_pairs)
             rows += scaling_run(kind, size, pairs, args.algorithms, args.heuristic)
             print(format_scaling([r for r in rows if r['size'] == size and r['map'] == kind]
                                  ).split('\n', 2)[-1], flush=True)
+    bar.close()
     print()
     print(format_scaling(rows))
     if args.plot:
