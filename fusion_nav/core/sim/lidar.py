@@ -210,9 +210,10 @@ def _ray_shapes(ox, oy, cos_a, sin_a, circles, boxes, out):  # pragma: no cover 
 
 
 def cast_rays(world: World, origin_xy, angles: np.ndarray, max_range: float,
-              include_moving: bool = True) -> np.ndarray:
+              include_moving: bool = True, extra_circles=None) -> np.ndarray:
     """Exact first-hit distance [m] of rays from ``origin_xy`` at world ``angles`` (B,) [rad]
-    to anything in ``world``; inf beyond ``max_range`` [m]."""
+    to anything in ``world`` and to ``extra_circles`` (K, 3) = (x, y, r) [m] (the other
+    robots of a fleet); inf beyond ``max_range`` [m]."""
     o = np.asarray(origin_xy, float).reshape(2)
     angles = np.asarray(angles, float)
     cos_a, sin_a = np.cos(angles), np.sin(angles)
@@ -229,6 +230,8 @@ def cast_rays(world: World, origin_xy, angles: np.ndarray, max_range: float,
     circles = world.circle_array
     if include_moving and len(world.moving):
         circles = np.vstack([circles, world.moving[:, :3]])
+    if extra_circles is not None and len(extra_circles):
+        circles = np.vstack([circles, np.asarray(extra_circles, float).reshape(-1, 3)])
     if len(circles) or len(world.box_array):
         _ray_shapes(float(o[0]), float(o[1]), cos_a, sin_a, circles, world.box_array, r)
     r[r > max_range] = np.inf
@@ -246,11 +249,12 @@ class Lidar:
         self.rng = np.random.default_rng(self.cfg.seed if seed is None else seed)
         self._angles = self.cfg.angles
 
-    def scan(self, world: World, pose) -> np.ndarray:
-        """Ranges [m] from the sensor at ``pose`` (x, y, yaw); +inf no return, -inf too close."""
+    def scan(self, world: World, pose, others=None) -> np.ndarray:
+        """Ranges [m] from the sensor at ``pose`` (x, y, yaw); +inf no return, -inf too close.
+        ``others`` (K, 3): more discs (x, y, r) [m] to see (the other robots)."""
         x, y, yaw = (float(v) for v in pose)
         cfg = self.cfg
-        r = cast_rays(world, (x, y), self._angles + yaw, cfg.range_max)
+        r = cast_rays(world, (x, y), self._angles + yaw, cfg.range_max, extra_circles=others)
         if cfg.noise_std > 0.0:
             finite = np.isfinite(r)
             noise = self.rng.normal(0.0, cfg.noise_std, r.shape)

@@ -176,6 +176,206 @@ def _planner_config(planner: str, plan_kwargs: dict | None) -> PlannerConfig:
     return PlannerConfig(**extra)
 
 
+def _check_pose(name: str, value) -> np.ndarray:
+    pose = np.asarray(value, float).reshape(-1)
+    if pose.shape != (3,) or not np.isfinite(pose).all():
+        raise ConfigError(f'{name} must be three finite numbers (x, y, yaw), got {value!r}')
+    return pose
+
+
+def _check_goal(name: str, value) -> np.ndarray:
+    goal = np.asarray(value, float).reshape(-1)
+    if goal.shape != (2,) or not np.isfinite(goal).all():
+        raise ConfigError(f'{name} must be two finite numbers (x, y), got {value!r}')
+    return goal
+
+
+def _check_run_args(timeout_s, scan_rate) -> None:
+    if timeout_s is not None and not (math.isfinite(timeout_s) and timeout_s > 0.0):
+        raise ConfigError(f'timeout_s must be a finite number > 0, got {timeout_s!r}')
+    if not (math.isfinite(scan_rate) and scan_rate > 0.0):
+        raise ConfigError(f'scan_rate must be a finite number > 0 [Hz], got {scan_rate!r}')
+
+
+def _supervisor_config(supervisor_cfg: SupervisorConfig | None, replan: bool) -> SupervisorConfig:
+    sup_cfg = supervisor_cfg if supervisor_cfg is not None else SupervisorConfig()
+    return sup_cfg if replan else replace(sup_cfg, recoveries=())
+
+
+class RobotRun:
+    """One robot's navigation against its simulated body ``sim``: the global navigator and
+    the local supervisor exchanging what the ROS nodes exchange on topics, recorded.
+
+    The caller (``drive``) owns the clock and the physics: per control period it asks every
+    robot for ``command()``, steps the world ``n_sub`` times and calls ``after_step`` of every
+    robot after each sub-step (the lidar scans at ``scan_rate``). A finished robot commands a
+    stop; the track keeps its braking steps (not after 'reached').
+    """
+
+    def __init__(self, sim: Simulator, grid: GridMap, robot: RobotConfig, dwa_cfg,
+                 pcfg: PlannerConfig, sup_cfg: SupervisorConfig, lidar_cfg: LidarConfig,
+                 start: np.ndarray, goal: np.ndarray, goal_yaw: float | None = None,
+                 global_path=None, timeout_s: float | None = None, scan_rate: float = 10.0,
+                 controller_cfg: ControllerConfig | None = None,
+                 navigator_cfg: NavigatorConfig | None = None,
+                 layer_cfg: ObstacleLayerConfig | None = None) -> None:
+        self.sim, self.grid, self.robot, self.cfg = sim, grid, robot, lidar_cfg
+        self.dwa_cfg, self.pcfg = dwa_cfg, pcfg
+        self.nav = GlobalNavigator(robot, pcfg, navigator_cfg, layer_cfg)
+        self.sup = LocalSupervisor(robot, dwa_cfg, controller_cfg, sup_cfg)
+        self.start, self.goal, self.goal_yaw = start, goal, goal_yaw
+        self.global_path = global_path
+        self.timeout_s = timeout_s
+        self.n_sub = max(1, round(robot.dt * scan_rate))
+        self.h = robot.dt / self.n_sub
+        self.angles = lidar_cfg.angle_min + lidar_cfg.increment * np.arange(lidar_cfg.beams)
+        self.plans: list[Plan] = []
+        self.events: list[tuple[float, str, str]] = []
+        self.active = True
+        self.status, self.reason = 'timeout', ''
+        self.plan_time = 0.0
+        self.end_time, self.end_steps = 0.0, 0
+        self.ranges = None
+
+    def plan_first(self) -> None:
+        """Give the navigator the map, pose and goal and make (or adopt) the first plan.
+        Raises PlanningError when it fails."""
+        nav, start, goal = self.nav, self.start, self.goal
+        nav.set_map(self.grid)
+        nav.set_pose(0.0, start)
+        goal_id = nav.set_goal(0.0, goal, self.goal_yaw)
+        t0 = time.perf_counter()
+        if self.global_path is None:
+            first = nav.step(0.0)
+            if first is None or first.kind != 'planned':
+                if first is not None and isinstance(first.error, PlanningError):
+                    raise first.error
+                raise PlanningError(first.reason if first is not None else 'no plan')
+        else:
+            path = np.asarray(self.global_path, float).reshape(-1, 2)
+            first = NavEvent('planned', plan=nav.adopt(Plan(
+                plan_id=0, goal_id=goal_id, stamp=0.0, goal=tuple(goal),
+                goal_yaw=self.goal_yaw, path=path, key_points=path, raw_path=path,
+                trigger='given', start=tuple(start))))
+        self.plan_time = time.perf_counter() - t0
+        _deliver(self.sup, 0.0, first, self.plans)
+        if self.timeout_s is None:
+            self.timeout_s = 3.0 * path_length(self.plans[0].path) / self.robot.v_max + 30.0
+        self.status, self.reason = 'timeout', f'no arrival within {self.timeout_s:g} s'
+        steps = int(math.ceil(self.timeout_s / self.robot.dt - 1e-9)) * self.n_sub
+        self.rec = _Recorder(self.sim, steps)
+
+    def sense(self) -> None:
+        """Scan and hand pose and scan to the navigator (after every physics sub-step)."""
+        sim = self.sim
+        pose = sim.pose
+        self.ranges = sim.scan()
+        self.nav.set_pose(sim.time, pose)
+        self.nav.update_scan(sim.time, pose, self.ranges, self.angles, self.cfg.range_min,
+                             self.cfg.range_max)
+
+    def command(self) -> tuple[float, float]:
+        """One control period at the simulator's time: the supervisor's (v, w), or a stop
+        once the robot has finished (reached, failed or timed out)."""
+        if not self.active:
+            return 0.0, 0.0
+        sim, sup, cfg = self.sim, self.sup, self.cfg
+        t = sim.time
+        if t >= self.timeout_s - 1e-9:
+            return self._finish(t, self.status, self.reason)
+        pose = sim.pose
+        sup.set_odom(t, pose, sim.velocity)
+        sup.set_scan(t, scan_to_points(self.ranges, cfg.angle_min, cfg.increment,
+                                       cfg.range_min, cfg.range_max, pose))
+        cmd = sup.step(t)
+        if not self.events or self.events[-1][1:] != (cmd.status, sup.reason):
+            self.events.append((round(t, 2), cmd.status, sup.reason))
+        if cmd.status in ('reached', 'failed'):
+            return self._finish(t, cmd.status, cmd.reason)
+        self.nav.on_status(t, sup.status_dict())
+        _deliver(sup, t, self.nav.step(t), self.plans)
+        self.nav.tick(t)
+        return cmd.v, cmd.w
+
+    def _finish(self, t: float, status: str, reason: str) -> tuple[float, float]:
+        self.active = False
+        self.status, self.reason = status, reason
+        self.end_time, self.end_steps = t, self.sim.steps
+        return 0.0, 0.0
+
+    def wants_record(self) -> bool:
+        """Whether the coming sub-step belongs to this robot's track: while navigating, and
+        while braking after a failure or a timeout."""
+        return self.active or (self.status != 'reached'
+                               and np.abs(self.sim.velocity).max() > 1e-9)
+
+    def after_step(self, record: bool) -> None:
+        """After a physics sub-step: record it (when ``record``), sense while navigating."""
+        if record:
+            self.rec.record()
+            self.end_time, self.end_steps = self.sim.time, self.sim.steps
+        if self.active:
+            self.sense()
+
+    def brake_steps(self) -> int:
+        """Sub-steps enough to brake from full speed to a standstill."""
+        r = self.robot
+        return math.ceil(max(r.v_max / r.acc_v_max, r.w_max / r.acc_w_max) / self.h) + 2
+
+    def result(self, seed: int, wall_time: float, loop_time: float) -> NavResult:
+        """The run's ``NavResult`` (contacts and clearance up to the end of the whole run)."""
+        sim, rec, plans = self.sim, self.rec, self.plans
+        track, vels, mtrack = rec.track[:rec.n], rec.vels[:rec.n], rec.moving[:rec.n]
+        m = track_metrics(track, vels, self.h)
+        first_path = plans[0].path
+        return NavResult(
+            reached=self.status == 'reached', status=self.status, reason=self.reason,
+            collisions=sim.collisions, travel_time_s=self.end_time, length_m=m['length_m'],
+            turning_angle_deg=m['turning_angle_deg'], rotation_deg=m['rotation_deg'],
+            mean_abs_w=m['mean_abs_w'], rms_angular_acc=m['rms_angular_acc'],
+            min_clearance_m=float(sim.min_clearance), plan_time_s=self.plan_time,
+            planned_length_m=path_length(first_path),
+            planned_turning_angle_deg=turning_angle_deg(first_path),
+            replans=len(plans) - 1, steps=self.end_steps, wall_time_s=wall_time,
+            real_time_factor=sim.time / loop_time if loop_time > 0.0 else math.inf,
+            start=tuple(float(v) for v in self.start), goal=tuple(float(v) for v in self.goal),
+            planner=self.pcfg.algorithm if self.global_path is None else 'given',
+            theta=float(self.dwa_cfg.theta), seed=int(seed), track=track, velocities=vels,
+            plans=tuple(p.path for p in plans), key_points=tuple(p.key_points for p in plans),
+            obstacles=sim.world.describe(), moving_track=mtrack,
+            recoveries=self.sup.recoveries, events=tuple(self.events))
+
+
+def drive(agents: list[RobotRun], step) -> float:
+    """Run ``agents`` (planned: ``plan_first`` done) to the end in one shared simulation;
+    ``step(commands, h)`` advances the physics of all robots by ``h`` [s] with commands
+    (N, 2). Every control period each agent commands, then ``n_sub`` sub-steps run, each
+    followed by every agent's ``after_step``; once no agent navigates, the ones that failed
+    brake to a standstill (recorded). Returns the wall time [s] of the loop."""
+    n_sub, h = agents[0].n_sub, agents[0].h
+    loop0 = time.perf_counter()
+    for a in agents:
+        a.sense()
+    while True:
+        cmds = [a.command() for a in agents]
+        if not any(a.active for a in agents):
+            break
+        for _ in range(n_sub):
+            record = [a.wants_record() for a in agents]
+            step(cmds, h)
+            for a, r in zip(agents, record):
+                a.after_step(r)
+    stop = [(0.0, 0.0)] * len(agents)
+    for _ in range(max(a.brake_steps() for a in agents)):
+        record = [a.wants_record() for a in agents]
+        if not any(record):
+            break
+        step(stop, h)
+        for a, r in zip(agents, record):
+            a.after_step(r)
+    return time.perf_counter() - loop0
+
+
 def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive',
                    preset='xq5', theta: float | None = None, obstacles=0, moving=0,
                    seed: int = 0, timeout_s: float | None = None, world_grid: GridMap | None = None,
@@ -209,23 +409,11 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     """
     wall0 = time.perf_counter()
     robot, dwa_cfg = _resolve_preset(preset, theta)
-    start = np.asarray(start_pose, float).reshape(-1)
-    goal = np.asarray(goal_xy, float).reshape(-1)
-    if start.shape != (3,) or not np.isfinite(start).all():
-        raise ConfigError(f'start_pose must be three finite numbers (x, y, yaw), got {start_pose!r}')
-    if goal.shape != (2,) or not np.isfinite(goal).all():
-        raise ConfigError(f'goal_xy must be two finite numbers (x, y), got {goal_xy!r}')
-    if timeout_s is not None and not (math.isfinite(timeout_s) and timeout_s > 0.0):
-        raise ConfigError(f'timeout_s must be a finite number > 0, got {timeout_s!r}')
-    if not (math.isfinite(scan_rate) and scan_rate > 0.0):
-        raise ConfigError(f'scan_rate must be a finite number > 0 [Hz], got {scan_rate!r}')
+    start = _check_pose('start_pose', start_pose)
+    goal = _check_goal('goal_xy', goal_xy)
+    _check_run_args(timeout_s, scan_rate)
     pcfg = _planner_config(planner, plan_kwargs)
-    sup_cfg = supervisor_cfg if supervisor_cfg is not None else SupervisorConfig()
-    if not replan:
-        sup_cfg = replace(sup_cfg, recoveries=())
-    nav = GlobalNavigator(robot, pcfg, navigator_cfg, layer_cfg)
-    sup = LocalSupervisor(robot, dwa_cfg, controller_cfg, sup_cfg)
-
+    sup_cfg = _supervisor_config(supervisor_cfg, replan)
     truth = world_grid if world_grid is not None else grid
     spec = scenario if scenario is not None else ScenarioSpec(
         obstacles=obstacles, moving=moving, obstacle_size=obstacle_size,
@@ -233,88 +421,14 @@ def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive'
     world = build_world(truth, start[:2], goal, spec, seed, robot.radius).world
     cfg = lidar_cfg if lidar_cfg is not None else LidarConfig()
     sim = Simulator(world, robot, cfg, seed=seed, initial_pose=start)
-    angles = cfg.angle_min + cfg.increment * np.arange(cfg.beams)
-
+    agent = RobotRun(sim, grid, robot, dwa_cfg, pcfg, sup_cfg, cfg, start, goal,
+                     goal_yaw=goal_yaw, global_path=global_path, timeout_s=timeout_s,
+                     scan_rate=scan_rate, controller_cfg=controller_cfg,
+                     navigator_cfg=navigator_cfg, layer_cfg=layer_cfg)
     warm_up()                      # the one-off numba cache load is not planning time
-    nav.set_map(grid)
-    nav.set_pose(0.0, start)
-    goal_id = nav.set_goal(0.0, goal, goal_yaw)
-    plans: list[Plan] = []
-    t0 = time.perf_counter()
-    if global_path is None:
-        first = nav.step(0.0)
-        if first is None or first.kind != 'planned':
-            if first is not None and isinstance(first.error, PlanningError):
-                raise first.error
-            raise PlanningError(first.reason if first is not None else 'no plan')
-    else:
-        path = np.asarray(global_path, float).reshape(-1, 2)
-        first = NavEvent('planned', plan=nav.adopt(Plan(
-            plan_id=0, goal_id=goal_id, stamp=0.0, goal=tuple(goal), goal_yaw=goal_yaw,
-            path=path, key_points=path, raw_path=path, trigger='given', start=tuple(start))))
-    plan_time = time.perf_counter() - t0
-    _deliver(sup, 0.0, first, plans)
-    dt = robot.dt
-    n_sub = max(1, round(dt * scan_rate))
-    h = dt / n_sub
-    if timeout_s is None:
-        timeout_s = 3.0 * path_length(plans[0].path) / robot.v_max + 30.0
-    rec = _Recorder(sim, int(math.ceil(timeout_s / dt - 1e-9)) * n_sub)
-    status, reason = 'timeout', f'no arrival within {timeout_s:g} s'
-    events: list[tuple[float, str, str]] = []
+    agent.plan_first()
 
-    def sense() -> np.ndarray:
-        pose = sim.pose
-        ranges = sim.scan()
-        nav.set_pose(sim.time, pose)
-        nav.update_scan(sim.time, pose, ranges, angles, cfg.range_min, cfg.range_max)
-        return ranges
-
-    loop0 = time.perf_counter()
-    ranges = sense()
-    while sim.time < timeout_s - 1e-9:
-        t = sim.time
-        pose = sim.pose
-        sup.set_odom(t, pose, sim.velocity)
-        sup.set_scan(t, scan_to_points(ranges, cfg.angle_min, cfg.increment, cfg.range_min,
-                                       cfg.range_max, pose))
-        cmd = sup.step(t)
-        if not events or events[-1][1:] != (cmd.status, sup.reason):
-            events.append((round(t, 2), cmd.status, sup.reason))
-        if cmd.status in ('reached', 'failed'):
-            status, reason = cmd.status, cmd.reason
-            break
-        nav.on_status(t, sup.status_dict())
-        _deliver(sup, t, nav.step(t), plans)
-        nav.tick(t)
-        for _ in range(n_sub):
-            sim.step(cmd.v, cmd.w, h)
-            rec.record()
-            ranges = sense()
-    if status != 'reached':                          # brake to a standstill (recorded)
-        steps = math.ceil(max(robot.v_max / robot.acc_v_max,
-                              robot.w_max / robot.acc_w_max) / h) + 2
-        for _ in range(steps):
-            if np.abs(sim.velocity).max() <= 1e-9:
-                break
-            sim.step(0.0, 0.0, h)
-            rec.record()
-    now = time.perf_counter()
-    track, vels, mtrack = rec.track[:rec.n], rec.vels[:rec.n], rec.moving[:rec.n]
-    m = track_metrics(track, vels, h)
-    first_path = plans[0].path
-    return NavResult(
-        reached=status == 'reached', status=status, reason=reason,
-        collisions=sim.collisions, travel_time_s=sim.time, length_m=m['length_m'],
-        turning_angle_deg=m['turning_angle_deg'], rotation_deg=m['rotation_deg'],
-        mean_abs_w=m['mean_abs_w'], rms_angular_acc=m['rms_angular_acc'],
-        min_clearance_m=float(sim.min_clearance), plan_time_s=plan_time,
-        planned_length_m=path_length(first_path),
-        planned_turning_angle_deg=turning_angle_deg(first_path),
-        replans=len(plans) - 1, steps=sim.steps, wall_time_s=now - wall0,
-        real_time_factor=sim.time / (now - loop0) if now > loop0 else math.inf,
-        start=tuple(float(v) for v in start), goal=tuple(float(v) for v in goal),
-        planner=pcfg.algorithm if global_path is None else 'given', theta=float(dwa_cfg.theta),
-        seed=int(seed), track=track, velocities=vels, plans=tuple(p.path for p in plans),
-        key_points=tuple(p.key_points for p in plans), obstacles=world.describe(),
-        moving_track=mtrack, recoveries=sup.recoveries, events=tuple(events))
+    def step(cmds, h):
+        sim.step(cmds[0][0], cmds[0][1], h)
+    loop_time = drive([agent], step)
+    return agent.result(seed, time.perf_counter() - wall0, loop_time)

@@ -8,13 +8,14 @@ world and casts the lidar. ``core.sim.run.run_navigation`` drives the navigator 
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
 from ..errors import ConfigError
 from .lidar import Lidar, LidarConfig
 from ..control.robot import RobotConfig, step, wrap_angle
-from .world import World
+from .world import World, circle_distance
 
 CONTACT_EPS = 1e-6       # [m] a disc this close to an obstacle touches it
 CONTACT_RELEASE = 0.02   # [m] a contact ends once the disc has backed off this far
@@ -34,11 +35,16 @@ class Simulator:
     creeping at a wall is one contact. ``clearance``
     is the distance from the disc's edge to the nearest obstacle [m]. Odometry is exact and
     its frame coincides with the map frame. The lidar sits at the robot's centre.
+    ``peers`` (optional) returns the discs (K, 3) = (x, y, r) of the other robots sharing the
+    world (``core.sim.fleet.FleetSimulator`` sets it): they block, touch and show in the scan
+    like any obstacle. ``step`` is ``begin_step``, per sub-step ``world.advance`` + ``move`` +
+    ``observe``, then ``end_step``; the fleet interleaves those parts over its robots.
     """
 
     def __init__(self, world: World, robot: RobotConfig, lidar_cfg: LidarConfig | None = None,
                  seed: int = 0, initial_pose=(0.0, 0.0, 0.0), max_substep: float = 0.1,
-                 blocking: bool = True) -> None:
+                 blocking: bool = True,
+                 peers: Callable[[], np.ndarray] | None = None) -> None:
         if not isinstance(world, World):
             raise ConfigError(f'world must be a World, got {type(world).__name__}')
         if not isinstance(robot, RobotConfig):
@@ -56,6 +62,7 @@ class Simulator:
         self._lidar_cfg = lidar_cfg
         self.max_substep = float(max_substep)
         self.blocking = bool(blocking)
+        self.peers = peers
         self.reset(pose)
 
     def reset(self, initial_pose=None) -> None:
@@ -74,7 +81,13 @@ class Simulator:
         self.time = 0.0
         self.collisions = 0
         self.steps = 0
-        d = float(self.world.distance(self._pose[:2])[0])
+        self._v, self._w, self._touching = 0.0, 0.0, False
+        self.recheck()
+
+    def recheck(self) -> None:
+        """Contact state and clearance at the current pose, from scratch (the start)."""
+        d = float(self.distance(self._pose[:2])[0])
+        self._d_old = d
         self.in_collision = d < self.robot.radius + CONTACT_EPS
         if self.in_collision:
             self.collisions = 1
@@ -114,31 +127,62 @@ class Simulator:
         dv, dw = r.acc_v_max * dt, r.acc_w_max * dt
         return min(max(v, v0 - dv), v0 + dv), min(max(w, w0 - dw), w0 + dw)
 
+    def distance(self, points) -> np.ndarray:
+        """Distance [m] from points (N, 2) to the nearest obstacle this robot can touch: the
+        world's and the other robots' discs (``peers``)."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        d = self.world.distance(p)
+        if self.peers is not None:
+            others = self.peers()
+            if len(others):
+                d = np.minimum(d, circle_distance(p, others))
+        return d
+
     def step(self, v_cmd: float, w_cmd: float, dt: float) -> None:
         """Apply the command (v [m/s], w [rad/s]) for ``dt`` [s] and advance the world."""
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
-            raise ConfigError(f'dt must be a finite number > 0, got {dt!r}')
-        v, w = self.limit(v_cmd, w_cmd, dt)
-        n = max(1, math.ceil(dt / self.max_substep - 1e-9))
-        h = dt / n
-        radius = self.robot.radius
-        touching = False
-        d_old = float(self.world.distance(self._pose[:2])[0])
+        n, h = self.substeps(dt)
+        self.begin_step(v_cmd, w_cmd, dt)
         for _ in range(n):
             self.world.advance(h)
-            new = step(self._pose, v, w, h)
-            d_new = float(self.world.distance(new[:2])[0])
-            if self.blocking and d_new < radius + CONTACT_EPS and d_new < d_old:
-                new[:2] = self._pose[:2]                       # blocked: turn only
-                d_new = float(self.world.distance(new[:2])[0])
-                v = 0.0
-                touching = True
-            touching |= d_new < radius + CONTACT_EPS
-            self._pose = np.array([new[0], new[1], float(wrap_angle(new[2]))])
-            d_old = d_new
-            self.clearance = d_new - radius
-            self.min_clearance = min(self.min_clearance, self.clearance)
-        if touching:
+            self.observe(self.move(h))
+        self.end_step(dt)
+
+    def substeps(self, dt: float) -> tuple[int, float]:
+        """How many sub-steps of which length [s] one ``step`` of ``dt`` [s] takes."""
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
+            raise ConfigError(f'dt must be a finite number > 0, got {dt!r}')
+        n = max(1, math.ceil(dt / self.max_substep - 1e-9))
+        return n, dt / n
+
+    def begin_step(self, v_cmd: float, w_cmd: float, dt: float) -> None:
+        """The first part of ``step``: the limited command for this step."""
+        self._v, self._w = self.limit(v_cmd, w_cmd, dt)
+        self._touching = False
+        self._d_old = float(self.distance(self._pose[:2])[0])
+
+    def move(self, h: float) -> float:
+        """One sub-step of ``h`` [s] of eq. 6 (blocked at an obstacle); the new distance [m]."""
+        radius = self.robot.radius
+        new = step(self._pose, self._v, self._w, h)
+        d_new = float(self.distance(new[:2])[0])
+        if self.blocking and d_new < radius + CONTACT_EPS and d_new < self._d_old:
+            new[:2] = self._pose[:2]                       # blocked: turn only
+            d_new = float(self.distance(new[:2])[0])
+            self._v = 0.0
+            self._touching = True
+        self._pose = np.array([new[0], new[1], float(wrap_angle(new[2]))])
+        return d_new
+
+    def observe(self, d: float) -> None:
+        """Record the distance ``d`` [m] to the nearest obstacle after a sub-step."""
+        self._touching |= d < self.robot.radius + CONTACT_EPS
+        self._d_old = d
+        self.clearance = d - self.robot.radius
+        self.min_clearance = min(self.min_clearance, self.clearance)
+
+    def end_step(self, dt: float) -> None:
+        """The last part of ``step``: contacts, the applied velocity, the clock."""
+        if self._touching:
             if not self.in_collision:
                 self.collisions += 1
                 self.in_collision = True
@@ -146,10 +190,12 @@ class Simulator:
             self._contact_clearance = min(self._contact_clearance, self.clearance)
         elif self.in_collision and self.clearance > self._contact_clearance + CONTACT_RELEASE:
             self.in_collision = False
-        self._vel = np.array([v, w])
+        self._vel = np.array([self._v, self._w])
         self.time += dt
         self.steps += 1
 
     def scan(self) -> np.ndarray:
-        """A lidar scan (B,) [m] from the current pose (+inf no return, -inf too close)."""
-        return self.lidar.scan(self.world, self._pose)
+        """A lidar scan (B,) [m] from the current pose (+inf no return, -inf too close); the
+        other robots' discs (``peers``) are seen at their current poses."""
+        others = self.peers() if self.peers is not None else None
+        return self.lidar.scan(self.world, self._pose, others)
