@@ -1,6 +1,10 @@
 """``python -m fusion_nav sim``: plan on a map, then drive the fusion controller in the simulator.
 
-Exit status: 0 reached without collision, 1 not reached or collided (or no path), 2 bad input.
+Several robots in one world: ``--robots N`` with ``--start``/``--goal`` given once per robot,
+``--scenario FILE`` or ``--exchange circle|corridor`` (see ``cli.sim_fleet``).
+
+Exit status: 0 reached without collision (every robot), 1 not reached or collided (or no
+path), 2 bad input.
 """
 from __future__ import annotations
 
@@ -28,10 +32,18 @@ def register(subparsers) -> argparse.ArgumentParser:
                     'moving obstacles. Exit 0 when reached without collision, 1 when not, '
                     '2 on bad input.')
     p.add_argument('--map', required=True, help='Nav2 map YAML file')
-    p.add_argument('--start', nargs=3, type=float, required=True, metavar=('X', 'Y', 'YAW'),
-                   help='start pose [m m rad]')
-    p.add_argument('--goal', nargs=2, type=float, required=True, metavar=('X', 'Y'),
-                   help='goal position [m m]')
+    p.add_argument('--start', nargs=3, type=float, action='append', metavar=('X', 'Y', 'YAW'),
+                   help='start pose [m m rad]; once per robot with --robots')
+    p.add_argument('--goal', nargs=2, type=float, action='append', metavar=('X', 'Y'),
+                   help='goal position [m m]; once per robot with --robots')
+    p.add_argument('--robots', type=int, default=None, metavar='N',
+                   help='N robots in one world (each sees the others; contacts between them '
+                        'count for both)')
+    p.add_argument('--scenario', default=None, metavar='FILE',
+                   help='multi-robot scenario file (YAML/JSON: robots: [{start, goal}, ...])')
+    p.add_argument('--exchange', choices=('circle', 'corridor'), default=None,
+                   help='generated multi-robot scenario: --robots robots swap positions on a '
+                        'circle (or the 2 ends of a corridor); --seed turns and jitters it')
     from ..core.planning.astar import ALGORITHMS
     p.add_argument('--planner', choices=ALGORITHMS, default='adaptive',
                    help='global search (astar: the traditional baseline, follows its raw path)')
@@ -68,6 +80,13 @@ def run(args: argparse.Namespace) -> int:
     from ..core.maps.map_io import load_map
     from ..core.sim.run import run_navigation
 
+    if args.robots is not None or args.scenario or args.exchange or \
+            len(args.start or ()) > 1 or len(args.goal or ()) > 1:
+        from .sim_fleet import run_fleet_cli
+        return run_fleet_cli(args, _fail)
+    if not args.start or not args.goal:
+        return _fail('--start and --goal are required (or --robots with --exchange/--scenario)')
+    args.start, args.goal = args.start[0], args.goal[0]
     values = list(args.start) + list(args.goal) + ([args.theta] if args.theta is not None else [])
     if not all(math.isfinite(v) for v in values):
         return _fail('--start, --goal and --theta must be finite numbers')

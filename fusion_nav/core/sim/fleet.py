@@ -3,11 +3,13 @@
 ``FleetSimulator`` steps every robot together: per sub-step the world's moving obstacles
 advance once, then each robot moves (in index order, blocked by the world and by the other
 robots' discs at their current poses), then every robot observes its clearance with all
-robots in place, so a robot–robot contact counts as a contact for both. Each robot's lidar
+robots in place, so a robot–robot contact counts as a contact for both (a robot blocked by
+another makes the other count the contact too). Each robot's lidar
 sees the other robots' discs. With one robot the fleet is exactly ``Simulator.step``.
 """
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -15,7 +17,7 @@ import numpy as np
 from ..control.robot import RobotConfig
 from ..errors import ConfigError
 from .lidar import LidarConfig
-from .simulator import Simulator
+from .simulator import CONTACT_EPS, Simulator
 from .world import World
 
 
@@ -70,6 +72,15 @@ class FleetSimulator:
         """Every robot's disc (N, 3) = (x, y, r) [m] at its current pose."""
         return np.array([(*s.pose[:2], s.robot.radius) for s in self.sims], float)
 
+    def _touch_blockers(self, k: int, xy: np.ndarray) -> None:
+        """Robot k was blocked trying to move to ``xy``: every robot it would have touched
+        there counts the contact too."""
+        rk = self.sims[k].robot.radius
+        for j, other in enumerate(self.sims):
+            if j != k and math.hypot(*(xy - other.pose[:2])) < rk + other.robot.radius + \
+                    CONTACT_EPS:
+                other.touch()
+
     def step(self, commands, dt: float) -> None:
         """Apply ``commands`` (N, 2) = (v, w) per robot for ``dt`` [s]; advance the world."""
         cmds = np.asarray(commands, float).reshape(-1, 2)
@@ -86,8 +97,10 @@ class FleetSimulator:
         else:
             for _ in range(n):
                 self.world.advance(h)
-                for sim in self.sims:
+                for k, sim in enumerate(self.sims):
                     sim.move(h)
+                    if sim.blocked_at is not None:
+                        self._touch_blockers(k, sim.blocked_at)
                 for sim in self.sims:
                     sim.observe(float(sim.distance(sim._pose[:2])[0]))
         for sim in self.sims:

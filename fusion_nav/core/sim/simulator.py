@@ -82,6 +82,7 @@ class Simulator:
         self.collisions = 0
         self.steps = 0
         self._v, self._w, self._touching = 0.0, 0.0, False
+        self.blocked_at = None
         self.recheck()
 
     def recheck(self) -> None:
@@ -165,13 +166,19 @@ class Simulator:
         radius = self.robot.radius
         new = step(self._pose, self._v, self._w, h)
         d_new = float(self.distance(new[:2])[0])
+        self.blocked_at = None
         if self.blocking and d_new < radius + CONTACT_EPS and d_new < self._d_old:
+            self.blocked_at = new[:2].copy()
             new[:2] = self._pose[:2]                       # blocked: turn only
             d_new = float(self.distance(new[:2])[0])
             self._v = 0.0
             self._touching = True
         self._pose = np.array([new[0], new[1], float(wrap_angle(new[2]))])
         return d_new
+
+    def touch(self) -> None:
+        """Count the current step as touching (another robot ran into this one)."""
+        self._touching = True
 
     def observe(self, d: float) -> None:
         """Record the distance ``d`` [m] to the nearest obstacle after a sub-step."""
