@@ -54,7 +54,10 @@ def check_robot_count(n) -> int:
 def _poses(name: str, values, width: int) -> np.ndarray:
     out = []
     for k, v in enumerate(values):
-        p = np.asarray(v, float).reshape(-1) if np.ndim(v) else np.array([np.nan])
+        try:
+            p = np.asarray(v, float).reshape(-1) if np.ndim(v) else np.array([np.nan])
+        except (TypeError, ValueError):
+            p = np.array([np.nan])
         if width == 2 and p.shape == (3,):
             p = p[:2]
         if width == 3 and p.shape == (2,):
@@ -73,6 +76,8 @@ def validate_fleet(grid: GridMap, starts, goals, robot_radius: float,
     """Checked starts (N, 3) and goals (N, 2): as many as ``robots`` (when given), each on the
     map and clear of the walls (and of ``world``'s obstacles) for a disc of ``robot_radius``,
     no two starts (nor two goals) with overlapping discs. ScenarioError naming the field."""
+    if robots is not None:
+        check_robot_count(robots)
     starts = _poses('start', starts, 3)
     goals = _poses('goal', goals, 2)
     n = check_robot_count(len(starts) if robots is None else robots)
