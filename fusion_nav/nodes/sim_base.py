@@ -16,6 +16,16 @@ Physics runs in a thread paced by the wall clock; when the machine cannot keep u
 simulation slows down instead of jumping. With ``lockstep`` it also waits for the controller:
 it never runs more than ``lockstep_horizon`` simulated seconds past the last command, so a
 starved controller slows the simulation down instead of driving blind (used by the tests).
+
+Several robots in one world (``robots`` = [robot1, robot2, ...] with ``initial_poses``): one
+``core.sim.fleet.FleetSimulator``; each robot's topics carry its name as a prefix
+(``robot1/cmd_vel`` in; ``robot1/odom``, ``robot1/scan``, ``robot1/sim/collisions``,
+``robot1/sim/status``, ``robot1/sim/world`` out), so a stack started with ``__ns:=/robot1``
+finds them under its relative names; its frames are ``robot1/odom``, ``robot1/base_link``,
+``robot1/base_scan`` (``map`` is shared). ``/clock``, ``sim/obstacles`` (every robot drawn)
+and ``sim/world`` (every start) are shared. Each lidar sees the other robots; a contact
+between two robots counts for both. Lockstep waits for the slowest live controller (one that
+sent a command within the last second of wall time).
 """
 from __future__ import annotations
 
@@ -40,7 +50,8 @@ from fusion_nav.core.sim.frames import Frames
 from fusion_nav.core.sim.lidar import LidarConfig
 from fusion_nav.core.maps.map_io import load_map
 from fusion_nav.core.control.presets import load_preset
-from fusion_nav.core.sim.simulator import Simulator
+from fusion_nav.core.sim.fleet import FleetSimulator, robot_frames
+from fusion_nav.core.sim.fleet_scenario import build_fleet, check_robot_names
 from fusion_nav.core.sim.scenario import ScenarioSpec, build_world
 from fusion_nav.nodes import resolve_data_file, resolve_preset, run_node
 from fusion_nav.nodes.convert import (arrays_to_laserscan, sec_to_time, state_to_odometry,
@@ -83,6 +94,11 @@ PARAMS = {  # name: (default, description)
     'scan_frame': ('base_scan', 'lidar frame (at the robot centre)'),
 }
 ARRAYS = {
+    'robots': 'names (namespaces) of several robots in one world, e.g. [robot1, robot2]; empty: '
+              'one robot on the topics without a namespace',
+    'initial_poses': 'with robots: x, y, yaw per robot, flat [m, m, rad]',
+    'obstacle_goals': 'with robots: x, y per robot, flat [m] (the random obstacles go on the '
+                      'path of the first robot; empty: the starts)',
     'circles': 'unknown static discs, flat list x, y, r, x, y, r, ... [m]',
     'boxes': 'unknown static boxes, flat list xmin, ymin, xmax, ymax, ... [m]',
     'moving': 'moving discs, flat list x, y, r, vx, vy, ... [m, m/s]',
@@ -95,8 +111,71 @@ def _groups(values: list[float], n: int, name: str) -> list[list[float]]:
     return [list(values[k:k + n]) for k in range(0, len(values), n)]
 
 
+class RobotIO:
+    """One simulated robot's topics under ``prefix`` ('' or 'robot1/'): ``cmd_vel`` in;
+    ``odom``, ``scan``, ``sim/collisions``, ``sim/status``, ``sim/world`` and TF out."""
+
+    def __init__(self, node: 'SimBase', sim, prefix: str, frames: Frames, world: dict) -> None:
+        self.node, self.sim, self.prefix, self.frames = node, sim, prefix, frames
+        self.cmd = (0.0, 0.0)
+        self.cmd_time = -1e9              # simulated time of the last command
+        self.cmd_wall = -1e9              # wall time of the last command
+        self._collisions = -1
+        self.pub_odom = node.create_publisher(Odometry, prefix + 'odom', DEFAULT_QOS)
+        self.pub_scan = node.create_publisher(LaserScan, prefix + 'scan', SENSOR_QOS)
+        self.pub_collisions = node.create_publisher(UInt32, prefix + 'sim/collisions',
+                                                    STATUS_QOS)
+        self.pub_status = node.create_publisher(String, prefix + 'sim/status', STATUS_QOS)
+        self.tf = TfPublisher(node, frames, node._stamp())
+        cmd_type = TwistStamped if node.p['cmd_vel_stamped'] else Twist
+        node.create_subscription(cmd_type, prefix + 'cmd_vel', self._on_cmd, DEFAULT_QOS)
+        self.world = dict(world, initial_pose=[float(v) for v in sim.pose],
+                          robot_radius=sim.robot.radius)
+        if prefix:
+            self.world['robot'] = prefix.rstrip('/')
+            self.pub_world = node.create_publisher(String, prefix + 'sim/world', STATUS_QOS)
+            self.pub_world.publish(String(data=json.dumps(self.world)))
+
+    def _on_cmd(self, msg) -> None:
+        twist = msg.twist if isinstance(msg, TwistStamped) else msg
+        with self.node._lock:
+            self.cmd = (float(twist.linear.x), float(twist.angular.z))
+            self.cmd_time = self.sim.time
+            self.cmd_wall = time.monotonic()
+        self.node._cmd_event.set()
+
+    def command(self) -> tuple[float, float]:
+        """The command to apply now: the last one, or a stop after ``cmd_timeout``."""
+        fresh = self.sim.time - self.cmd_time <= self.node.p['cmd_timeout']
+        return self.cmd if fresh else (0.0, 0.0)
+
+    def publish(self, stamp, k: int, truth: bool) -> None:
+        sim, node = self.sim, self.node
+        self.pub_odom.publish(state_to_odometry(sim.pose, sim.velocity, stamp,
+                                                self.frames.odom, self.frames.base))
+        self.tf.publish(stamp, sim.pose)
+        if k % node._scan_every == 0:
+            cfg = sim.lidar.cfg
+            self.pub_scan.publish(arrays_to_laserscan(
+                sim.scan(), cfg.angle_min, cfg.increment, cfg.range_min, cfg.range_max,
+                stamp, self.frames.scan, cfg.period))
+        if sim.collisions != self._collisions:
+            if self._collisions >= 0:
+                node.get_logger().warning(f'{self.prefix}collision #{sim.collisions} at '
+                                          f'({sim.pose[0]:.2f}, {sim.pose[1]:.2f})')
+            self._collisions = sim.collisions
+            self.pub_collisions.publish(UInt32(data=int(sim.collisions)))
+        if truth:
+            self.pub_status.publish(String(data=json.dumps({
+                't': sim.time, 'collisions': int(sim.collisions),
+                'in_collision': bool(sim.in_collision),
+                'clearance_m': float(sim.clearance),
+                'min_clearance_m': float(sim.min_clearance),
+                'pose': [float(v) for v in sim.pose]})))
+
+
 class SimBase(Node):
-    """The simulated base: commands in; odometry, scans, clock and ground truth out."""
+    """The simulated base(s): commands in; odometry, scans, clock and ground truth out."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NAME, **kwargs)
@@ -104,8 +183,9 @@ class SimBase(Node):
             self.declare_parameter(name, default, ParameterDescriptor(description=text))
         p = {name: self.get_parameter(name).value for name in PARAMS}
         for name, text in ARRAYS.items():
-            self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY,
-                                   ParameterDescriptor(description=text))
+            kind = Parameter.Type.STRING_ARRAY if name == 'robots' else \
+                Parameter.Type.DOUBLE_ARRAY
+            self.declare_parameter(name, kind, ParameterDescriptor(description=text))
             try:
                 p[name] = list(self.get_parameter(name).value)
             except ParameterUninitializedException:
@@ -116,73 +196,82 @@ class SimBase(Node):
                 raise ConfigError(f'parameter {name} must be > 0, got {p[name]!r}')
         if not p['map_yaml']:
             raise ConfigError('parameter map_yaml is empty: give the world map (Nav2 YAML)')
-        self.sim = self._make_simulator(p)
+        self.fleet = self._make_fleet(p)
+        self.sim = self.fleet.sims[0]
         self.dt = 1.0 / p['odom_rate']
         self.rtf = p['real_time_factor'] if p['publish_clock'] else 1.0
         self._scan_every = max(1, round(p['odom_rate'] / p['scan_rate']))
         self._truth_every = max(1, round(p['odom_rate'] / p['truth_rate']))
         self._lock = threading.Lock()
-        self._cmd = (0.0, 0.0)
-        self._cmd_time = -1e9
         self._stop = threading.Event()
         self._cmd_event = threading.Event()
 
         self.pub_clock = self.create_publisher(Clock, '/clock', CLOCK_QOS) if p['publish_clock'] else None
-        self.pub_odom = self.create_publisher(Odometry, 'odom', DEFAULT_QOS)
-        self.pub_scan = self.create_publisher(LaserScan, 'scan', SENSOR_QOS)
         self.pub_markers = self.create_publisher(MarkerArray, 'sim/obstacles', DEFAULT_QOS)
-        self.pub_collisions = self.create_publisher(UInt32, 'sim/collisions', STATUS_QOS)
         self.pub_world = self.create_publisher(String, 'sim/world', STATUS_QOS)
-        self.pub_status = self.create_publisher(String, 'sim/status', STATUS_QOS)
         self.frames = Frames(p['map_frame'], p['odom_frame'], p['base_frame'], p['scan_frame'])
-        self.tf = TfPublisher(self, self.frames, self._stamp())
-        cmd_type = TwistStamped if p['cmd_vel_stamped'] else Twist
-        self.create_subscription(cmd_type, 'cmd_vel', self._on_cmd, DEFAULT_QOS)
-        describe = self.sim.world.describe()
-        describe.update(initial_pose=[float(v) for v in self.sim.pose], robot_radius=self.sim.robot.radius,
-                        map_yaml=p['map_yaml'])
+        describe = self.fleet.world.describe()
+        describe.update(map_yaml=p['map_yaml'])
+        names = p['robots']
+        if names:
+            self.robots = [RobotIO(self, sim, f'{name}/', robot_frames(self.frames, name),
+                                   describe)
+                           for name, sim in zip(names, self.fleet.sims)]
+            describe.update(robots=list(names), initial_poses=[
+                [float(v) for v in sim.pose] for sim in self.fleet.sims],
+                robot_radius=self.sim.robot.radius)
+        else:
+            self.robots = [RobotIO(self, self.sim, '', self.frames, describe)]
+            describe = self.robots[0].world
         self.pub_world.publish(String(data=json.dumps(describe)))
-        self._collisions = -1
         self._thread = threading.Thread(target=self._run, name='physics', daemon=True)
         self._thread.start()
+        who = f'{len(names)} robots ({", ".join(names)})' if names else self.sim.robot.name
         self.get_logger().info(
-            f"simulating {self.sim.robot.name} on {p['map_yaml']} at {self.rtf:g}x real time "
+            f"simulating {who} on {p['map_yaml']} at {self.rtf:g}x real time "
             f"({len(describe['boxes']) + len(describe['circles'])} unknown, "
             f"{len(describe['moving'])} moving obstacles)")
 
-    def _make_simulator(self, p: dict) -> Simulator:
+    def _make_fleet(self, p: dict) -> FleetSimulator:
         grid = load_map(resolve_data_file(p['map_yaml']))
         robot, _ = load_preset(resolve_preset(p['preset']))
-        start = np.asarray(p['initial_pose'], float)
-        if start.shape != (3,):
-            raise ConfigError(f"parameter initial_pose needs x, y, yaw, got {p['initial_pose']!r}")
+        names = p['robots']
+        if names:
+            check_robot_names(names)
+            starts = _groups(p['initial_poses'], 3, 'initial_poses')
+            goals = _groups(p['obstacle_goals'], 2, 'obstacle_goals') or \
+                [s[:2] for s in starts]
+        else:
+            start = np.asarray(p['initial_pose'], float)
+            if start.shape != (3,):
+                raise ConfigError(f"parameter initial_pose needs x, y, yaw, got "
+                                  f"{p['initial_pose']!r}")
+            starts, goals = [start], [p['obstacle_goal'][:2]]
         static = _groups(p['circles'], 3, 'circles') + _groups(p['boxes'], 4, 'boxes')
         moving = _groups(p['moving'], 5, 'moving')
-        for count, given, names in (('random_obstacles', static, 'circles/boxes'),
-                                    ('random_moving', moving, 'moving')):
+        for count, given, what in (('random_obstacles', static, 'circles/boxes'),
+                                   ('random_moving', moving, 'moving')):
             if p[count] != 0 and given:
-                raise ConfigError(f'parameters {count} and {names} exclude each other: give a '
+                raise ConfigError(f'parameters {count} and {what} exclude each other: give a '
                                   f'count or explicit obstacles')
         size = p['obstacle_size'] if p['obstacle_size'] != 0.0 else None
         spec = ScenarioSpec(obstacles=static or p['random_obstacles'],
                             moving=moving or p['random_moving'], obstacle_size=size,
                             moving_radius=p['moving_radius'], moving_speed=p['moving_speed'],
                             passage_margin=p['passage_margin'])
-        world = build_world(grid, start[:2], p['obstacle_goal'][:2], spec, p['seed'],
-                            robot.radius).world
+        if names:
+            scen = build_fleet(grid, starts, goals, spec, p['seed'], robot.radius,
+                               robots=len(names))
+            world, starts = scen.world, scen.starts
+        else:
+            world = build_world(grid, starts[0][:2], goals[0], spec, p['seed'],
+                                robot.radius).world
         lidar = LidarConfig(beams=int(p['lidar_beams']), range_min=p['lidar_range_min'],
                             range_max=p['lidar_range_max'], rate_hz=p['scan_rate'],
                             noise_std=p['range_noise'], seed=int(p['seed']))
-        return Simulator(world, robot, lidar, seed=int(p['seed']), initial_pose=start)
+        return FleetSimulator(world, robot, starts, lidar, seed=int(p['seed']))
 
     # ------------------------------------------------------------------ ROS side
-    def _on_cmd(self, msg) -> None:
-        twist = msg.twist if isinstance(msg, TwistStamped) else msg
-        with self._lock:
-            self._cmd = (float(twist.linear.x), float(twist.angular.z))
-            self._cmd_time = self.sim.time
-        self._cmd_event.set()
-
     def _stamp(self):
         return sec_to_time(self.sim.time) if self.pub_clock else self.get_clock().now().to_msg()
 
@@ -190,32 +279,15 @@ class SimBase(Node):
         stamp = self._stamp()
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=stamp))
-        self.pub_odom.publish(state_to_odometry(self.sim.pose, self.sim.velocity, stamp,
-                                                self.frames.odom, self.frames.base))
-        self.tf.publish(stamp, self.sim.pose)
-        if k % self._scan_every == 0:
-            cfg = self.sim.lidar.cfg
-            self.pub_scan.publish(arrays_to_laserscan(
-                self.sim.scan(), cfg.angle_min, cfg.increment, cfg.range_min, cfg.range_max,
-                stamp, self.frames.scan, cfg.period))
-        if self.sim.collisions != self._collisions:
-            if self._collisions >= 0:
-                self.get_logger().warning(f'collision #{self.sim.collisions} at '
-                                          f'({self.sim.pose[0]:.2f}, {self.sim.pose[1]:.2f})')
-            self._collisions = self.sim.collisions
-            self.pub_collisions.publish(UInt32(data=int(self.sim.collisions)))
-        if k % self._truth_every == 0:
+        truth = k % self._truth_every == 0
+        for io in self.robots:
+            io.publish(stamp, k, truth)
+        if truth:
             self.pub_markers.publish(self._markers(stamp))
-            self.pub_status.publish(String(data=json.dumps({
-                't': self.sim.time, 'collisions': int(self.sim.collisions),
-                'in_collision': bool(self.sim.in_collision),
-                'clearance_m': float(self.sim.clearance),
-                'min_clearance_m': float(self.sim.min_clearance),
-                'pose': [float(v) for v in self.sim.pose]})))
 
     def _markers(self, stamp) -> MarkerArray:
         out = MarkerArray()
-        world = self.sim.world
+        world = self.fleet.world
 
         def marker(ns, k, shape, x, y, sx, sy, rgba):
             m = Marker(ns=ns, id=k, type=shape, action=Marker.ADD)
@@ -234,9 +306,9 @@ class SimBase(Node):
         for k, (x, y, r) in enumerate(world.moving_circles()):
             out.markers.append(marker('moving', k, Marker.CYLINDER, x, y, 2 * r, 2 * r,
                                       (0.8, 0.1, 0.1, 0.9)))
-        x, y, _ = self.sim.pose
-        d = 2 * self.sim.robot.radius
-        out.markers.append(marker('robot', 0, Marker.CYLINDER, x, y, d, d, (0.1, 0.4, 0.9, 0.8)))
+        for k, (x, y, r) in enumerate(self.fleet.discs()):
+            out.markers.append(marker('robot', k, Marker.CYLINDER, x, y, 2 * r, 2 * r,
+                                      (0.1, 0.4, 0.9, 0.8)))
         return out
 
     # ------------------------------------------------------------------ physics thread
@@ -250,13 +322,12 @@ class SimBase(Node):
                 self._stop.wait(-lag)
             elif lag > 0.2:                     # overloaded: slow down, do not jump
                 wall0, sim0 = time.monotonic(), self.sim.time
-            if self.p['lockstep'] and self._cmd_time > -1e8 and self._wait_for_command():
+            if self.p['lockstep'] and self._wait_for_command():
                 wall0, sim0 = time.monotonic(), self.sim.time
             with self._lock:
-                fresh = self.sim.time - self._cmd_time <= self.p['cmd_timeout']
-                v, w = self._cmd if fresh else (0.0, 0.0)
+                cmds = [io.command() for io in self.robots]
             try:
-                self.sim.step(v, w, self.dt)
+                self.fleet.step(cmds, self.dt)
                 k += 1
                 self._publish_state(k)
             except Exception as exc:  # the context is gone at shutdown, or a bug: stop cleanly
@@ -264,19 +335,31 @@ class SimBase(Node):
                     self.get_logger().error(f'simulation stopped: {type(exc).__name__}: {exc}')
                 return
 
+    def _last_command_time(self) -> float | None:
+        """Lockstep: the oldest last-command time [s] of the robots whose controllers are
+        alive (a command within 1 s wall); None when none is."""
+        now = time.monotonic()
+        with self._lock:
+            live = [io.cmd_time for io in self.robots if now - io.cmd_wall <= 1.0]
+        return min(live) if live else None
+
     def _wait_for_command(self, wall_timeout: float = 1.0) -> bool:
-        """Lockstep: block while the physics is ``lockstep_horizon`` past the last command;
-        True if it had to wait."""
+        """Lockstep: block while the physics is ``lockstep_horizon`` past the oldest last
+        command of the live controllers; True if it had to wait."""
         horizon = self.p['lockstep_horizon']
         deadline = time.monotonic() + wall_timeout
         waited = False
-        while not self._stop.is_set() and self.sim.time >= self._cmd_time + horizon:
+        while not self._stop.is_set():
+            last = self._last_command_time()
+            if last is None or self.sim.time < last + horizon:
+                break
             if time.monotonic() > deadline:
-                self.get_logger().warning('lockstep: no /cmd_vel for 1 s wall, running on',
+                self.get_logger().warning('lockstep: no cmd_vel for 1 s wall, running on',
                                           throttle_duration_sec=10.0)
                 break
             self._cmd_event.clear()
-            if self.sim.time < self._cmd_time + horizon:
+            last = self._last_command_time()
+            if last is None or self.sim.time < last + horizon:
                 break
             self._cmd_event.wait(0.05)
             waited = True

@@ -21,6 +21,14 @@ from .simulator import CONTACT_EPS, Simulator
 from .world import World
 
 
+def robot_frames(frames, name: str):
+    """Robot ``name``'s frames in a fleet: its odometry, base and lidar frames prefixed with
+    ``name/`` (the Nav2 multi-robot convention), the map frame shared."""
+    from .frames import Frames
+    return Frames(frames.map, f'{name}/{frames.odom}', f'{name}/{frames.base}',
+                  f'{name}/{frames.scan}')
+
+
 def robot_seed(seed: int, index: int) -> int:
     """The lidar noise seed of robot ``index`` (0-based) in a fleet seeded ``seed``: robot 0
     keeps ``seed`` (a one-robot fleet is the one-robot simulation)."""

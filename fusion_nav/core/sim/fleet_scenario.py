@@ -51,6 +51,21 @@ def check_robot_count(n) -> int:
     return int(n)
 
 
+def check_robot_names(names) -> list[str]:
+    """Robot names usable as ROS namespaces (a letter, then letters, digits, '_'), distinct;
+    ScenarioError naming ``robots`` otherwise."""
+    import re
+    names = list(names)
+    check_robot_count(len(names))
+    for name in names:
+        if not isinstance(name, str) or not re.fullmatch(r'[A-Za-z][A-Za-z0-9_]*', name):
+            raise ScenarioError(f'robots: {name!r} is not a namespace name (a letter, then '
+                                f'letters, digits or _)')
+    if len(set(names)) != len(names):
+        raise ScenarioError(f'robots: names must differ, got {names}')
+    return names
+
+
 def _poses(name: str, values, width: int) -> np.ndarray:
     out = []
     for k, v in enumerate(values):
