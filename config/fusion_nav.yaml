@@ -1,17 +1,20 @@
 # fusion_nav ROS 2 parameters (params-file format: <node name>: ros__parameters: ...).
+# The keys are /**/<node name> so they apply in any namespace (a plain "global_planner:" key
+# matches only /global_planner, not /robot1/global_planner); /robot1/global_planner: ... would
+# set one robot's node only.
 # Use:  ros2 run fusion_nav global_planner --ros-args --params-file config/fusion_nav.yaml
 # scripts/launch.py passes this file to every node and adds -p overrides (map, start, seed...).
 # Every node also takes use_sim_time (the launcher sets it true for all but sim_base, which
 # publishes /clock). Floats must be written with a decimal point (4.0, not 4).
 
-map_loader:
+/**/map_loader:
   ros__parameters:
     yaml_filename: "maps/paper_30x30.yaml"  # Nav2 map YAML; set at run time to reload the map
     frame_id: "map"                         # frame of the published OccupancyGrid
     topic_name: "map"                      # latched (reliable + transient local, depth 1)
     service_name: "map_server/map"         # nav_msgs/srv/GetMap, as Nav2's map_server
 
-sim_base:
+/**/sim_base:
   ros__parameters:
     map_yaml: "maps/paper_30x30.yaml"  # world map (may differ from the planner's map)
     preset: "xq5"                      # robot preset: paper | xq5 | path/to/preset.yaml
@@ -50,14 +53,14 @@ sim_base:
 #                   fusion_nav/nodes/local_planner.py (preset, control_period, topics)
 # Set any of them here to override the default; invalid values are refused at start-up and on
 # `ros2 param set` with the reason.
-global_planner:
+/**/global_planner:
   ros__parameters:
     preset: "xq5"                      # the robot radius comes from the preset (XQ-5: 0.25 m)
     algorithm: "adaptive"              # adaptive (the paper's A*, eq. 3-5) | astar (eq. 1-2)
     pose_topic: "odom"                 # robot pose source (the local planner uses the same)
     pose_type: "odometry"              # odometry | pose_with_covariance (e.g. amcl_pose)
 
-local_planner:
+/**/local_planner:
   ros__parameters:
     preset: "xq5"                      # robot + DWA preset: paper | xq5 | path (alpha, beta, gamma, theta...)
     pose_topic: "odom"

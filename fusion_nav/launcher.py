@@ -302,20 +302,23 @@ class Stack:
         self._start_monitor()
         self._wait_ready(ready_timeout)
 
-    def _start_monitor(self) -> None:
+    def _start_context(self) -> None:
+        """This process's rclpy context and executor, on the children's ROS domain."""
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
-
-        from fusion_nav.nodes.monitor import Monitor
         os.environ.update({k: v for k, v in self.children.env.items()
                            if k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.executor = SingleThreadedExecutor(context=self.context)
+
+    def _start_monitor(self) -> None:
+        from fusion_nav.nodes.monitor import Monitor
+        self._start_context()
         self.monitor = Monitor(context=self.context, use_sim_time=self.opts.use_sim_time,
                                namespace=stack_description.node_namespace(
                                    launch_values(self.opts)) or None)
-        self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
 
     def check_children(self) -> None:
@@ -446,8 +449,19 @@ def build_parser():
     p.add_argument('--map', default='maps/paper_30x30.yaml', help='Nav2 map YAML of the planner')
     p.add_argument('--world', default=None, help='world map of the simulator (default: --map)')
     p.add_argument('--params', default=None, help='ROS params file (default: config/fusion_nav.yaml)')
-    p.add_argument('--start', nargs=3, type=float, default=(5.0, 2.0, 1.57), metavar=('X', 'Y', 'YAW'))
-    p.add_argument('--goal', nargs='+', type=float, default=None, metavar='X Y [YAW]')
+    p.add_argument('--start', nargs=3, type=float, action='append', default=None,
+                   metavar=('X', 'Y', 'YAW'),
+                   help='initial pose (default 5 2 1.57); once per robot with --robots')
+    p.add_argument('--goal', nargs='+', type=float, action='append', default=None,
+                   metavar='X Y [YAW]', help='goal; once per robot with --robots')
+    p.add_argument('--robots', type=int, default=None, metavar='N',
+                   help='N robots in one world: one sim_base, one planner pair per namespace '
+                        '/robot1../robotN')
+    p.add_argument('--scenario', default=None, metavar='FILE',
+                   help='multi-robot scenario file (YAML/JSON: robots: [{start, goal}, ...])')
+    p.add_argument('--exchange', choices=('circle', 'corridor'), default=None,
+                   help='generated multi-robot scenario: --robots robots swap positions '
+                        '(--seed turns and jitters it)')
     p.add_argument('--obstacles', type=int, default=0, help='random unknown obstacles on the path')
     p.add_argument('--moving', type=int, default=0, help='random moving obstacles')
     p.add_argument('--seed', type=int, default=0)
@@ -466,7 +480,15 @@ def build_parser():
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.goal is not None and len(args.goal) not in (2, 3):
+    fleet = args.robots is not None or bool(args.scenario or args.exchange) or \
+        len(args.start or ()) > 1 or len(args.goal or ()) > 1
+    if any(len(g) not in (2, 3) for g in args.goal or ()):
+        print('launch: --goal takes X Y [YAW]', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not fleet:
+        args.start = args.start[0] if args.start else (5.0, 2.0, 1.57)
+        args.goal = args.goal[0] if args.goal else None
+    if args.goal is not None and not fleet and len(args.goal) not in (2, 3):
         print('launch: --goal takes X Y [YAW]', file=sys.stderr)
         return EXIT_BAD_INPUT
     if args.rtf is not None and not args.rtf > 0.0:
@@ -485,14 +507,29 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f'launch: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
+    if fleet:
+        from fusion_nav.fleet_launch import fleet_options, run_fleet
+        base = options_from_args(args, single=False)
+        try:
+            opts = fleet_options(args, base)
+            from fusion_nav.fleet_launch import check_fleet
+            check_fleet(opts)
+        except LaunchError as exc:
+            print(f'launch: {exc}', file=sys.stderr)
+            return exc.code
+        install_signal_handlers()
+        return run_fleet(opts)
     install_signal_handlers()
     return run(options_from_args(args))
 
 
-def options_from_args(args) -> LaunchOptions:
-    """The ``LaunchOptions`` of parsed ``build_parser`` arguments."""
-    return LaunchOptions(map=args.map, params=args.params, start=tuple(args.start),
-                         goal=tuple(args.goal) if args.goal else None, world=args.world,
+def options_from_args(args, single: bool = True) -> LaunchOptions:
+    """The ``LaunchOptions`` of parsed ``build_parser`` arguments (``single=False``: the
+    fleet's common options; starts and goals are then the fleet's)."""
+    start = tuple(args.start) if single else (0.0, 0.0, 0.0)
+    goal = (tuple(args.goal) if args.goal else None) if single else (0.0, 0.0)
+    return LaunchOptions(map=args.map, params=args.params, start=start,
+                         goal=goal, world=args.world,
                          obstacles=args.obstacles, moving=args.moving, seed=args.seed,
                          rtf=args.rtf, timeout=args.timeout, metrics=args.metrics,
                          plot=args.plot, log_dir=args.log_dir, verbose=args.verbose,
