@@ -943,7 +943,12 @@ def _jsonable(obj):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """The campaign; returns the exit status (0 ran, 2 bad input, 130 interrupted)."""
+    """The campaign; returns the exit status (0 ran, 2 bad input, 130 interrupted).
+    ``--robots N ...`` runs the multi-robot campaign (``fusion_nav.campaign_fleet``)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if any(a == '--robots' or a.startswith('--robots=') for a in argv):
+        from fusion_nav.campaign_fleet import main as fleet_main
+        return fleet_main(argv)
     try:
         settings = parse_settings(argv)
     except CampaignError as exc:

@@ -472,6 +472,9 @@ def build_parser():
     p.add_argument('--plot', default=None, help='write a PNG of the run here')
     p.add_argument('--log-dir', default=None, help='node logs (default: a temporary directory)')
     p.add_argument('--verbose', action='store_true', help='node logs on this terminal')
+    p.add_argument('--lockstep', action='store_true',
+                   help='the simulation waits for the controllers (a loaded machine slows the '
+                        'run down instead of changing it)')
     p.add_argument('--namespace', default='', help='namespace of every node and topic')
     p.add_argument('--use-sim-time', default='true', choices=('true', 'false'),
                    help='simulated time driven by sim_base (default true)')
@@ -533,4 +536,5 @@ def options_from_args(args, single: bool = True) -> LaunchOptions:
                          obstacles=args.obstacles, moving=args.moving, seed=args.seed,
                          rtf=args.rtf, timeout=args.timeout, metrics=args.metrics,
                          plot=args.plot, log_dir=args.log_dir, verbose=args.verbose,
-                         namespace=args.namespace, use_sim_time=args.use_sim_time == 'true')
+                         namespace=args.namespace, use_sim_time=args.use_sim_time == 'true',
+                         extra={'sim_base': {'lockstep': True}} if args.lockstep else {})
