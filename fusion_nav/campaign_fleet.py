@@ -290,7 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None, out=sys.stdout) -> int:
     args = build_parser().parse_args(argv)
-    from fusion_nav.core.errors import ConfigError
+    from fusion_nav.core.errors import ConfigError, FusionNavError
     from fusion_nav.core.maps.map_io import load_map
     from fusion_nav.core.sim.fleet_scenario import check_robot_count, exchange_positions
     try:
@@ -300,7 +300,7 @@ def main(argv: Sequence[str] | None = None, out=sys.stdout) -> int:
         for n in args.robots:
             check_robot_count(n)
             exchange_positions(grid, n, args.layout, 0)
-    except ConfigError as exc:
+    except FusionNavError as exc:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
     from fusion_nav.launcher import install_signal_handlers

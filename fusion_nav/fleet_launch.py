@@ -204,7 +204,7 @@ def run_fleet(opts: FleetOptions, env: dict | None = None, out=sys.stdout) -> in
 def fleet_options(args, base: LaunchOptions) -> FleetOptions:
     """The fleet of parsed launcher arguments (``--robots`` with ``--start``/``--goal`` once
     per robot, ``--scenario`` or ``--exchange``); LaunchError (exit 2) when they do not fit."""
-    from fusion_nav.core.errors import ConfigError
+    from fusion_nav.core.errors import ConfigError, FusionNavError
     from fusion_nav.core.maps.map_io import load_map
     from fusion_nav.core.sim.fleet_scenario import (check_robot_count, exchange_positions,
                                                     load_fleet_file)
@@ -226,6 +226,6 @@ def fleet_options(args, base: LaunchOptions) -> FleetOptions:
         if len(starts) != count or len(goals) != count:
             raise ConfigError(f'robots = {count} needs {count} --start and {count} --goal, got '
                               f'{len(starts)} and {len(goals)}')
-    except ConfigError as exc:
+    except FusionNavError as exc:
         raise LaunchError(str(exc), EXIT_BAD_INPUT) from None
     return FleetOptions(base=base, starts=starts, goals=goals)

@@ -12,7 +12,6 @@ import pytest
 
 from fusion_nav.core.control.robot import RobotConfig
 from fusion_nav.core.maps.grid import GridMap
-from fusion_nav.core.maps.map_io import load_map
 from fusion_nav.core.sim.fleet import FleetSimulator
 from fusion_nav.core.sim.fleet_run import run_fleet
 from fusion_nav.core.sim.fleet_scenario import (build_fleet, exchange_positions,

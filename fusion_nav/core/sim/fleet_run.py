@@ -11,7 +11,6 @@ import math
 import time
 from dataclasses import dataclass
 
-import numpy as np
 
 from ..control.controller import ControllerConfig
 from ..maps.grid import GridMap
