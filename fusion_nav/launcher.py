@@ -489,8 +489,8 @@ def main(argv: list[str] | None = None) -> int:
         print('launch: --goal takes X Y [YAW]', file=sys.stderr)
         return EXIT_BAD_INPUT
     if not fleet:
-        args.start = args.start[0] if args.start else (5.0, 2.0, 1.57)
-        args.goal = args.goal[0] if args.goal else None
+        args.start = _first(args.start) or (5.0, 2.0, 1.57)
+        args.goal = _first(args.goal)
     if args.goal is not None and not fleet and len(args.goal) not in (2, 3):
         print('launch: --goal takes X Y [YAW]', file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -526,11 +526,19 @@ def main(argv: list[str] | None = None) -> int:
     return run(options_from_args(args))
 
 
+def _first(values) -> tuple | None:
+    """One pose of ``--start``/``--goal``: given once (appended: a list of one list) or
+    already a flat sequence."""
+    if not values:
+        return None
+    return tuple(values[0]) if isinstance(values[0], (list, tuple)) else tuple(values)
+
+
 def options_from_args(args, single: bool = True) -> LaunchOptions:
     """The ``LaunchOptions`` of parsed ``build_parser`` arguments (``single=False``: the
     fleet's common options; starts and goals are then the fleet's)."""
-    start = tuple(args.start) if single else (0.0, 0.0, 0.0)
-    goal = (tuple(args.goal) if args.goal else None) if single else (0.0, 0.0)
+    start = _first(args.start) or (5.0, 2.0, 1.57) if single else (0.0, 0.0, 0.0)
+    goal = _first(args.goal) if single else (0.0, 0.0)
     return LaunchOptions(map=args.map, params=args.params, start=start,
                          goal=goal, world=args.world,
                          obstacles=args.obstacles, moving=args.moving, seed=args.seed,
