@@ -209,6 +209,9 @@ def fleet_options(args, base: LaunchOptions) -> FleetOptions:
     from fusion_nav.core.sim.fleet_scenario import (check_robot_count, exchange_positions,
                                                     load_fleet_file)
     try:
+        if base.namespace:
+            raise ConfigError('--namespace and --robots exclude each other: the robots run in '
+                              '/robot1 .. /robotN')
         n = check_robot_count(args.robots) if args.robots is not None else None
         if args.exchange:
             if n is None:

@@ -170,6 +170,7 @@ def test_two_robots_swap_places_in_a_room(ros_env, tmp_path):
     (['--robots', '3', '--start', '2', '2', '0', '--start', '4', '4', '0', '--goal', '8', '8',
       '--goal', '8', '2'], 'robots = 3 needs 3 --start'),
     (['--robots', '2', '--exchange', 'circle', '--world', 'no/such.yaml'], 'map file not found'),
+    (['--robots', '2', '--exchange', 'circle', '--namespace', 'r1'], 'exclude each other'),
 ])
 def test_launcher_refuses_bad_fleet_input_before_starting_nodes(ros_env, args, words):
     p = subprocess.run([sys.executable, str(REPO / 'scripts' / 'launch.py'), '--map', ROOM, *args],
