@@ -107,4 +107,5 @@ class SimRecording:
              'pose': m.pose(s.x, s.y, 0.0),
              'scale': {'x': s.size_x, 'y': s.size_y, 'z': HEIGHT},
              'color': dict(zip('rgba', s.rgba))}
-            for s in ground_truth_shapes(sim.world, sim.pose, self._radius)])
+            for s in ground_truth_shapes(sim.world,
+                                         [(sim.pose[0], sim.pose[1], self._radius)])])

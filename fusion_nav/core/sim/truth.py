@@ -22,8 +22,9 @@ class Shape(NamedTuple):
     rgba: tuple[float, float, float, float]
 
 
-def ground_truth_shapes(world, pose, robot_radius: float) -> list[Shape]:
-    """Unknown boxes and discs, moving discs (now) and the robot's footprint at ``pose``."""
+def ground_truth_shapes(world, robots) -> list[Shape]:
+    """Unknown boxes and discs, moving discs (now) and the footprints of ``robots``, an
+    iterable of robot discs (x, y, radius)."""
     out = []
     for k, (x0, y0, x1, y1) in enumerate(world.box_array):
         out.append(Shape('unknown', k, CUBE, (x0 + x1) / 2, (y0 + y1) / 2, x1 - x0, y1 - y0,
@@ -32,7 +33,7 @@ def ground_truth_shapes(world, pose, robot_radius: float) -> list[Shape]:
         out.append(Shape('unknown', 1000 + k, CYLINDER, x, y, 2 * r, 2 * r, UNKNOWN_RGBA))
     for k, (x, y, r) in enumerate(world.moving_circles()):
         out.append(Shape('moving', k, CYLINDER, x, y, 2 * r, 2 * r, MOVING_RGBA))
-    d = 2 * robot_radius
-    out.append(Shape('robot', 0, CYLINDER, float(pose[0]), float(pose[1]), d, d, ROBOT_RGBA))
+    for k, (x, y, r) in enumerate(robots):
+        out.append(Shape('robot', k, CYLINDER, x, y, 2 * r, 2 * r, ROBOT_RGBA))
     return [s._replace(x=float(s.x), y=float(s.y), size_x=float(s.size_x),
                        size_y=float(s.size_y)) for s in out]
