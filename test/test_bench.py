@@ -1,4 +1,6 @@
 """fusion_nav.bench: the Table 1 rows that `make demo` and scripts/bench_planners.py print."""
+import math
+
 import pytest
 
 from fusion_nav import bench
@@ -11,8 +13,15 @@ def rows():
 
 def test_rows_cover_every_variant(rows):
     assert [r['name'] for r in rows] == [name for name, *_ in bench.ROWS]
+    # the paper map's Table 1 figures, pinned (test_oracles derives them independently)
+    expect = {'traditional A* (raw)': (284, 34.80, 11), 'adaptive A* (raw)': (148, 35.63, 9),
+              bench.PAPER_ROW: (148, 34.11, 6)}
+    by = {r['name']: r for r in rows}
+    for name, (nodes, length, points) in expect.items():
+        assert (by[name]['nodes'], round(by[name]['length_m'], 2),
+                by[name]['turning_points']) == (nodes, length, points)
     for r in rows:
-        assert r['nodes'] > 0 and r['length_m'] > 0 and r['search_time_ms'] >= 0
+        assert r['search_time_ms'] > 0.0 and math.isfinite(r['search_time_ms'])
 
 
 def test_paper_row_searches_fewer_nodes_and_turns_less(rows):
@@ -27,12 +36,11 @@ def test_paper_row_searches_fewer_nodes_and_turns_less(rows):
 
 def test_reductions_and_format_agree(rows):
     red = bench.reductions(rows)
-    by = {r['name']: r for r in rows}
-    expected = 100.0 * (by[bench.PAPER_ROW]['nodes'] - by[bench.BASELINE]['nodes']) \
-        / by[bench.BASELINE]['nodes']
-    assert red['nodes'] == pytest.approx(expected)
+    # 284 -> 148 nodes, 11 -> 6 turning points: the README's -47.9 % and -45.5 %
+    assert red['nodes'] == pytest.approx(-47.887, abs=1e-3)
+    assert red['turning_points'] == pytest.approx(-45.455, abs=1e-3)
     text = bench.format_table1(rows)
-    assert bench.PAPER_ROW in text and f'{red["nodes"]:+7.1f}%' in text
+    assert bench.PAPER_ROW in text and '  -47.9%' in text and '  -45.5%' in text
 
 
 def test_bad_repeats():

@@ -18,12 +18,6 @@ FIELDS = ('raw_path', 'key_points', 'path', 'expanded', 'search_time_s', 'raw_le
           'length_m', 'turning_angle_deg', 'turning_points', 'raw_turning_angle_deg',
           'raw_turning_points')
 
-try:
-    from fusion_nav.core import plan_path  # noqa: F401
-except ImportError:
-    pytest.skip('fusion_nav.core.plan_path is not available yet', allow_module_level=True)
-
-
 def plan(*args, timeout: float = 120.0) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, '-m', 'fusion_nav', 'plan', *map(str, args)],
                           capture_output=True, text=True, timeout=timeout,
@@ -84,9 +78,11 @@ def test_json_on_the_paper_map():
     np.testing.assert_allclose(raw[-1], [23, 25])
     np.testing.assert_allclose(res['path'][0], [5, 2], atol=1e-9)
     np.testing.assert_allclose(res['path'][-1], [23, 25], atol=1e-9)
-    assert res['expanded'] > 0 and res['search_time_s'] >= 0
-    assert res['length_m'] <= res['raw_length_m'] + 1e-9
-    assert res['length_m'] >= np.hypot(18, 23) - 1e-9
+    # Table 1's paper row (adaptive A* + DP + B-spline), pinned
+    assert res['expanded'] == 148 and res['search_time_s'] > 0.0
+    assert res['raw_length_m'] == pytest.approx(13 + 16 * np.sqrt(2.0), abs=1e-9)
+    assert res['length_m'] == pytest.approx(33.2371, abs=1e-4)
+    assert res['length_m'] == pytest.approx(np.hypot(*np.diff(res['path'], axis=0).T).sum())
 
 
 def test_options_reach_the_planner(maps):

@@ -24,7 +24,10 @@ def test_reaches_and_prints_json(tmp_path):
     for key in ('reached', 'collisions', 'travel_time_s', 'length_m', 'turning_angle_deg',
                 'min_clearance_m', 'plan_time_s'):
         assert key in d
-    assert d['reached'] is True and d['collisions'] == 0 and d['travel_time_s'] > 5.0
+    assert d['reached'] is True and d['collisions'] == 0
+    # the XQ-5 (v_max 0.4 m/s) drives about the planned length (12.06 m on dwa_map2)
+    assert abs(d['length_m'] - 12.06) <= 0.1 * 12.06
+    assert d['length_m'] / 0.4 <= d['travel_time_s'] <= 1.3 * d['length_m'] / 0.4
     assert png.stat().st_size > 1000
 
 

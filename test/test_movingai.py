@@ -152,10 +152,7 @@ def check_connected_and_free(grid: GridMap, raw_path: np.ndarray) -> None:
                                          ('maze512-1-0', 10), ('random512-25-0', 14)])
 def test_traditional_astar_is_optimal_on_benchmark_scenarios(name, count):
     need_shared()
-    try:
-        from fusion_nav.core import plan_path
-    except ImportError:
-        pytest.skip('fusion_nav.core.plan_path is not available yet')
+    from fusion_nav.core import plan_path
     grid = load_movingai_map(MOVINGAI / f'{name}.map')
     scen = sample(load_scenarios(MOVINGAI / f'{name}.map.scen'), count)
     starts, goals = scenario_endpoints(grid, scen)

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fusion_nav.core.control.presets import load_preset
 from fusion_nav.core.errors import ConfigError, InvalidEndpointError
 from fusion_nav.core.maps.grid import GridMap
 from fusion_nav.core.maps.map_io import load_map
@@ -22,21 +23,30 @@ def room(w_m=14.0, h_m=8.0, res=0.1, origin=(-2.0, -4.0, 0.0)):
     return GridMap(data, res, origin)
 
 
+def assert_drove_the_plan(r) -> None:
+    """Physics and the plan: the robot cannot beat v_max, drove the planned route (within
+    10 %; measured 0.3-2.4 %), and lost little time (measured: 1-2.5 % above length / v_max)."""
+    v_max = load_preset('xq5')[0].v_max
+    assert abs(r.length_m - r.planned_length_m) <= 0.1 * r.planned_length_m
+    assert r.length_m / v_max <= r.travel_time_s <= 1.3 * r.length_m / v_max
+
+
 @pytest.mark.parametrize('name, goal', [('dwa_map1', (10.0, 8.0)), ('dwa_map2', (10.0, 4.0))])
 def test_reaches_the_goal_on_the_dwa_maps(name, goal):
     r = run_navigation(load_map(MAPS / f'{name}.yaml'), (0.0, 0.0, 0.0), goal)
     assert r.reached and r.collisions == 0, r.reason
     assert math.dist(r.track[-1, :2], goal) <= 0.25 + 1e-9
     assert r.min_clearance_m > 0.0
-    assert r.length_m >= math.dist((0, 0), goal)
+    assert_drove_the_plan(r)
 
 
 def test_reaches_the_goal_on_the_paper_map():
     r = run_navigation(load_map(MAPS / 'paper_30x30.yaml'), (5.0, 2.0, math.pi / 2), (23.0, 25.0))
     assert r.reached and r.collisions == 0, r.reason
-    assert r.length_m > 25.0 and r.travel_time_s < 120.0
-    assert r.real_time_factor > 1.0
-    json.dumps(r.to_dict(arrays=True))
+    assert_drove_the_plan(r)
+    d = json.loads(json.dumps(r.to_dict(arrays=True)))
+    assert d['reached'] is True and len(d['track']) == len(r.track)
+    np.testing.assert_allclose(d['track'][-1], r.track[-1])
 
 
 def test_unknown_obstacle_on_the_path_is_avoided():

@@ -13,6 +13,7 @@ import pytest
 from fusion_nav.core import load_map, plan_path
 from fusion_nav.core.errors import NoPathError
 from fusion_nav.core.maps.grid import GridMap
+from grid_oracles import first_touch, reachable
 
 PAPER_MAP = Path(__file__).resolve().parents[1] / 'maps' / 'paper_30x30.yaml'
 SQRT2 = math.sqrt(2.0)
@@ -60,31 +61,6 @@ def reference_astar(blocked: np.ndarray, start, goal, adaptive: bool):
                     f = ng + (hn / max(ng, 1.0)) * hn if adaptive else ng + hn
                     heapq.heappush(heap, (f, (nx, ny)))
     return math.inf, len(closed), []
-
-
-def touches_blocked(blocked: np.ndarray, p, q, samples: int = 2000, half: float = 1e-6) -> bool:
-    """Does segment p-q (cell units, cell (i, j) = [i, i+1) x [j, j+1)) touch a blocked or
-    off-grid cell? Samples the segment densely and tests a tiny square around each sample,
-    so a segment through the corner shared by two blocked diagonal cells counts as touching."""
-    p, q = np.asarray(p, float), np.asarray(q, float)
-    t = np.linspace(0.0, 1.0, samples)[:, None]
-    pts = p + t * (q - p)
-    height, width = blocked.shape
-    for ox in (-half, half):
-        for oy in (-half, half):
-            ij = np.floor(pts + (ox, oy)).astype(int)
-            if ((ij < 0) | (ij >= (width, height))).any():
-                return True
-            if blocked[ij[:, 1], ij[:, 0]].any():
-                return True
-    return False
-
-
-def first_touch(blocked: np.ndarray, grid: GridMap, path_xy: np.ndarray) -> int:
-    """Index of the first segment of a world polyline touching a blocked cell, -1 if none."""
-    cells = (np.asarray(path_xy) - grid.origin[:2]) / grid.resolution
-    return next((k for k in range(len(cells) - 1)
-                 if touches_blocked(blocked, cells[k], cells[k + 1])), -1)
 
 
 @pytest.fixture(scope='module')
@@ -181,6 +157,7 @@ def test_pruned_and_smoothed_paths_never_touch_a_blocked_cell():
         try:
             r = plan_path(grid, xy[0], xy[1], algorithm='adaptive')
         except NoPathError:
+            assert not reachable(blocked, s, t)
             continue
         assert first_touch(blocked, grid, r.raw_path) == -1
         assert first_touch(blocked, grid, r.key_points) == -1

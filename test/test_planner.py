@@ -11,6 +11,7 @@ from fusion_nav.core import PlanResult, plan_path
 from fusion_nav.core.planning.douglas_peucker import GridCollision
 from fusion_nav.core.errors import ConfigError, InvalidEndpointError, NoPathError, PlanningError
 from fusion_nav.core.maps.grid import GridMap
+from grid_oracles import first_touch, reachable
 
 PAPER_MAP = Path(__file__).resolve().parents[1] / 'maps' / 'paper_30x30.yaml'
 
@@ -194,12 +195,13 @@ def test_random_maps_paths_are_connected_and_free(algorithm):
         try:
             res = plan_path(grid, start, goal, algorithm=algorithm, robot_radius=radius)
         except NoPathError:
+            assert not reachable(blocked, tuple(a[::-1]), tuple(b[::-1]))
             continue
         cells = grid.world_to_cell(res.raw_path)
         assert np.abs(np.diff(cells, axis=0)).max(initial=0) <= 1
         assert not blocked[cells[:, 1], cells[:, 0]].any()
-        col = GridCollision(grid, blocked)
-        assert col.path_free(res.key_points) and col.path_free(res.path)
+        for p in (res.raw_path, res.key_points, res.path):
+            assert first_touch(blocked, grid, p) == -1
         for p in (res.raw_path, res.key_points, res.path):
             assert np.allclose(p[0], start) and np.allclose(p[-1], goal)
         found += 1

@@ -11,6 +11,7 @@ from fusion_nav.core.planning.bspline import (bspline_basis, bspline_curve, clam
 from fusion_nav.core.planning.douglas_peucker import GridCollision, douglas_peucker, douglas_peucker_indices
 from fusion_nav.core.errors import ConfigError, NoPathError
 from fusion_nav.core.maps.grid import GridMap
+from grid_oracles import first_touch, reachable
 
 
 def make_grid(blocked: np.ndarray, resolution: float = 1.0, origin=(0.0, 0.0, 0.0)) -> GridMap:
@@ -118,6 +119,7 @@ def random_plans(seed: int, count: int):
         try:
             cells = astar_search(blocked, (a[1], a[0]), (b[1], b[0]), corner_cutting=cc).cells
         except NoPathError:
+            assert not reachable(blocked, (a[1], a[0]), (b[1], b[0]), cc)
             continue
         grid = make_grid(blocked, float(rng.choice([0.05, 1.0])), (-3.0, 1.5, 0.0))
         yield grid, blocked, grid.cell_to_world(cells), cc
@@ -133,6 +135,7 @@ def test_postprocess_never_in_collision_on_random_maps():
         assert col.path_free(path)
         assert np.allclose(path[0], raw[0]) and np.allclose(path[-1], raw[-1])
         if not cc:  # (with corner cutting a split point can fall on a cut corner: key points kept)
+            assert first_touch(blocked, grid, key) == -1 and first_touch(blocked, grid, path) == -1
             assert np.hypot(*np.diff(path, axis=0).T).max() <= 1.5 * grid.resolution + 1e-9
         n += 1
     assert n >= 30
