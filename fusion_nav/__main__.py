@@ -6,11 +6,13 @@ import importlib
 import importlib.util
 import sys
 
+from fusion_nav.cli.args import StrictParser, run_main
+
 SUBCOMMANDS = ('plan', 'sim')
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog='python -m fusion_nav',
+    parser = StrictParser(prog='python -m fusion_nav',
                                      description='Adaptive A* + improved DWA navigation, without ROS.')
     sub = parser.add_subparsers(dest='command', required=True, metavar='{' + ','.join(SUBCOMMANDS) + '}')
     for name in SUBCOMMANDS:
@@ -22,7 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    return run_main(f'fusion_nav {args.command}', lambda: args.func(args))
 
 
 if __name__ == '__main__':

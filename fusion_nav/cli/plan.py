@@ -8,11 +8,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
-from typing import NoReturn
-
 import numpy as np
 
+from fusion_nav.cli.args import bounded, fail, finite
 from fusion_nav.core.planning.astar import ALGORITHMS
 from fusion_nav.core.errors import (ConfigError, FusionNavError, InvalidEndpointError, MapError,
                                     NoPathError, PlanningError)
@@ -21,39 +19,20 @@ PROG = 'fusion_nav plan'
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_PATH = 0, 2, 3
 
 
-def _fail(message: str, status: int = EXIT_BAD_INPUT) -> int:
-    first = ' '.join(str(message).split())           # one line, whatever the message holds
-    print(f'{PROG}: error: {first}', file=sys.stderr)
-    return status
-
-
-def _strict_parser(parser: argparse.ArgumentParser) -> None:
-    """One-line errors, and unknown arguments are this parser's error (not the top level's)."""
-    def error(message: str) -> NoReturn:
-        sys.exit(_fail(f'{message} (see --help)'))
-
-    original = parser.parse_known_args
-
-    def parse_known_args(args=None, namespace=None):
-        namespace, extras = original(args, namespace)
-        if extras:
-            error(f'unrecognized arguments: {" ".join(extras)}')
-        return namespace, extras
-
-    parser.error = error
-    parser.parse_known_args = parse_known_args
+def _fail(message: object, status: int = EXIT_BAD_INPUT) -> int:
+    return fail(PROG, message, status)
 
 
 def register(subparsers) -> argparse.ArgumentParser:
     """Add the ``plan`` sub-command to ``subparsers``."""
     p = subparsers.add_parser(
-        'plan', help='plan a path with the adaptive A* (or traditional A*) on a map',
+        'plan', prog=PROG, help='plan a path with the adaptive A* (or traditional A*) on a map',
         description='Plan a global path on a Nav2 map (YAML + PGM/PNG): A* search, '
                     'Douglas-Peucker key points and cubic B-spline smoothing.')
     p.add_argument('--map', required=True, metavar='FILE.yaml', help='Nav2 map YAML')
-    p.add_argument('--start', required=True, nargs=2, type=float, metavar=('X', 'Y'),
+    p.add_argument('--start', required=True, nargs=2, type=finite, metavar=('X', 'Y'),
                    help='start in world coordinates [m]')
-    p.add_argument('--goal', required=True, nargs=2, type=float, metavar=('X', 'Y'),
+    p.add_argument('--goal', required=True, nargs=2, type=finite, metavar=('X', 'Y'),
                    help='goal in world coordinates [m]')
     p.add_argument('--algorithm', choices=ALGORITHMS, default='adaptive',
                    help='adaptive-weight A* (paper, default), traditional A*, jump point '
@@ -62,16 +41,15 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument('--heuristic', choices=('euclidean', 'octile'), default='euclidean')
     p.add_argument('--corner-cutting', action='store_true',
                    help='allow a diagonal step past a blocked orthogonal neighbour')
-    p.add_argument('--robot-radius', type=float, default=0.0, metavar='R',
+    p.add_argument('--robot-radius', type=bounded(0.0, 100.0, unit='m'), default=0.0, metavar='R',
                    help='inflate obstacles by R [m] (default 0)')
-    p.add_argument('--goal-tolerance', type=float, default=0.0, metavar='T',
+    p.add_argument('--goal-tolerance', type=bounded(0.0, 1000.0, unit='m'), default=0.0, metavar='T',
                    help='use the nearest free cell within T [m] of a blocked goal (default 0)')
     p.add_argument('--allow-unknown', action='store_true', help='plan through unknown cells')
     p.add_argument('--no-postprocess', action='store_true',
                    help='skip Douglas-Peucker and B-spline (path = raw A* path)')
     p.add_argument('--plot', metavar='OUT.png', help='save a figure of the map and the paths')
     p.add_argument('--json', action='store_true', help='print one JSON object with the result')
-    _strict_parser(p)
     p.set_defaults(func=run)
     return p
 
@@ -109,15 +87,6 @@ def _summary(args, grid, res) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Plan and report; returns the exit status."""
-    numbers = {'--start': args.start, '--goal': args.goal,
-               '--robot-radius': [args.robot_radius], '--goal-tolerance': [args.goal_tolerance]}
-    for name, values in numbers.items():
-        if not all(math.isfinite(v) for v in values):
-            return _fail(f'{name} must be finite numbers, got {" ".join(map(str, values))}')
-    for name, value in (('--robot-radius', args.robot_radius), ('--goal-tolerance', args.goal_tolerance)):
-        if value < 0.0:
-            return _fail(f'{name} must be >= 0, got {value:g}')
-
     from fusion_nav.core import load_map, plan_path
     try:
         grid = load_map(args.map)

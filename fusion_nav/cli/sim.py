@@ -10,54 +10,50 @@ import math
 import sys
 
 from ..core.errors import ConfigError, FusionNavError, InvalidEndpointError, MapError, NoPathError
+from .args import bounded, count, fail, finite, positive, seed
 
 PROG = 'fusion_nav sim'
+MAX_SIM_TIME = 86400.0       # [s] simulated: one day, far beyond any building
 
 
-def _fail(message: str) -> int:
-    print(f'{PROG}: error: {message}', file=sys.stderr)
-    return 2
+def _fail(message: object) -> int:
+    return fail(PROG, message)
 
 
 def register(subparsers) -> argparse.ArgumentParser:
     """Add the ``sim`` sub-command to ``subparsers``."""
     p = subparsers.add_parser(
-        'sim', help='simulate a navigation run (plan + improved DWA) on a map',
+        'sim', prog=PROG, help='simulate a navigation run (plan + improved DWA) on a map',
         description='Plan with the adaptive (or traditional) A*, then drive the fusion '
                     'controller (improved DWA) in the simulator with a lidar, unknown and '
                     'moving obstacles. Exit 0 when reached without collision, 1 when not, '
                     '2 on bad input.')
     p.add_argument('--map', required=True, help='Nav2 map YAML file')
-    p.add_argument('--start', nargs=3, type=float, required=True, metavar=('X', 'Y', 'YAW'),
+    p.add_argument('--start', nargs=3, type=finite, required=True, metavar=('X', 'Y', 'YAW'),
                    help='start pose [m m rad]')
-    p.add_argument('--goal', nargs=2, type=float, required=True, metavar=('X', 'Y'),
+    p.add_argument('--goal', nargs=2, type=finite, required=True, metavar=('X', 'Y'),
                    help='goal position [m m]')
     from ..core.planning.astar import ALGORITHMS
     p.add_argument('--planner', choices=ALGORITHMS, default='adaptive',
                    help='global search (astar: the traditional baseline, follows its raw path)')
-    p.add_argument('--theta', type=float, default=None,
+    p.add_argument('--theta', type=bounded(0.0), default=None,
                    help='trajcost weight (default: the preset\'s; 0 = traditional DWA)')
     p.add_argument('--preset', default='xq5',
                    help='robot preset: xq5 (the default, as the ROS stack), paper or a YAML file')
-    p.add_argument('--obstacles', type=int, default=0, help='random unknown obstacles on the path')
-    p.add_argument('--moving', type=int, default=0, help='random moving obstacles crossing the path')
-    p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--passage-margin', type=float, default=0.15, metavar='M',
+    p.add_argument('--obstacles', type=count(0), default=0, help='random unknown obstacles on the path')
+    p.add_argument('--moving', type=count(0), default=0, help='random moving obstacles crossing the path')
+    p.add_argument('--seed', type=seed, default=0)
+    p.add_argument('--passage-margin', type=bounded(0.0, 10.0, unit='m'), default=0.15, metavar='M',
                    help='random boxes leave start and goal connected for a disc of robot '
                         'radius + M [m]')
-    p.add_argument('--timeout', type=float, default=None,
+    p.add_argument('--timeout', type=positive(MAX_SIM_TIME, 's'), default=None,
                    help='simulated seconds (default from the path length)')
-    p.add_argument('--lidar-noise', type=float, default=0.0, metavar='SIGMA',
+    p.add_argument('--lidar-noise', type=bounded(0.0, 10.0, unit='m'), default=0.0, metavar='SIGMA',
                    help='Gaussian lidar range noise [m] (seeded by --seed)')
     p.add_argument('--no-replan', action='store_true', help='stop when blocked instead of replanning')
     p.add_argument('--plot', default=None, metavar='OUT.png', help='draw the run to a PNG')
     p.add_argument('--json', action='store_true', help='print one JSON object')
 
-    def error(message: str) -> None:                  # one line, exit 2
-        print(f'{PROG}: error: {message}', file=sys.stderr)
-        sys.exit(2)
-
-    p.error = error
     p.set_defaults(func=run)
     return p
 
@@ -68,17 +64,6 @@ def run(args: argparse.Namespace) -> int:
     from ..core.maps.map_io import load_map
     from ..core.sim.run import run_navigation
 
-    values = list(args.start) + list(args.goal) + ([args.theta] if args.theta is not None else [])
-    if not all(math.isfinite(v) for v in values):
-        return _fail('--start, --goal and --theta must be finite numbers')
-    if args.obstacles < 0 or args.moving < 0:
-        return _fail('--obstacles and --moving must be >= 0')
-    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
-        return _fail(f'--timeout must be a positive number of seconds, got {args.timeout}')
-    if args.theta is not None and args.theta < 0:
-        return _fail(f'--theta must be >= 0, got {args.theta}')
-    if not (math.isfinite(args.lidar_noise) and args.lidar_noise >= 0):
-        return _fail(f'--lidar-noise must be a number >= 0 [m], got {args.lidar_noise}')
     try:
         grid = load_map(args.map)
     except (MapError, OSError) as exc:

@@ -17,6 +17,9 @@ from ..errors import ConfigError
 FREE = 0
 OCCUPIED = 100
 UNKNOWN = -1
+# Sane bounds on a map's geometry: 0.1 mm to 1 km cells, an origin within 10,000 km.
+MIN_RESOLUTION, MAX_RESOLUTION = 1e-4, 1e3
+MAX_COORDINATE = 1e7
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,11 +39,14 @@ class GridMap:
         if not np.isin(data, (FREE, OCCUPIED, UNKNOWN)).all():
             raise ConfigError('grid data may hold only 0 (free), 100 (occupied) and -1 (unknown)')
         res = float(self.resolution)
-        if not np.isfinite(res) or res <= 0.0:
-            raise ConfigError(f'resolution must be a positive number of metres, got {self.resolution!r}')
+        if not (MIN_RESOLUTION <= res <= MAX_RESOLUTION):
+            raise ConfigError(f'resolution must be {MIN_RESOLUTION:g} to {MAX_RESOLUTION:g} '
+                              f'[m/cell], got {self.resolution!r}')
         origin = tuple(float(v) for v in self.origin)
-        if len(origin) != 3 or not all(np.isfinite(origin)):
-            raise ConfigError(f'origin must be three finite numbers [x, y, yaw], got {self.origin!r}')
+        if len(origin) != 3 or not all(np.isfinite(origin)) \
+                or max(abs(origin[0]), abs(origin[1])) > MAX_COORDINATE:
+            raise ConfigError(f'origin must be three finite numbers [x, y, yaw], |x|, |y| <= '
+                              f'{MAX_COORDINATE:g} m, got {self.origin!r}')
         data = np.ascontiguousarray(data, dtype=np.int8)
         data.setflags(write=False)
         object.__setattr__(self, 'data', data)

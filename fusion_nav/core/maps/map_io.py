@@ -35,7 +35,7 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 
 from ..errors import MapError
-from .grid import FREE, OCCUPIED, UNKNOWN, GridMap
+from .grid import FREE, MAX_COORDINATE, MAX_RESOLUTION, MIN_RESOLUTION, OCCUPIED, UNKNOWN, GridMap
 
 MODES = ('trinary', 'scale', 'raw')
 #: Pixel values and thresholds written by :func:`save_map` (those of nav2 map_saver).
@@ -111,8 +111,9 @@ def _parse_metadata(doc: dict, path: Path) -> dict:
         image_path = path.parent / image_path
 
     resolution = _number(doc, 'resolution', path)
-    if resolution <= 0.0:
-        raise _fail(path, 'resolution', f'must be > 0 [m/cell], got {resolution!r}')
+    if not (MIN_RESOLUTION <= resolution <= MAX_RESOLUTION):
+        raise _fail(path, 'resolution', f'must be {MIN_RESOLUTION:g} to {MAX_RESOLUTION:g} '
+                                        f'[m/cell], got {resolution!r}')
 
     if 'origin' not in doc:
         raise _fail(path, 'origin', 'missing key')
@@ -120,6 +121,8 @@ def _parse_metadata(doc: dict, path: Path) -> dict:
     if not isinstance(origin, (list, tuple)) or len(origin) != 3:
         raise _fail(path, 'origin', f'must be a list [x, y, yaw] of 3 numbers, got {origin!r}')
     origin = tuple(_number({'origin': v}, 'origin', path) for v in origin)
+    if max(abs(origin[0]), abs(origin[1])) > MAX_COORDINATE:
+        raise _fail(path, 'origin', f'x and y must be within +-{MAX_COORDINATE:g} m, got {origin!r}')
 
     if 'negate' not in doc:
         raise _fail(path, 'negate', 'missing key')
