@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,6 +60,9 @@ class MapFile:
     image_path: str
 
 
+_YAML12_FLOAT = re.compile(r'[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?')
+
+
 def _fail(path: Path | str, field: str, message: str) -> MapError:
     return MapError(f'{path}: {field}: {message}')
 
@@ -67,6 +71,8 @@ def _number(doc: dict, key: str, path: Path) -> float:
     if key not in doc:
         raise _fail(path, key, 'missing key')
     value = doc[key]
+    if isinstance(value, str) and _YAML12_FLOAT.fullmatch(value.strip()):
+        value = float(value)           # '1e-3': a number to YAML 1.2 (and yaml-cpp), not 1.1
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise _fail(path, key, f'must be a number, got {value!r}')
     value = float(value)
