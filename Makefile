@@ -6,7 +6,7 @@ STAMP := $(VENV)/.fusion_nav-installed
 # Simulations never talk to the network unless the caller says otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: venv test demo bench campaign clean
+.PHONY: venv test lint demo bench campaign mutation clean
 
 venv: $(STAMP)
 
@@ -18,8 +18,18 @@ $(STAMP): setup.py setup.cfg requirements.txt requirements-dev.txt
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
-test: venv
+test: venv lint
 	$(BIN)/python -m pytest
+
+# ament's flake8 conventions (line length 99, single quotes, sorted imports), with ruff
+lint: venv
+	$(BIN)/python -m ruff check --no-cache fusion_nav scripts test
+
+# mutation testing of the algorithm modules (long: not part of make test), then the seeded bugs
+mutation: venv
+	rm -rf mutants
+	$(BIN)/python scripts/mutation.py $(ARGS)
+	$(BIN)/python scripts/seeded_bugs.py
 
 demo: venv
 	$(BIN)/python scripts/demo.py
