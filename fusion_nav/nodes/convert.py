@@ -37,10 +37,15 @@ def yaw_to_quaternion(yaw: float) -> Quaternion:
 
 
 def quaternion_to_yaw(q: Quaternion) -> float:
-    """The yaw [rad] in (-pi, pi] of a quaternion (roll and pitch are ignored)."""
+    """The yaw [rad] in (-pi, pi] of a quaternion (roll and pitch are ignored); the same for
+    any multiple of it, so a quaternion that is not normalised still gives its rotation's yaw."""
     siny = 2.0 * (q.w * q.z + q.x * q.y)
-    cosy = 1.0 - 2.0 * (q.y * q.y + q.z * q.z)
+    cosy = q.w * q.w + q.x * q.x - q.y * q.y - q.z * q.z
     return math.atan2(siny, cosy)
+
+
+def quaternion_norm(q: Quaternion) -> float:
+    return math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
 
 
 def quaternion_is_zero(q: Quaternion) -> bool:

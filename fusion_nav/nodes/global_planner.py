@@ -46,7 +46,8 @@ from fusion_nav.core.navigation.obstacle_layer import pose_at
 from fusion_nav.core.planning.planner import plan_path
 from fusion_nav.nodes import resolve_preset, run_node
 from fusion_nav.nodes.convert import (array_to_path, laserscan_to_arrays, occupancy_grid_to_grid,
-                                      pose_to_xyyaw, quaternion_is_zero, quaternion_to_yaw,
+                                      pose_to_xyyaw, quaternion_is_zero, quaternion_norm,
+                                      quaternion_to_yaw,
                                       sec_to_time, time_to_sec)
 from fusion_nav.nodes.params import ConfigParams, NodeParams, one_of
 from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, POSE_QOS, SENSOR_QOS, STATUS_QOS
@@ -160,6 +161,10 @@ class GlobalPlanner(Node):
         if not all(math.isfinite(v) for v in values):
             self._reject((p.x, p.y), 'goal has NaN or infinite coordinates', 'goal')
             return
+        norm = quaternion_norm(q)
+        if not quaternion_is_zero(q) and abs(norm - 1.0) > 1e-3:
+            self.get_logger().warning(f'goal orientation is not a unit quaternion (norm '
+                                      f'{norm:.4g}): using its rotation, normalised')
         yaw = None if quaternion_is_zero(q) else quaternion_to_yaw(q)
         xy, yaw, why = self.transformer.to_global(msg.header.frame_id, (p.x, p.y), yaw)
         if why:
