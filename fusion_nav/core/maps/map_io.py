@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +36,7 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 
 from ..errors import MapError
-from .grid import FREE, OCCUPIED, UNKNOWN, GridMap
+from .grid import FREE, MAX_COORDINATE, MAX_RESOLUTION, MIN_RESOLUTION, OCCUPIED, UNKNOWN, GridMap
 
 MODES = ('trinary', 'scale', 'raw')
 #: Pixel values and thresholds written by :func:`save_map` (those of nav2 map_saver).
@@ -59,6 +60,9 @@ class MapFile:
     image_path: str
 
 
+_YAML12_FLOAT = re.compile(r'[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?')
+
+
 def _fail(path: Path | str, field: str, message: str) -> MapError:
     return MapError(f'{path}: {field}: {message}')
 
@@ -67,6 +71,8 @@ def _number(doc: dict, key: str, path: Path) -> float:
     if key not in doc:
         raise _fail(path, key, 'missing key')
     value = doc[key]
+    if isinstance(value, str) and _YAML12_FLOAT.fullmatch(value.strip()):
+        value = float(value)           # '1e-3': a number to YAML 1.2 (and yaml-cpp), not 1.1
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise _fail(path, key, f'must be a number, got {value!r}')
     value = float(value)
@@ -111,8 +117,9 @@ def _parse_metadata(doc: dict, path: Path) -> dict:
         image_path = path.parent / image_path
 
     resolution = _number(doc, 'resolution', path)
-    if resolution <= 0.0:
-        raise _fail(path, 'resolution', f'must be > 0 [m/cell], got {resolution!r}')
+    if not (MIN_RESOLUTION <= resolution <= MAX_RESOLUTION):
+        raise _fail(path, 'resolution', f'must be {MIN_RESOLUTION:g} to {MAX_RESOLUTION:g} '
+                                        f'[m/cell], got {resolution!r}')
 
     if 'origin' not in doc:
         raise _fail(path, 'origin', 'missing key')
@@ -120,6 +127,8 @@ def _parse_metadata(doc: dict, path: Path) -> dict:
     if not isinstance(origin, (list, tuple)) or len(origin) != 3:
         raise _fail(path, 'origin', f'must be a list [x, y, yaw] of 3 numbers, got {origin!r}')
     origin = tuple(_number({'origin': v}, 'origin', path) for v in origin)
+    if max(abs(origin[0]), abs(origin[1])) > MAX_COORDINATE:
+        raise _fail(path, 'origin', f'x and y must be within +-{MAX_COORDINATE:g} m, got {origin!r}')
 
     if 'negate' not in doc:
         raise _fail(path, 'negate', 'missing key')
