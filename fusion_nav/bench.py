@@ -8,8 +8,8 @@ nodes, length [m], turning angle [deg] and turning points.
 """
 from __future__ import annotations
 
-import time
 from pathlib import Path
+import time
 
 import numpy as np
 

@@ -16,9 +16,11 @@ skipped scenarios (no path on the first plan, scenario not buildable) and the ef
 from __future__ import annotations
 
 import argparse
+from dataclasses import asdict, dataclass
 import json
 import math
 import os
+from pathlib import Path
 import re
 import shutil
 import signal
@@ -27,8 +29,6 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import asdict, dataclass
-from pathlib import Path
 from types import SimpleNamespace
 from typing import Any, Callable, Iterable, Sequence
 
@@ -630,7 +630,7 @@ def format_summary(mode: str, s: dict) -> list[str]:
                      f'max {ms(s["step_time_max_s"]):.2f} ms')
     lines.append(f'wall time per run          median {_f(s["wall_time_median_s"], ".1f", " s")}')
     if s.get('track_velocity_error_median_mps') is not None:
-        lines.append('tracking velocity error    median of the runs\' medians '
+        lines.append("tracking velocity error    median of the runs' medians "
                      f'{s["track_velocity_error_median_mps"]:.3f} m/s; '
                      f'{s["emergency_runs"]} run(s) with an emergency stop')
     return lines
@@ -710,7 +710,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='moving disc counts to cycle over (default 0 2; 0 for none)')
     p.add_argument('--moving-speed', type=float, nargs=2, default=[0.3, 0.6],
                    metavar=('LO', 'HI'), help='moving disc speed drawn per run in [LO, HI] '
-                   'm/s (default 0.3 0.6; sim mode; ROS runs use sim_base\'s moving_speed)')
+                   "m/s (default 0.3 0.6; sim mode; ROS runs use sim_base's moving_speed)")
     p.add_argument('--static-dwa', action='store_true',
                    help='sim mode: no moving-obstacle tracking (the DWA treats every scan '
                    'point as a still wall), for comparison')

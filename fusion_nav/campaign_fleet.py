@@ -13,16 +13,16 @@ every failed run.
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 import json
 import os
+from pathlib import Path
 import shlex
 import statistics
 import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Sequence
 
 PROG = 'campaign'
@@ -161,6 +161,7 @@ def run_sim_mode(runs: Sequence[FleetRun], workers: int, out) -> list[dict]:
         pool = None
     else:
         import multiprocessing as mp
+
         from fusion_nav.campaign import _sim_worker_init
         pool = mp.get_context('fork').Pool(min(workers, len(runs)), _sim_worker_init)
         it = pool.imap_unordered(_sim_job, runs, chunksize=1)
@@ -181,8 +182,8 @@ def run_sim_mode(runs: Sequence[FleetRun], workers: int, out) -> list[dict]:
 
 
 def run_ros_mode(runs: Sequence[FleetRun], workers: int, rtf: float, out) -> list[dict]:
-    import shutil
     from concurrent.futures import ThreadPoolExecutor, as_completed
+    import shutil
 
     from fusion_nav.campaign import LauncherPool
     from fusion_nav.launcher import DomainLock

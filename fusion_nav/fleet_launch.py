@@ -13,14 +13,22 @@ total, and the exit status is 0 only if every robot reached its goal without any
 """
 from __future__ import annotations
 
-import json
-import sys
 from dataclasses import dataclass, field, replace
+import json
 from pathlib import Path
+import sys
 
 from fusion_nav import stack as stack_description
-from fusion_nav.launcher import (EXIT_BAD_INPUT, EXIT_NOT_REACHED, EXIT_REACHED, LaunchError,
-                                 LaunchOptions, Stack, launch_values, node_command)
+from fusion_nav.launcher import (
+    EXIT_BAD_INPUT,
+    EXIT_NOT_REACHED,
+    EXIT_REACHED,
+    LaunchError,
+    LaunchOptions,
+    Stack,
+    launch_values,
+    node_command,
+)
 
 
 def robot_names(n: int) -> list[str]:
@@ -206,8 +214,11 @@ def fleet_options(args, base: LaunchOptions) -> FleetOptions:
     per robot, ``--scenario`` or ``--exchange``); LaunchError (exit 2) when they do not fit."""
     from fusion_nav.core.errors import ConfigError, FusionNavError
     from fusion_nav.core.maps.map_io import load_map
-    from fusion_nav.core.sim.fleet_scenario import (check_robot_count, exchange_positions,
-                                                    load_fleet_file)
+    from fusion_nav.core.sim.fleet_scenario import (
+        check_robot_count,
+        exchange_positions,
+        load_fleet_file,
+    )
     try:
         if base.namespace:
             raise ConfigError('--namespace and --robots exclude each other: the robots run in '

@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+from dataclasses import dataclass, field
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 
 from fusion_nav import stack as stack_description
 from fusion_nav.stack import NODES, default_params_file  # noqa: F401 - part of this API

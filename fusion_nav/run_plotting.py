@@ -10,8 +10,8 @@ def plot_run(grid, metrics: dict, out_path: str | Path) -> Path:
     """Draw ``grid`` with the run recorded in ``metrics`` (see Monitor.metrics) to ``out_path``."""
     import matplotlib
     matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
     from matplotlib.patches import Circle, Rectangle
+    import matplotlib.pyplot as plt
 
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)

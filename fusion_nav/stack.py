@@ -7,9 +7,9 @@ computed by ``node_parameters`` from the argument values. Needs neither rclpy no
 """
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
+import sys
 
 NODES = ('map_loader', 'sim_base', 'global_planner', 'local_planner')
 

@@ -26,8 +26,18 @@ def scene_update(markers) -> 'object':
     """The ground truth (a visualization_msgs/MarkerArray of ``sim/obstacles``, decoded) as a
     foxglove.SceneUpdate: one entity per marker namespace (unknown, moving, robot) with its
     boxes and discs, in the markers' frame."""
-    from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, Pose, Quaternion,
-                                   SceneEntity, SceneUpdate, Timestamp, Vector3)
+    from foxglove.messages import (
+        Color,
+        CubePrimitive,
+        CylinderPrimitive,
+        Pose,
+        Quaternion,
+        SceneEntity,
+        SceneUpdate,
+        Timestamp,
+        Vector3,
+    )
+
     from fusion_nav.core.sim.truth import CUBE
     groups: dict[str, dict] = {}
     for m in markers.markers:

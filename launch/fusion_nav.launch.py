@@ -6,12 +6,12 @@ the launch arguments, node parameters and params file of ``fusion_nav.stack``, t
 description ``scripts/launch.py`` starts its nodes from. Send goals on ``goal_pose`` (RViz
 "2D Goal Pose"). Needs a ROS 2 Jazzy install (launch, launch_ros).
 """
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from fusion_nav import stack
+from launch import LaunchDescription
 
 
 def _nodes(context, *args, **kwargs):

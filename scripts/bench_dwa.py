@@ -12,11 +12,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 import platform
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 

@@ -43,16 +43,21 @@ import argparse
 import json
 import math
 import os
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from fusion_nav.bench import (PAPER_REDUCTIONS, SCALING_ALGORITHMS, format_table1,  # noqa: E402
-                              reductions, table1)
+from fusion_nav.bench import (  # noqa: E402
+    PAPER_REDUCTIONS,
+    SCALING_ALGORITHMS,
+    format_table1,
+    reductions,
+    table1,
+)
 from fusion_nav.core import GridMap, load_map, plan_path  # noqa: E402
 
 RANDOM_SIZE, RANDOM_DENSITY, RANDOM_SEED = 512, 0.25, 2024
@@ -178,6 +183,7 @@ def scaling_run(kind: str, size: int, pairs: int, algorithms, heuristic: str,
     """One map of the scaling benchmark: rows per algorithm (and tcod), random pairs and the
     far-corner pair, medians and ratios to tcod in the same run."""
     import tcod.path
+
     from fusion_nav.bench import far_corner_pair, office_blocked, random_blocked, random_pairs
     from fusion_nav.core.planning.astar import astar_search, pad_blocked, warm_up
     from fusion_nav.core.planning.landmarks import build_landmarks
@@ -380,6 +386,7 @@ def scaling_main(args) -> int:
 
 def versions() -> dict:
     import platform
+
     import numba
     import tcod
     return {'python': platform.python_version(), 'numpy': np.__version__,

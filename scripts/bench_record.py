@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import sys
 import tempfile
-from pathlib import Path
 
 import numpy as np
 
@@ -68,8 +68,8 @@ def main(argv=None) -> int:
     probe = []
     try:
         stack.start()
-        import rclpy
         from geometry_msgs.msg import Twist
+        import rclpy
 
         from fusion_nav.bag.topics import BY_NAME
         from fusion_nav.nodes.raw_topics import subscription_qos

@@ -22,17 +22,23 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from pathlib import Path
 import statistics
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from fusion_nav.launcher import (ChildProcesses, DomainLock, LaunchOptions, Stack,  # noqa: E402
-                                 default_params_file, node_command)
+from fusion_nav.launcher import (  # noqa: E402
+    ChildProcesses,
+    DomainLock,
+    LaunchOptions,
+    Stack,
+    default_params_file,
+    node_command,
+)
 
 CASES = {  # map, start, goal, target [ms], planner algorithm
     'paper': ('maps/paper_30x30.yaml', (5.0, 2.0, 1.57), (23.0, 25.0), 100.0, 'adaptive'),
@@ -49,9 +55,9 @@ def pose_count(raw: bytes) -> int:
 
 
 def measure_latency(name: str, repeats: int, log_dir: Path, algorithm: str | None = None) -> dict:
-    import rclpy
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Path as PathMsg
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions

@@ -5,8 +5,8 @@
         --sheet out/campaign_failed.png
     python scripts/campaign.py --mode both --runs 10 --maps maps/paper_30x30.yaml
 """
-import sys
 from pathlib import Path
+import sys
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 

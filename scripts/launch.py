@@ -4,8 +4,8 @@
     python scripts/launch.py --map maps/paper_30x30.yaml --start 5 2 1.57 --goal 23 25 \
         --obstacles 2 --seed 1 --metrics out/metrics.json --plot out/run.png
 """
-import sys
 from pathlib import Path
+import sys
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 

@@ -10,8 +10,8 @@ Usage: python scripts/make_fleet_maps.py [--out-dir maps]
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 

@@ -24,8 +24,8 @@ Usage: python scripts/make_warehouse_map.py [--out maps/warehouse.yaml]
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 from scipy import ndimage

@@ -9,11 +9,11 @@ its reach: ``scripts/seeded_bugs.py`` puts known bugs into those.
 """
 from __future__ import annotations
 
+from collections import Counter
 import json
+from pathlib import Path
 import subprocess
 import sys
-from collections import Counter
-from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from fusion_nav.cli.args import StrictParser  # noqa: E402

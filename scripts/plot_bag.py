@@ -4,8 +4,8 @@
     python scripts/plot_bag.py BAG OUT.png [--at SECONDS]
 """
 import argparse
-import sys
 from pathlib import Path
+import sys
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 

@@ -37,17 +37,17 @@ import argparse
 import json
 import math
 import multiprocessing as mp
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from fusion_nav.core.maps.map_io import load_map  # noqa: E402
 from fusion_nav.core.control.presets import load_preset  # noqa: E402
+from fusion_nav.core.maps.map_io import load_map  # noqa: E402
 from fusion_nav.core.navigation.config import TrackerConfig  # noqa: E402
 from fusion_nav.core.sim.run import run_navigation  # noqa: E402
 from fusion_nav.core.sim.scenario import ScenarioError, ScenarioSpec, build_world  # noqa: E402
@@ -191,6 +191,7 @@ def save_tracking_figure(path: Path, r: dict, title: str) -> Path:
     tracked discs (estimated position, velocity) with their predicted positions over the
     horizon (the DWA's lookahead)."""
     from matplotlib.patches import Circle
+
     from fusion_nav.sim_plotting import _pyplot, _save, draw_run
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 6.4))
@@ -240,8 +241,8 @@ def predictive_section(by: dict, seeds: int, out: Path) -> list[str]:
              'world per seed for both. static: every scan point is a still wall (the DWA of '
              'sections 1-4 without tracking); predictive: the supervisor tracks what moves '
              '(constant-velocity Kalman filters on scan clusters the map does not explain) and '
-             'the DWA checks each arc pose by pose against the discs\' predicted positions at '
-             'the same time (margin growing with the prediction\'s uncertainty); when every arc '
+             "the DWA checks each arc pose by pose against the discs' predicted positions at "
+             "the same time (margin growing with the prediction's uncertainty); when every arc "
              'would meet one, it brakes, backs away or takes the arc whose contact comes last.',
              '', md_table(['discs', 'speed (m/s)', 'DWA', 'reached', 'travel time median (s)',
                            'runs with contact', 'contacts (mean)',
@@ -391,7 +392,7 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
              'heading changes along it, so every wiggle counts; the paper does not define its '
              'measure for tracks).', '']
     variants = (('dwa', 'DWA alone: straight-line global path',
-                 'The local goal is the final goal (no global planner), as in the paper\'s DWA '
+                 "The local goal is the final goal (no global planner), as in the paper's DWA "
                  'experiments.', ''),
                 ('dwap', 'following the adaptive A* path',
                  'The same DWA driven by the fusion controller along the adaptive A* path (its '
@@ -409,7 +410,7 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
                         'replans (mean)'], rows), '',
               'Paper (Table 4, this article vs Reference [24]): 199.66/209.89, 201.06/214.43, '
               '204.71/218.39, 206.49/222.01 s; lengths 29.5-30.4 m; angles 216-309 vs 243-332 deg; '
-              'the paper\'s simulated times are ~4x longer than a 1 m/s robot needs for a 30 m path.', '']
+              "the paper's simulated times are ~4x longer than a 1 m/s robot needs for a 30 m path.", '']
     panels = []
     for n in counts:
         first = min(k[3] for k in by if k[:3] == ('t4', 'fusion', n))    # skipped seeds are absent

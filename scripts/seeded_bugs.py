@@ -7,10 +7,10 @@ The copy is made from the files git tracks, so the working tree is never touched
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import subprocess
 import sys
 import tempfile
-from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from fusion_nav.cli.args import StrictParser  # noqa: E402

@@ -4,7 +4,6 @@ no-skip rule: with ``FUSION_NAV_NO_SKIP=1`` (set by ``.ci/run``) a test that wou
 import os
 
 import pytest
-
 from ros_fixtures import *  # noqa: F401,F403  (fixtures: ros_env, ros_domain, children)
 
 NO_SKIP = os.environ.get('FUSION_NAV_NO_SKIP', '') not in ('', '0')

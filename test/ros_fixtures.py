@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import itertools
 import os
-import sys
 from pathlib import Path
+import sys
 
 import pytest
 

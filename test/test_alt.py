@@ -11,6 +11,7 @@ import sys
 
 import numpy as np
 import pytest
+from test_jps import PAPER_MAP, ROOT, check_path, dijkstra_length, load_shared, random_case
 
 from fusion_nav.core import GridMap, plan_path
 from fusion_nav.core.errors import NoPathError
@@ -18,7 +19,6 @@ from fusion_nav.core.navigation.config import PlannerConfig
 from fusion_nav.core.planning import planner as planner_mod
 from fusion_nav.core.planning.astar import astar_search, pad_blocked
 from fusion_nav.core.planning.landmarks import UNREACHED, build_landmarks
-from test_jps import PAPER_MAP, ROOT, check_path, dijkstra_length, load_shared, random_case
 
 
 def dijkstra_all(blocked: np.ndarray, source, corner_cutting: bool) -> dict:

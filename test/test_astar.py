@@ -9,9 +9,15 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from fusion_nav.core.planning.astar import (adaptive_cost, adaptive_weight, astar_search,
-                                   euclidean_heuristic, octile_heuristic, traditional_cost)
 from fusion_nav.core.errors import ConfigError, NoPathError
+from fusion_nav.core.planning.astar import (
+    adaptive_cost,
+    adaptive_weight,
+    astar_search,
+    euclidean_heuristic,
+    octile_heuristic,
+    traditional_cost,
+)
 
 PAPER_MAP = Path(__file__).resolve().parents[1] / 'maps' / 'paper_30x30.yaml'
 

@@ -4,9 +4,9 @@ test); a few cases also as real processes, where a traceback would show on stder
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 

@@ -3,9 +3,9 @@ end to end and the bad-input cases (ROS-free)."""
 import json
 import math
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest

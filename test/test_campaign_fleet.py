@@ -2,9 +2,9 @@
 rate, bad input."""
 import io
 import json
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 

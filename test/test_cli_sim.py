@@ -1,9 +1,9 @@
 """``python -m fusion_nav sim``: exit codes, JSON output, errors (run as a subprocess)."""
 import json
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 

@@ -5,14 +5,13 @@ The build, install and log trees go to tmp_path; the repository is not written t
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
-
 from ros_fixtures import REPO
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -64,8 +63,8 @@ def test_installed_nodes_start_from_the_installed_params_file(install_base, chil
                                                              tmp_path):
     """As `ros2 run fusion_nav map_loader --ros-args --params-file <share>/config/...`: the
     installed copy runs, finds its map and preset in the share directory and answers."""
-    import rclpy
     from nav_msgs.msg import OccupancyGrid, Odometry
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
     from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS

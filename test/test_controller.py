@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from fusion_nav.core.control.controller import ControllerConfig, FusionController, NavStatus
-from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.control.robot import step
 from fusion_nav.core.control.presets import load_preset
+from fusion_nav.core.control.robot import step
+from fusion_nav.core.errors import ConfigError
 
 ROBOT, DWA = load_preset('paper')
 SENSOR_RANGE = 8.0

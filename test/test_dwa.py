@@ -1,7 +1,7 @@
 """Improved DWA: each equation's unit and the planner's behaviour."""
+from dataclasses import replace
 import json
 import math
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -9,10 +9,10 @@ import pytest
 
 from fusion_nav.core.control import dwa as D
 from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner
-from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.control.robot import RobotConfig, step
 from fusion_nav.core.control.predictive import MovingObstacles, last_line
 from fusion_nav.core.control.presets import load_preset
+from fusion_nav.core.control.robot import RobotConfig, step
+from fusion_nav.core.errors import ConfigError
 
 PAPER, PAPER_DWA = load_preset('paper')
 
@@ -295,9 +295,9 @@ def test_max_speed_caps_the_sampled_speed():
 
 def test_bench_script_runs_and_prints_json():
     import json
+    from pathlib import Path
     import subprocess
     import sys
-    from pathlib import Path
     script = Path(__file__).resolve().parents[1] / 'scripts' / 'bench_dwa.py'
     out = subprocess.run([sys.executable, str(script), '--trajectories', '40', '--steps', '11',
                           '--beams', '90', '--repeats', '3', '--json'],

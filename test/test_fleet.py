@@ -3,9 +3,9 @@ count for both, the fleet scenario is validated, two robots swap places."""
 import json
 import math
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,8 +14,12 @@ from fusion_nav.core.control.robot import RobotConfig
 from fusion_nav.core.maps.grid import GridMap
 from fusion_nav.core.sim.fleet import FleetSimulator
 from fusion_nav.core.sim.fleet_run import run_fleet
-from fusion_nav.core.sim.fleet_scenario import (build_fleet, exchange_positions,
-                                                load_fleet_file, validate_fleet)
+from fusion_nav.core.sim.fleet_scenario import (
+    build_fleet,
+    exchange_positions,
+    load_fleet_file,
+    validate_fleet,
+)
 from fusion_nav.core.sim.lidar import LidarConfig
 from fusion_nav.core.sim.simulator import Simulator
 from fusion_nav.core.sim.world import MovingObstacle, ScenarioError, World

@@ -10,7 +10,6 @@ import threading
 import time
 
 import pytest
-
 from ros_fixtures import REPO
 
 pytest.importorskip('rclpy')

@@ -5,8 +5,8 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pytest
 from PIL import Image
+import pytest
 
 from fusion_nav.core import GridMap, MapError, load_map, save_map
 from fusion_nav.core.maps.map_io import read_map

@@ -7,8 +7,13 @@ import numpy as np
 import pytest
 
 from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.planning.metrics import (heading_changes, path_length, path_metrics, turning_angle_deg,
-                                     turning_points)
+from fusion_nav.core.planning.metrics import (
+    heading_changes,
+    path_length,
+    path_metrics,
+    turning_angle_deg,
+    turning_points,
+)
 
 
 def test_l_shape():

@@ -8,8 +8,13 @@ import numpy as np
 import pytest
 
 from fusion_nav.core import GridMap, MapError
-from fusion_nav.core.maps.movingai import (load_movingai_map, load_scenarios, scen_to_cells,
-                                      scen_to_world, scenario_endpoints)
+from fusion_nav.core.maps.movingai import (
+    load_movingai_map,
+    load_scenarios,
+    scen_to_cells,
+    scen_to_world,
+    scenario_endpoints,
+)
 
 SHARED = Path(__file__).resolve().parents[1].parent / 'shared'
 MOVINGAI = SHARED / 'benchmarks' / 'movingai'

@@ -14,9 +14,8 @@ import time
 
 import numpy as np
 import pytest
-import yaml
-
 from ros_fixtures import REPO
+import yaml
 
 pytest.importorskip('rclpy')
 pytestmark = [pytest.mark.ros]
@@ -61,9 +60,9 @@ def _ray_disc(o, a, c, r):
 def test_sim_base_serves_each_robot_only_its_own_topics(children, rclpy_context):
     import json
 
-    import rclpy
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import LaserScan
     from std_msgs.msg import String
@@ -133,8 +132,8 @@ def test_sim_base_serves_each_robot_only_its_own_topics(children, rclpy_context)
 
 @pytest.mark.slow
 def test_two_robots_swap_places_in_a_room(ros_env, tmp_path):
-    from fusion_nav.core.sim.fleet_scenario import exchange_positions
     from fusion_nav.core.maps.map_io import load_map
+    from fusion_nav.core.sim.fleet_scenario import exchange_positions
     from fusion_nav.fleet_launch import FleetOptions, FleetStack
     starts, goals = exchange_positions(load_map(ROOM), 2, 'circle', seed=1)
     base = LaunchOptions(map=ROOM, rtf=2.0, seed=1, log_dir=str(tmp_path / 'logs'),

@@ -5,15 +5,19 @@ the obstacle layer's rules), not derived from the code under test.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import replace
+import math
 
 import numpy as np
 import pytest
 
 from fusion_nav.core import ConfigError, GridMap, load_preset
-from fusion_nav.core.navigation.config import (NavigatorConfig, ObstacleLayerConfig,
-                                               PlannerConfig, SupervisorConfig)
+from fusion_nav.core.navigation.config import (
+    NavigatorConfig,
+    ObstacleLayerConfig,
+    PlannerConfig,
+    SupervisorConfig,
+)
 from fusion_nav.core.navigation.global_navigator import GlobalNavigator, Plan
 from fusion_nav.core.navigation.obstacle_layer import ObstacleLayer
 from fusion_nav.core.navigation.supervisor import LocalSupervisor, TrackMonitor

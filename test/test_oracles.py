@@ -7,13 +7,13 @@ import heapq
 import math
 from pathlib import Path
 
+from grid_oracles import first_touch, reachable
 import numpy as np
 import pytest
 
 from fusion_nav.core import load_map, plan_path
 from fusion_nav.core.errors import NoPathError
 from fusion_nav.core.maps.grid import GridMap
-from grid_oracles import first_touch, reachable
 
 PAPER_MAP = Path(__file__).resolve().parents[1] / 'maps' / 'paper_30x30.yaml'
 SQRT2 = math.sqrt(2.0)

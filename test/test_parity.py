@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 import pytest
-
 from ros_fixtures import REPO
 
 pytest.importorskip('rclpy')

@@ -4,14 +4,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from grid_oracles import first_touch, reachable
 import numpy as np
 import pytest
 
 from fusion_nav.core import PlanResult, plan_path
-from fusion_nav.core.planning.douglas_peucker import GridCollision
 from fusion_nav.core.errors import ConfigError, InvalidEndpointError, NoPathError, PlanningError
 from fusion_nav.core.maps.grid import GridMap
-from grid_oracles import first_touch, reachable
+from fusion_nav.core.planning.douglas_peucker import GridCollision
 
 PAPER_MAP = Path(__file__).resolve().parents[1] / 'maps' / 'paper_30x30.yaml'
 

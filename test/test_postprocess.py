@@ -1,17 +1,26 @@
 """Douglas-Peucker and B-spline post-processing: never in collision, eq. 16 against scipy."""
 from __future__ import annotations
 
+from grid_oracles import first_touch, reachable
 import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from fusion_nav.core.planning.astar import astar_search
-from fusion_nav.core.planning.bspline import (bspline_basis, bspline_curve, clamped_uniform_knots, densify,
-                                     smooth_path)
-from fusion_nav.core.planning.douglas_peucker import GridCollision, douglas_peucker, douglas_peucker_indices
 from fusion_nav.core.errors import ConfigError, NoPathError
 from fusion_nav.core.maps.grid import GridMap
-from grid_oracles import first_touch, reachable
+from fusion_nav.core.planning.astar import astar_search
+from fusion_nav.core.planning.bspline import (
+    bspline_basis,
+    bspline_curve,
+    clamped_uniform_knots,
+    densify,
+    smooth_path,
+)
+from fusion_nav.core.planning.douglas_peucker import (
+    GridCollision,
+    douglas_peucker,
+    douglas_peucker_indices,
+)
 
 
 def make_grid(blocked: np.ndarray, resolution: float = 1.0, origin=(0.0, 0.0, 0.0)) -> GridMap:

@@ -6,12 +6,13 @@ from __future__ import annotations
 import heapq
 import math
 
-import numpy as np
-import pytest
+from grid_oracles import first_touch, reachable
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+import numpy as np
 from PIL import Image
+import pytest
 
 from fusion_nav.core import plan_path
 from fusion_nav.core.control.controller import FusionController
@@ -20,7 +21,6 @@ from fusion_nav.core.control.presets import load_preset
 from fusion_nav.core.errors import NoPathError
 from fusion_nav.core.maps.grid import GridMap
 from fusion_nav.core.maps.map_io import load_map, read_map, save_map
-from grid_oracles import first_touch, reachable
 
 SQRT2 = math.sqrt(2.0)
 SETTINGS = settings(max_examples=60, deadline=None, derandomize=True,

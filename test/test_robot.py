@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.control.robot import RobotConfig, step
 from fusion_nav.core.control.presets import config_dirs, load_preset
+from fusion_nav.core.control.robot import RobotConfig, step
+from fusion_nav.core.errors import ConfigError
 
 
 def test_step_moves_along_the_previous_heading_then_turns():

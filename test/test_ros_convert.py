@@ -11,8 +11,8 @@ pytestmark = pytest.mark.ros
 
 from fusion_nav.core.errors import MapError  # noqa: E402
 from fusion_nav.core.maps.grid import GridMap  # noqa: E402
-from fusion_nav.nodes import convert  # noqa: E402
 from fusion_nav.launcher import format_param, node_command  # noqa: E402
+from fusion_nav.nodes import convert  # noqa: E402
 
 
 @pytest.mark.parametrize('yaw', [0.0, 0.3, -1.2, math.pi / 2, 3.0, -3.0])

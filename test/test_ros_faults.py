@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from pathlib import Path
+import time
 
 import numpy as np
 import pytest
@@ -31,16 +31,20 @@ def spin(executor, seconds, until=None, child=None) -> bool:
 
 
 def test_local_planner_survives_malformed_scans_and_odometry(children, rclpy_context):
-    import rclpy
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
     from nav_msgs.msg import Path as PathMsg
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import LaserScan
     from std_msgs.msg import String
 
-    from fusion_nav.nodes.convert import array_to_path, arrays_to_laserscan, sec_to_time, \
-        state_to_odometry
+    from fusion_nav.nodes.convert import (
+        array_to_path,
+        arrays_to_laserscan,
+        sec_to_time,
+        state_to_odometry,
+    )
     from fusion_nav.nodes.qos import DEFAULT_QOS, SENSOR_QOS, STATUS_QOS
 
     lp = children.start('local_planner', node_command('local_planner', None, {'preset': 'xq5'}))
@@ -103,16 +107,14 @@ def test_local_planner_survives_malformed_scans_and_odometry(children, rclpy_con
 
 
 def test_global_planner_survives_malformed_maps_and_goals(children, rclpy_context):
-    import rclpy
     from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import OccupancyGrid
+    from nav_msgs.msg import OccupancyGrid, Odometry
     from nav_msgs.msg import Path as PathMsg
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
     from fusion_nav.core import load_map
-    from nav_msgs.msg import Odometry
-
     from fusion_nav.nodes.convert import grid_to_occupancy_grid, state_to_odometry
     from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, POSE_QOS, STATUS_QOS
 

@@ -16,7 +16,6 @@ import time
 
 import numpy as np
 import pytest
-
 from ros_fixtures import REPO, call_service, spin_until
 
 pytest.importorskip('rclpy')
@@ -136,8 +135,8 @@ def test_bad_goal_fails_with_a_reason_and_the_robot_stays(stack_factory, goal, w
 
 
 def test_latched_map_reaches_late_node_and_malformed_map_fails(children, rclpy_context, tmp_path):
-    import rclpy
     from nav_msgs.msg import OccupancyGrid
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
     from fusion_nav.nodes.qos import MAP_QOS
@@ -247,11 +246,12 @@ def test_launcher_ends_every_node(ros_env, tmp_path, how):
 
 
 def test_map_loader_serves_get_map_and_reloads_at_run_time(children, rclpy_context, tmp_path):
-    import rclpy
     from nav_msgs.msg import OccupancyGrid
     from nav_msgs.srv import GetMap
-    from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rcl_interfaces.msg import ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
     from fusion_nav.nodes.qos import MAP_QOS
@@ -302,17 +302,21 @@ def test_local_planner_stops_on_stale_scan_and_on_shutdown(children, rclpy_conte
     scan goes stale, and a zero command is the last thing it sends when it is stopped."""
     import json as _json
 
-    import rclpy
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
+    from nav_msgs.msg import Path as PathMsg
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import LaserScan
     from std_msgs.msg import String
 
-    from fusion_nav.nodes.convert import (array_to_path, arrays_to_laserscan, sec_to_time,
-                                          state_to_odometry)
+    from fusion_nav.nodes.convert import (
+        array_to_path,
+        arrays_to_laserscan,
+        sec_to_time,
+        state_to_odometry,
+    )
     from fusion_nav.nodes.qos import DEFAULT_QOS, SENSOR_QOS, STATUS_QOS
-    from nav_msgs.msg import Path as PathMsg
 
     lp = children.start('local_planner', node_command('local_planner', None, {'preset': 'xq5'}))
     node = rclpy.create_node('lp_driver', context=rclpy_context)
@@ -373,9 +377,9 @@ def test_local_planner_stops_on_stale_scan_and_on_shutdown(children, rclpy_conte
 
 
 def test_sim_base_stops_without_commands_and_publishes_clock(children, rclpy_context):
-    import rclpy
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import LaserScan
 
@@ -430,13 +434,12 @@ def test_sim_base_stops_without_commands_and_publishes_clock(children, rclpy_con
 def test_global_planner_rejects_bad_goals_and_keeps_answering(children, rclpy_context):
     import json as _json
 
-    import rclpy
     from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import OccupancyGrid
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     from std_msgs.msg import String
-
-    from nav_msgs.msg import OccupancyGrid
 
     from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, STATUS_QOS
 

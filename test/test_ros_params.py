@@ -9,8 +9,9 @@ import pytest
 pytest.importorskip('rclpy')
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-from fusion_nav.launcher import node_command  # noqa: E402
 from ros_fixtures import call_service  # noqa: E402
+
+from fusion_nav.launcher import node_command  # noqa: E402
 
 
 def test_invalid_start_up_parameter_ends_the_node_with_one_line(children):
@@ -36,10 +37,9 @@ def test_invalid_start_up_parameter_ends_the_node_with_one_line(children):
 def test_ros2_param_set_refuses_invalid_values_with_the_reason(children, rclpy_context, node,
                                                                name, bad, good, words):
     from rcl_interfaces.srv import GetParameters, SetParameters
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
-
-    import rclpy
 
     proc = children.start(node, node_command(node, None, {}))
     client_node = rclpy.create_node('param_client', context=rclpy_context)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ros_fixtures import REPO
 from test_bag import assert_topics_and_qos, read_bag, stamp_s
 
@@ -139,8 +138,8 @@ def test_a_bag_that_cannot_be_written_counts_drops_and_says_why(rclpy_context, t
     as dropped, and the bag's counts and the summary line say so."""
     import time
 
-    import rclpy
     from nav_msgs.msg import Odometry
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
+from fusion_nav.core.control.scan import grid_points, scan_to_points
 from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.maps.grid import GridMap
-from fusion_nav.core.control.scan import grid_points, scan_to_points
 
 ARGS = dict(angle_min=0.0, angle_increment=math.pi / 2, range_min=0.1, range_max=10.0)
 

@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
+from fusion_nav.core.control.robot import RobotConfig
 from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.maps.grid import GridMap
 from fusion_nav.core.sim.lidar import LidarConfig
-from fusion_nav.core.control.robot import RobotConfig
 from fusion_nav.core.sim.simulator import Simulator
 from fusion_nav.core.sim.world import BoxObstacle, MovingObstacle, World
 

@@ -8,9 +8,9 @@ Jazzy install has.
 from __future__ import annotations
 
 import ast
+from pathlib import Path
 import sys
 import types
-from pathlib import Path
 
 import pytest
 
@@ -115,8 +115,14 @@ def test_every_argument_is_a_launcher_option():
 def test_launch_file_and_launcher_start_the_same_nodes(monkeypatch, args):
     """The same arguments given to ros2 launch (name:=value) and to scripts/launch.py give
     the same nodes, namespace, params file and parameters."""
-    from fusion_nav.launcher import build_parser, format_param, launch_values, node_command, \
-        node_overrides, options_from_args
+    from fusion_nav.launcher import (
+        build_parser,
+        format_param,
+        launch_values,
+        node_command,
+        node_overrides,
+        options_from_args,
+    )
     monkeypatch.chdir(REPO)
     _, nodes = _run_launch_file(monkeypatch, args)
     argv = []

@@ -6,9 +6,17 @@ import pytest
 
 from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.maps.grid import GridMap
-from fusion_nav.core.sim.world import (BoxObstacle, CircleObstacle, MovingObstacle, PassageCheck,
-                                       World, as_specs, random_moving_obstacles,
-                                       random_obstacles_on_path, start_goal_connected)
+from fusion_nav.core.sim.world import (
+    BoxObstacle,
+    CircleObstacle,
+    MovingObstacle,
+    PassageCheck,
+    World,
+    as_specs,
+    random_moving_obstacles,
+    random_obstacles_on_path,
+    start_goal_connected,
+)
 
 
 def open_grid(w=100, h=60, res=0.1, origin=(-1.0, -3.0, 0.0)):

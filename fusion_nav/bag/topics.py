@@ -56,8 +56,14 @@ def absolute(name: str, namespace: str = '') -> str:
 
 def rosbags_qos(qos: TopicQos):
     """A ``TopicQos`` as the rosbags ``Qos`` written to the bag's offered_qos_profiles."""
-    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                    QosReliability, QosTime)
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
     zero = QosTime(0, 0)
     return Qos(history=QosHistory.KEEP_LAST, depth=qos.depth,
                reliability=QosReliability.RELIABLE if qos.reliable else QosReliability.BEST_EFFORT,

@@ -94,8 +94,8 @@ def render(bag: str | Path, out_png: str | Path, at_s: float | None = None) -> d
     """Draw ``read_scene`` to a PNG; returns the scene."""
     import matplotlib
     matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
     from matplotlib.patches import Circle, Rectangle
+    import matplotlib.pyplot as plt
     s = read_scene(bag, at_s)
     ox, oy = s['origin']
     extent = (ox, ox + s['width'] * s['resolution'], oy, oy + s['height'] * s['resolution'])

@@ -9,9 +9,9 @@ Jazzy type from nested dicts, every field not given at its zero value.
 """
 from __future__ import annotations
 
+from functools import lru_cache
 import json
 import os
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np

@@ -8,12 +8,19 @@ from __future__ import annotations
 import argparse
 import json
 import math
+
 import numpy as np
 
 from fusion_nav.cli.args import bounded, fail, finite
+from fusion_nav.core.errors import (
+    ConfigError,
+    FusionNavError,
+    InvalidEndpointError,
+    MapError,
+    NoPathError,
+    PlanningError,
+)
 from fusion_nav.core.planning.astar import ALGORITHMS
-from fusion_nav.core.errors import (ConfigError, FusionNavError, InvalidEndpointError, MapError,
-                                    NoPathError, PlanningError)
 
 PROG = 'fusion_nav plan'
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_PATH = 0, 2, 3

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 
 from ..core.errors import ConfigError, FusionNavError, InvalidEndpointError, MapError, NoPathError
@@ -51,7 +50,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument('--planner', choices=ALGORITHMS, default='adaptive',
                    help='global search (astar: the traditional baseline, follows its raw path)')
     p.add_argument('--theta', type=bounded(0.0), default=None,
-                   help='trajcost weight (default: the preset\'s; 0 = traditional DWA)')
+                   help="trajcost weight (default: the preset's; 0 = traditional DWA)")
     p.add_argument('--preset', default='xq5',
                    help='robot preset: xq5 (the default, as the ROS stack), paper or a YAML file')
     p.add_argument('--obstacles', type=count(0), default=0, help='random unknown obstacles on the path')
@@ -76,8 +75,8 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run one simulation; returns the exit status."""
-    from ..core.sim.lidar import LidarConfig
     from ..core.maps.map_io import load_map
+    from ..core.sim.lidar import LidarConfig
     from ..core.sim.run import run_navigation
 
     if args.robots is not None or args.scenario or args.exchange or \

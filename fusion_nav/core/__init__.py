@@ -7,21 +7,27 @@ turns goals, maps, poses and scans into plans and commands) and ``sim`` (world, 
 simulator, scenarios, runs). Nothing under this package imports rclpy or any ROS message
 package.
 """
-from .errors import (ConfigError, FusionNavError, InvalidEndpointError, MapError,
-                     NoPathError, PlanningError)
+from .control.controller import ControllerConfig, ControlOutput, FusionController, NavStatus
+from .control.dwa import DWAConfig, DWAPlanner, DWAResult
+from .control.presets import load_preset
+from .control.robot import RobotConfig, step
+from .control.scan import scan_to_points
+from .errors import (
+                     ConfigError,
+                     FusionNavError,
+                     InvalidEndpointError,
+                     MapError,
+                     NoPathError,
+                     PlanningError,
+)
 from .maps.grid import FREE, OCCUPIED, UNKNOWN, GridMap
 from .maps.map_io import load_map, save_map
 from .planning.planner import PlanResult, plan_path
-from .control.robot import RobotConfig, step
-from .control.dwa import DWAConfig, DWAPlanner, DWAResult
-from .control.presets import load_preset
-from .control.scan import scan_to_points
-from .control.controller import ControllerConfig, ControlOutput, FusionController, NavStatus
-from .sim.world import BoxObstacle, CircleObstacle, MovingObstacle, World
 from .sim.lidar import Lidar, LidarConfig
-from .sim.simulator import Simulator
-from .sim.scenario import Scenario, ScenarioError, ScenarioSpec, build_world
 from .sim.run import NavResult, run_navigation
+from .sim.scenario import Scenario, ScenarioError, ScenarioSpec, build_world
+from .sim.simulator import Simulator
+from .sim.world import BoxObstacle, CircleObstacle, MovingObstacle, World
 
 __all__ = [
     'ConfigError', 'FusionNavError', 'InvalidEndpointError', 'MapError', 'NoPathError',

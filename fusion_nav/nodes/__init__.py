@@ -31,9 +31,12 @@ def run_node(factory: Callable[[], object], name: str, args: list[str] | None = 
     message; used by the recorder) where this rclpy has it.
     """
     import rclpy
-    from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
-                                 SingleThreadedExecutor)
     from rclpy.exceptions import ParameterException
+    from rclpy.executors import (
+        ExternalShutdownException,
+        MultiThreadedExecutor,
+        SingleThreadedExecutor,
+    )
     from rclpy.signals import SignalHandlerOptions
 
     from fusion_nav.core.errors import FusionNavError

@@ -8,10 +8,10 @@ from __future__ import annotations
 import array
 import math
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
+import numpy as np
 from sensor_msgs.msg import LaserScan
 
 from fusion_nav.core.errors import MapError

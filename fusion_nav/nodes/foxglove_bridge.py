@@ -21,9 +21,9 @@ from rclpy.node import Node
 from fusion_nav.bag.cdr import read_odometry, tf_message
 from fusion_nav.bag.topics import TOPICS, absolute
 from fusion_nav.core.errors import RecordingError
-from fusion_nav.viewer import DEFAULT_PORT, check_port, scene_update
 from fusion_nav.core.sim.frames import Frames, dynamic_transforms, static_transforms
 from fusion_nav.nodes.raw_topics import message_class, subscription_qos
+from fusion_nav.viewer import DEFAULT_PORT, check_port, scene_update
 
 NAME = 'foxglove_bridge'
 PARAMS = {

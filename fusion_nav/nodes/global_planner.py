@@ -24,15 +24,15 @@ it is installed, and are rejected with the reason otherwise.
 """
 from __future__ import annotations
 
+from collections import deque
 import json
 import math
 import threading
 import time
-from collections import deque
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
+import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
@@ -45,10 +45,17 @@ from fusion_nav.core.navigation.global_navigator import GlobalNavigator, NavEven
 from fusion_nav.core.navigation.obstacle_layer import pose_at
 from fusion_nav.core.planning.planner import plan_path
 from fusion_nav.nodes import resolve_preset, run_node
-from fusion_nav.nodes.convert import (laserscan_to_arrays, occupancy_grid_to_grid, path_cdr,
-                                      pose_to_xyyaw, quaternion_is_zero, quaternion_norm,
-                                      quaternion_to_yaw,
-                                      sec_to_time, time_to_sec)
+from fusion_nav.nodes.convert import (
+    laserscan_to_arrays,
+    occupancy_grid_to_grid,
+    path_cdr,
+    pose_to_xyyaw,
+    quaternion_is_zero,
+    quaternion_norm,
+    quaternion_to_yaw,
+    sec_to_time,
+    time_to_sec,
+)
 from fusion_nav.nodes.params import ConfigParams, NodeParams, one_of
 from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, POSE_QOS, SENSOR_QOS, STATUS_QOS
 from fusion_nav.nodes.transforms import GoalTransformer

@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 from geometry_msgs.msg import Point, PoseWithCovarianceStamped, Twist, TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
+import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
@@ -44,9 +44,15 @@ from fusion_nav.core.navigation.config import SupervisorConfig, TrackerConfig
 from fusion_nav.core.navigation.global_navigator import Plan
 from fusion_nav.core.navigation.supervisor import LocalSupervisor
 from fusion_nav.nodes import resolve_preset, run_node
-from fusion_nav.nodes.convert import (array_to_path, laserscan_to_arrays,
-                                      occupancy_grid_to_grid, odometry_to_state,
-                                      path_to_array, pose_to_xyyaw, time_to_sec)
+from fusion_nav.nodes.convert import (
+    array_to_path,
+    laserscan_to_arrays,
+    occupancy_grid_to_grid,
+    odometry_to_state,
+    path_to_array,
+    pose_to_xyyaw,
+    time_to_sec,
+)
 from fusion_nav.nodes.params import ConfigParams, NodeParams, one_of, positive
 from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, POSE_QOS, SENSOR_QOS, STATUS_QOS
 

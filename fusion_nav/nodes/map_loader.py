@@ -9,9 +9,9 @@ line and exit status 1.
 """
 from __future__ import annotations
 
+from nav_msgs.srv import GetMap
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
-from nav_msgs.srv import GetMap
 
 from fusion_nav.core.errors import FusionNavError, MapError
 from fusion_nav.core.maps.map_io import load_map

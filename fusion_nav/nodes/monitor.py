@@ -9,9 +9,9 @@ from __future__ import annotations
 import json
 import math
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import Odometry, Path
+import numpy as np
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String, UInt32

@@ -19,8 +19,8 @@ import time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
-from fusion_nav.bag.topics import BY_NAME, TOPICS
 from fusion_nav.bag.cdr import read_odometry, tf_message
+from fusion_nav.bag.topics import BY_NAME, TOPICS
 from fusion_nav.bag.writer import BagWriter
 from fusion_nav.core.errors import ConfigError, RecordingError
 from fusion_nav.core.sim.frames import Frames, dynamic_transforms, static_transforms

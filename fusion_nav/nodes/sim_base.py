@@ -33,9 +33,9 @@ import json
 import threading
 import time
 
-import numpy as np
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
@@ -45,24 +45,28 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String, UInt32
 from visualization_msgs.msg import Marker, MarkerArray
 
-from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.sim.frames import Frames
-from fusion_nav.core.sim.truth import HEIGHT, ground_truth_shapes
-from fusion_nav.core.sim.lidar import LidarConfig
-from fusion_nav.core.maps.map_io import load_map
 from fusion_nav.core.control.presets import load_preset
+from fusion_nav.core.errors import ConfigError
+from fusion_nav.core.maps.map_io import load_map
 from fusion_nav.core.sim.fleet import FleetSimulator, robot_frames
 from fusion_nav.core.sim.fleet_scenario import build_fleet, check_robot_names
+from fusion_nav.core.sim.frames import Frames
+from fusion_nav.core.sim.lidar import LidarConfig
 from fusion_nav.core.sim.scenario import ScenarioSpec, build_world
+from fusion_nav.core.sim.truth import HEIGHT, ground_truth_shapes
 from fusion_nav.nodes import resolve_data_file, resolve_preset, run_node
-from fusion_nav.nodes.convert import (arrays_to_laserscan, sec_to_time, state_to_odometry,
-                                      xyyaw_to_pose)
+from fusion_nav.nodes.convert import (
+    arrays_to_laserscan,
+    sec_to_time,
+    state_to_odometry,
+    xyyaw_to_pose,
+)
 from fusion_nav.nodes.qos import CLOCK_QOS, DEFAULT_QOS, SENSOR_QOS, STATUS_QOS
 from fusion_nav.nodes.tf_publish import TfPublisher
 
 NAME = 'sim_base'
 PARAMS = {  # name: (default, description)
-    'map_yaml': ('', 'world map (Nav2 YAML); may differ from the planner\'s map'),
+    'map_yaml': ('', "world map (Nav2 YAML); may differ from the planner's map"),
     'preset': ('xq5', 'robot preset (paper | xq5 | path to a preset YAML)'),
     'initial_pose': ([0.0, 0.0, 0.0], 'x [m], y [m], yaw [rad] in the map frame'),
     'random_obstacles': (0, 'unknown square obstacles dropped on the path to obstacle_goal (Table 4)'),

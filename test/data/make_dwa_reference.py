@@ -1,8 +1,13 @@
 """Reference DWA decisions from the code without moving obstacles (run against main)."""
-import json, math, sys
+import json
+import math
+import sys
+
 import numpy as np
-from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner
+
+from fusion_nav.core.control.dwa import DWAPlanner
 from fusion_nav.core.control.presets import load_preset
+
 
 def scenes():
     rng = np.random.default_rng(2026)

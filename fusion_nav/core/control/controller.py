@@ -19,15 +19,15 @@ arc: the base cannot stop at once.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 from enum import Enum
+import math
 
 import numpy as np
 
+from ..errors import ConfigError
 from .dwa import DWAConfig, DWAPlanner, DWAResult
 from .predictive import MovingObstacles, last_line, speed_limit
-from ..errors import ConfigError
 from .robot import RobotConfig, _check_number, wrap_angle
 
 _MODES = ('keypoints', 'lookahead')

@@ -19,12 +19,12 @@ sampled; heading counts the turn made ('turn' mode).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 
+from numba import njit
 import numpy as np
 from scipy import ndimage
-from numba import njit
 from scipy.spatial import cKDTree
 
 from ..errors import ConfigError

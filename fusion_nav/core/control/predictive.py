@@ -16,8 +16,8 @@ last, braking on a tie. ``track_clearance`` is the numpy reference of the compil
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 
 import numpy as np
 

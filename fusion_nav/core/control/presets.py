@@ -4,17 +4,16 @@ into a ``(RobotConfig, DWAConfig)`` pair.
 from __future__ import annotations
 
 import ast
+from dataclasses import fields
 import math
 import operator
-import sys
-from dataclasses import fields
 from pathlib import Path
+import sys
 from typing import Any
 
 from ..errors import ConfigError
 from .dwa import DWAConfig
 from .robot import RobotConfig
-
 
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
         ast.Div: operator.truediv, ast.Pow: operator.pow}

@@ -6,13 +6,14 @@
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
+import math
 from typing import Any
 
 import numpy as np
 
 from ..errors import ConfigError
+
 
 def _check_number(name: str, value: Any, *, positive: bool = False,
                   non_negative: bool = False) -> float:

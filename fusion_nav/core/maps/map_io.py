@@ -24,16 +24,16 @@ Image row 0 is the top of the map (largest y); the data are flipped to Occupancy
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 import os
+from pathlib import Path
 import re
 import tempfile
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
-import yaml
 from PIL import Image, UnidentifiedImageError
+import yaml
 
 from ..errors import MapError
 from .grid import FREE, MAX_COORDINATE, MAX_RESOLUTION, MIN_RESOLUTION, OCCUPIED, UNKNOWN, GridMap

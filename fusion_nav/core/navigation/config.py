@@ -6,8 +6,8 @@ Each class checks its values in ``__post_init__`` and raises ``ConfigError`` nam
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields
+import math
 from typing import Any
 
 import numpy as np
@@ -208,7 +208,7 @@ class TrackerConfig:
                                 '[m/s^2]')
     gate: float = doc(3.5, 'Mahalanobis gate of an association [standard deviations]')
     maneuver_gate: float = doc(2.0, 'an association farther than this from the prediction '
-                                    '(a turn, a bounce) resets the velocity\'s confidence '
+                                    "(a turn, a bounce) resets the velocity's confidence "
                                     '[standard deviations]')
     max_speed: float = doc(1.5, 'associations implying a faster obstacle are refused '
                                 '(a jump starts a new track) [m/s]')

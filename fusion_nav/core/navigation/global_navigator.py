@@ -11,9 +11,9 @@ except ``plan``'s wall-time figures. The ROS node ``global_planner`` and the ROS
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import math
 import threading
-from dataclasses import dataclass, field
 
 import numpy as np
 

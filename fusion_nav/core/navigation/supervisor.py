@@ -19,8 +19,8 @@ so that the DWA checks them at their future positions.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 

@@ -29,8 +29,8 @@ moving. Pure numpy/scipy, no clock of its own.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 
 import numpy as np
 from scipy import ndimage

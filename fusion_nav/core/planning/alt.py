@@ -23,8 +23,8 @@ from __future__ import annotations
 import math
 import threading
 
-import numpy as np
 from numba import njit
+import numpy as np
 
 from .astar import octile_heuristic, traditional_cost
 from .landmarks import UNREACHED

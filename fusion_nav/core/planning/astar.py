@@ -23,11 +23,11 @@ each equation; the search calls exactly these (numba inlines them).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
-import numpy as np
 from numba import njit
+import numpy as np
 
 from ..errors import ConfigError, NoPathError
 

@@ -20,8 +20,8 @@ import math
 import numpy as np
 from scipy.interpolate import BSpline
 
-from .douglas_peucker import GridCollision
 from ..errors import ConfigError
+from .douglas_peucker import GridCollision
 
 DEGREE = 3
 MAX_MULTIPLICITY = 3

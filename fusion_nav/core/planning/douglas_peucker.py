@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
+import numpy as np
 
 from ..errors import ConfigError
 from ..maps.grid import GridMap

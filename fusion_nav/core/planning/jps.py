@@ -41,11 +41,17 @@ from __future__ import annotations
 import math
 import threading
 
-import numpy as np
 from numba import njit
+import numpy as np
 
-from .astar import (_heap_pop, _heap_push, adaptive_cost, euclidean_heuristic,
-                    octile_heuristic, traditional_cost)
+from .astar import (
+    _heap_pop,
+    _heap_push,
+    adaptive_cost,
+    euclidean_heuristic,
+    octile_heuristic,
+    traditional_cost,
+)
 
 SQRT2 = math.sqrt(2.0)
 ALL_DIRECTIONS = 0xFF

@@ -23,12 +23,12 @@ contribute nothing.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 import time
-from dataclasses import dataclass
 
-import numpy as np
 from numba import njit
+import numpy as np
 
 from .astar import _heap_pop, _heap_push
 

@@ -18,19 +18,19 @@ radius below one cell) they also keep the robot radius from blocked cells (see
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import time
 import weakref
-from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
 
+from ..errors import ConfigError, InvalidEndpointError, NoPathError
+from ..maps.grid import GridMap
 from .astar import ALGORITHMS, HEURISTICS, astar_search, pad_blocked, warm_up
 from .bspline import smooth_path
 from .douglas_peucker import GridCollision, douglas_peucker
 from .landmarks import Landmarks, build_landmarks, no_landmarks
-from ..errors import ConfigError, InvalidEndpointError, NoPathError
-from ..maps.grid import GridMap
 from .metrics import path_length, turning_angle_deg, turning_points
 
 DEFAULT_DP_THRESHOLD_CELLS = 1.5  # d_threshold when not given [cells]: removes the

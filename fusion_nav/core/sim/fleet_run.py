@@ -7,10 +7,9 @@ contacts between robots count for both.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 import time
-from dataclasses import dataclass
-
 
 from ..control.controller import ControllerConfig
 from ..maps.grid import GridMap
@@ -19,8 +18,15 @@ from ..planning.astar import warm_up
 from .fleet import FleetSimulator
 from .fleet_scenario import FleetScenario, build_fleet
 from .lidar import LidarConfig
-from .run import (NavResult, RobotRun, _check_run_args, _planner_config, _resolve_preset,
-                  _supervisor_config, drive)
+from .run import (
+    NavResult,
+    RobotRun,
+    _check_run_args,
+    _planner_config,
+    _resolve_preset,
+    _supervisor_config,
+    drive,
+)
 from .scenario import ScenarioSpec
 
 

@@ -10,9 +10,9 @@ ends of a corridor swap ('corridor'); the seed turns and jitters the layout.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 import json
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np

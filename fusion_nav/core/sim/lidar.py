@@ -9,8 +9,8 @@ as the reference the compiled code is tested against. Ranges follow sensor_msgs/
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numba
 import numpy as np

@@ -7,9 +7,9 @@ time. The world comes from the seeded scenario builder (``core.sim.scenario``).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, fields, replace
 import math
 import time
-from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -18,8 +18,13 @@ from ..control.robot import RobotConfig, wrap_angle
 from ..control.scan import scan_to_points
 from ..errors import ConfigError, PlanningError
 from ..maps.grid import GridMap
-from ..navigation.config import (NavigatorConfig, ObstacleLayerConfig, PlannerConfig,
-                                 SupervisorConfig, TrackerConfig)
+from ..navigation.config import (
+    NavigatorConfig,
+    ObstacleLayerConfig,
+    PlannerConfig,
+    SupervisorConfig,
+    TrackerConfig,
+)
 from ..navigation.global_navigator import GlobalNavigator, NavEvent, Plan
 from ..navigation.supervisor import LocalSupervisor
 from ..navigation.tracker import velocity_errors

@@ -9,16 +9,25 @@ here, so one seed gives one ``World.describe()`` everywhere.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Sequence, Union
 
 import numpy as np
 
 from ..errors import ConfigError, PlanningError
 from ..maps.grid import GridMap
-from .world import (BoxObstacle, CircleObstacle, MovingObstacle, PassageCheck, ScenarioError,
-                    World, as_specs, random_moving_obstacles, random_obstacles_on_path)
+from .world import (
+    BoxObstacle,
+    CircleObstacle,
+    MovingObstacle,
+    PassageCheck,
+    ScenarioError,
+    World,
+    as_specs,
+    random_moving_obstacles,
+    random_obstacles_on_path,
+)
 
 __all__ = ['MAX_MOVING', 'MAX_OBSTACLES', 'Scenario', 'ScenarioError', 'ScenarioSpec',
            'build_world']

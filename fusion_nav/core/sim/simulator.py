@@ -12,9 +12,9 @@ from typing import Callable
 
 import numpy as np
 
+from ..control.robot import RobotConfig, step, wrap_angle
 from ..errors import ConfigError
 from .lidar import Lidar, LidarConfig
-from ..control.robot import RobotConfig, step, wrap_angle
 from .world import World, circle_distance
 
 CONTACT_EPS = 1e-6       # [m] a disc this close to an obstacle touches it

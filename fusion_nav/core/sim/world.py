@@ -10,12 +10,12 @@ tells whether a disc still gets from start to goal.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Iterable, Sequence
 
-import numpy as np
 import numba
+import numpy as np
 from scipy import ndimage
 
 from ..errors import ConfigError
