@@ -13,8 +13,9 @@ SUBCOMMANDS = ('plan', 'sim')
 
 def build_parser() -> argparse.ArgumentParser:
     parser = StrictParser(prog='python -m fusion_nav',
-                                     description='Adaptive A* + improved DWA navigation, without ROS.')
-    sub = parser.add_subparsers(dest='command', required=True, metavar='{' + ','.join(SUBCOMMANDS) + '}')
+                          description='Adaptive A* + improved DWA navigation, without ROS.')
+    sub = parser.add_subparsers(dest='command', required=True,
+                                metavar='{' + ','.join(SUBCOMMANDS) + '}')
     for name in SUBCOMMANDS:
         module_name = f'fusion_nav.cli.{name}'
         if importlib.util.find_spec(module_name) is not None:

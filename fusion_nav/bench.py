@@ -47,7 +47,8 @@ def _row(name, result, which, times_s, wall_s, algorithm, postprocess, smoothing
         'plan_time_ms': float(np.median(wall_s) * 1e3),
         'nodes': int(result.expanded),
         'length_m': float(result.raw_length_m if raw else result.length_m),
-        'turning_angle_deg': float(result.raw_turning_angle_deg if raw else result.turning_angle_deg),
+        'turning_angle_deg': float(result.raw_turning_angle_deg if raw
+                                   else result.turning_angle_deg),
         'turning_points': int(result.raw_turning_points if raw else result.turning_points),
         'path_points': int(len(result.raw_path) if raw else len(result.path)),
     }
@@ -99,11 +100,13 @@ def format_table1(rows: list[dict]) -> str:
     lines = ['Table 1 (start (5, 2), goal (23, 25)); times are medians of the search alone', head]
     for r in rows:
         lines.append(f'{r["name"]:30s} {r["search_time_ms"]:11.4f} {r["nodes"]:6d} '
-                     f'{r["length_m"]:10.2f} {r["turning_angle_deg"]:10.1f} {r["turning_points"]:8d}')
+                     f'{r["length_m"]:10.2f} {r["turning_angle_deg"]:10.1f} '
+                     f'{r["turning_points"]:8d}')
     lines.append('paper (MATLAB R2022a, its own map):')
     for name, r in PAPER_TABLE.items():
         lines.append(f'  {name:28s} {r["search_time_ms"]:11.1f} {r["nodes"]:6d} '
-                     f'{r["length_m"]:10.2f} {r["turning_angle_deg"]:10.1f} {r["turning_points"]:8d}')
+                     f'{r["length_m"]:10.2f} {r["turning_angle_deg"]:10.1f} '
+                     f'{r["turning_points"]:8d}')
     ours = reductions(rows)
     lines.append(f'change {BASELINE} -> {PAPER_ROW}:')
     lines.append(f'  {"":28s} {"ours":>8s} {"paper":>8s}')

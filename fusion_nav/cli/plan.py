@@ -50,7 +50,8 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help='allow a diagonal step past a blocked orthogonal neighbour')
     p.add_argument('--robot-radius', type=bounded(0.0, 100.0, unit='m'), default=0.0, metavar='R',
                    help='inflate obstacles by R [m] (default 0)')
-    p.add_argument('--goal-tolerance', type=bounded(0.0, 1000.0, unit='m'), default=0.0, metavar='T',
+    p.add_argument('--goal-tolerance', type=bounded(0.0, 1000.0, unit='m'), default=0.0,
+                   metavar='T',
                    help='use the nearest free cell within T [m] of a blocked goal (default 0)')
     p.add_argument('--allow-unknown', action='store_true', help='plan through unknown cells')
     p.add_argument('--no-postprocess', action='store_true',
@@ -81,7 +82,8 @@ def _summary(args, grid, res) -> str:
         f'map        {args.map}: {grid.width} x {grid.height} cells at {grid.resolution:g} m',
         f'algorithm  {args.algorithm} ({args.heuristic} heuristic, corner cutting '
         f'{"on" if args.corner_cutting else "off"}), post-processing {post}',
-        f'start      ({args.start[0]:g}, {args.start[1]:g})  goal ({args.goal[0]:g}, {args.goal[1]:g})',
+        f'start      ({args.start[0]:g}, {args.start[1]:g})  '
+        f'goal ({args.goal[0]:g}, {args.goal[1]:g})',
         f'search     {res.expanded} nodes expanded, {res.generated} generated in '
         f'{res.search_time_s * 1e3:.3f} ms',
         f'raw path   {len(res.raw_path)} cells, {res.raw_length_m:.3f} m, '

@@ -53,17 +53,22 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help="trajcost weight (default: the preset's; 0 = traditional DWA)")
     p.add_argument('--preset', default='xq5',
                    help='robot preset: xq5 (the default, as the ROS stack), paper or a YAML file')
-    p.add_argument('--obstacles', type=count(0), default=0, help='random unknown obstacles on the path')
-    p.add_argument('--moving', type=count(0), default=0, help='random moving obstacles crossing the path')
+    p.add_argument('--obstacles', type=count(0), default=0,
+                   help='random unknown obstacles on the path')
+    p.add_argument('--moving', type=count(0), default=0,
+                   help='random moving obstacles crossing the path')
     p.add_argument('--seed', type=seed, default=0)
-    p.add_argument('--passage-margin', type=bounded(0.0, 10.0, unit='m'), default=0.15, metavar='M',
+    p.add_argument('--passage-margin', type=bounded(0.0, 10.0, unit='m'), default=0.15,
+                   metavar='M',
                    help='random boxes leave start and goal connected for a disc of robot '
                         'radius + M [m]')
     p.add_argument('--timeout', type=positive(MAX_SIM_TIME, 's'), default=None,
                    help='simulated seconds (default from the path length)')
-    p.add_argument('--lidar-noise', type=bounded(0.0, 10.0, unit='m'), default=0.0, metavar='SIGMA',
+    p.add_argument('--lidar-noise', type=bounded(0.0, 10.0, unit='m'), default=0.0,
+                   metavar='SIGMA',
                    help='Gaussian lidar range noise [m] (seeded by --seed)')
-    p.add_argument('--no-replan', action='store_true', help='stop when blocked instead of replanning')
+    p.add_argument('--no-replan', action='store_true',
+                   help='stop when blocked instead of replanning')
     p.add_argument('--plot', default=None, metavar='OUT.png', help='draw the run to a PNG')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--record', default=None, metavar='PATH',
@@ -127,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
         try:
             from ..sim_plotting import save_runs
             title = (f'{args.planner} A* + DWA theta={result.theta:g}: '
-                     f'{"reached" if result.reached else result.status}, {result.travel_time_s:.1f} s, '
+                     f'{"reached" if result.reached else result.status}, '
+                     f'{result.travel_time_s:.1f} s, '
                      f'{result.collisions} collisions')
             save_runs(args.plot, [(grid, result, title)], panel_size=5.0)
         except (OSError, ValueError, ImportError) as exc:
@@ -138,9 +144,10 @@ def run(args: argparse.Namespace) -> int:
         d = result.to_dict()
         print(f'status {d["status"]} ({d["reason"]}); reached {d["reached"]}, '
               f'collisions {d["collisions"]}')
+        clearance = d['min_clearance_m']
         print(f'travel time {d["travel_time_s"]:.2f} s, length {d["length_m"]:.2f} m, '
               f'turning {d["turning_angle_deg"]:.0f} deg, min clearance '
-              f'{d["min_clearance_m"] if d["min_clearance_m"] is None else round(d["min_clearance_m"], 3)} m')
+              f'{clearance if clearance is None else round(clearance, 3)} m')
         print(f'plan {d["plan_time_s"] * 1e3:.1f} ms ({d["planned_length_m"]:.2f} m), replans '
               f'{d["replans"]}, {d["steps"]} steps in {d["wall_time_s"]:.2f} s wall '
               f'({d["real_time_factor"]:.0f}x real time)')

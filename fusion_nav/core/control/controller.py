@@ -52,7 +52,8 @@ class ControllerConfig:
     waypoint_tolerance [m]: advance to the next key point within this distance (Section
     3.2.3), or within waypoint_turn_factor x the base's turning radius at full speed
     (v_max / w_max) when that is larger: a base that cannot turn tighter reaches a corner key
-    point only by looping round it (XQ-5: 0.9 x 0.76 m; the paper's robot: 0.16 m, so 0.5 m). A key point is skipped when it is covered (an obstacle point within robot +
+    point only by looping round it (XQ-5: 0.9 x 0.76 m; the paper's robot: 0.16 m, so 0.5 m).
+    A key point is skipped when it is covered (an obstacle point within robot +
     obstacle radius of it), or hidden: the robot is within hidden_skip_m [m] (0: never) and
     its line of sight is cut by obstacle points within cover_radius [m] of the key point -
     the key point lies in or just behind a newly sensed obstacle. A covered key point is
@@ -61,8 +62,8 @@ class ControllerConfig:
     'lookahead' with lookahead_m [m]. rotate_in_place_angle [rad] (0: never): when the local
     goal lies farther off the robot's heading than this, the robot brakes and turns in place
     toward it until it is within rotate_exit_angle [rad], then the DWA drives (Nav2's rotation
-    shim; without it a slow-turning base loops round a key point behind it). slow_near_goal: cap v at
-    sqrt(2 a_v d) so that the robot arrives at the goal slowly. progress_distance [m] /
+    shim; without it a slow-turning base loops round a key point behind it). slow_near_goal:
+    cap v at sqrt(2 a_v d) so that the robot arrives at the goal slowly. progress_distance [m] /
     progress_time [s]: the progress checker; progress_metric 'goal' (the distance to the
     current key point - the goal in lookahead mode - must shrink, or the robot's projection
     onto the path must get farther along it; sliding along a wall is no progress) or
@@ -145,7 +146,8 @@ def segment_clear(p: np.ndarray, q: np.ndarray, obstacles: np.ndarray, radius: f
     return bool((((obstacles - closest) ** 2).sum(axis=1) >= radius * radius).all())
 
 
-def _visible(p: np.ndarray, targets: np.ndarray, obstacles: np.ndarray, radius: float) -> np.ndarray:
+def _visible(p: np.ndarray, targets: np.ndarray, obstacles: np.ndarray,
+             radius: float) -> np.ndarray:
     """(T,) bool: no obstacle point lies within ``radius`` [m] of the segment p-target."""
     if obstacles.shape[0] == 0:
         return np.ones(len(targets), dtype=bool)
@@ -169,7 +171,8 @@ class FusionController:
         self.dwa = DWAPlanner(robot, dwa_cfg if dwa_cfg is not None else DWAConfig())
         self.cfg = ctrl_cfg if ctrl_cfg is not None else ControllerConfig()
         if not isinstance(self.cfg, ControllerConfig):
-            raise ConfigError(f'ctrl_cfg must be a ControllerConfig, got {type(self.cfg).__name__}')
+            raise ConfigError(f'ctrl_cfg must be a ControllerConfig, '
+                              f'got {type(self.cfg).__name__}')
         self.r_sum = robot.radius + self.dwa.cfg.obstacle_radius
         self._clear()
 
@@ -293,7 +296,8 @@ class FusionController:
         if obstacles.shape[0] == 0 or np.hypot(*(p - xy)) > self.cfg.hidden_skip_m:
             return False
         near = obstacles[((obstacles - p) ** 2).sum(axis=1) <= self.cfg.cover_radius ** 2]
-        return near.shape[0] > 0 and not segment_clear(xy, p, near, self.dwa.cfg.obstacle_radius + 0.05)
+        return near.shape[0] > 0 and not segment_clear(xy, p, near,
+                                                       self.dwa.cfg.obstacle_radius + 0.05)
 
     def _move_along_path(self, i: int, xy: np.ndarray, obstacles: np.ndarray) -> bool:
         """Replace key point i, which an obstacle covers, by the first free path sample
@@ -325,9 +329,11 @@ class FusionController:
                     why = 'key point covered by an obstacle, moved along the path'
                     continue
                 why = 'key point covered by an obstacle, skipped'
-            elif (s_robot >= self._kp_s[self.index] or np.hypot(*(nxt - xy)) < np.hypot(*(nxt - kp))) \
+            elif (s_robot >= self._kp_s[self.index]
+                  or np.hypot(*(nxt - xy)) < np.hypot(*(nxt - kp))) \
                     and (segment_clear(xy, nxt, obstacles, self.r_sum)
-                         or self._kp_blocked(nxt, obstacles) or self._kp_hidden(xy, nxt, obstacles)):
+                         or self._kp_blocked(nxt, obstacles)
+                         or self._kp_hidden(xy, nxt, obstacles)):
                 # passed; the next one is in sight, or covered (then moved or skipped in turn)
                 why = 'key point passed, skipped'
             else:
@@ -366,7 +372,8 @@ class FusionController:
             if p.shape != (3,) or vel.shape != (2,) or not np.isfinite(np.r_[p, vel]).all():
                 raise ConfigError(f'pose (3,) and velocity (2,) must be finite, '
                                   f'got {pose!r}, {velocity!r}')
-            obs = np.asarray(obstacles if obstacles is not None else np.zeros((0, 2)), dtype=np.float64)
+            obs = np.asarray(obstacles if obstacles is not None else np.zeros((0, 2)),
+                             dtype=np.float64)
             if obs.size == 0:
                 obs = np.zeros((0, 2))
             if obs.ndim != 2 or obs.shape[1] != 2:
@@ -418,7 +425,8 @@ class FusionController:
         elif self._no_adm_since is None:
             self._no_adm_since = t
         stuck = ''
-        if self._no_adm_since is not None and t - self._no_adm_since >= self.cfg.no_admissible_time:
+        if self._no_adm_since is not None \
+                and t - self._no_adm_since >= self.cfg.no_admissible_time:
             stuck = f'no admissible velocity for {t - self._no_adm_since:.1f} s'
         else:
             state = self._progress(t, p)
@@ -445,7 +453,8 @@ class FusionController:
     # --- goal and progress ----------------------------------------------------------
     def _window_w(self, vel: np.ndarray, w: float) -> float:
         dw = self.robot.acc_w_max * self.robot.dt
-        return float(np.clip(w, max(-self.robot.w_max, vel[1] - dw), min(self.robot.w_max, vel[1] + dw)))
+        return float(np.clip(w, max(-self.robot.w_max, vel[1] - dw),
+                             min(self.robot.w_max, vel[1] + dw)))
 
     def _brake_w(self, vel: np.ndarray) -> float:
         """w [rad/s] that keeps the current curvature while the base brakes to v = 0 at

@@ -72,8 +72,8 @@ class DWAConfig:
     v_floor [m/s]: arcs (v, w) slower than this are also judged on the arc (v_floor, w) -
     where the robot goes if it speeds up - for dist, trajcost and eq. 9 (0 disables), so
     that creeping or standing still toward an obstacle does not look safer than driving
-    toward it; collisions are still tested on the real arcs. goal_radius [m]: arc points within it of
-    the local goal score full heading (an arc through the goal is not penalised for
+    toward it; collisions are still tested on the real arcs. goal_radius [m]: arc points
+    within it of the local goal score full heading (an arc through the goal is not penalised for
     pointing past it).
     max_turn [rad]: arcs that would turn more than this over the horizon are left out of the
     sampled window (|w| <= max_turn / predict_time; None keeps all). With the paper's
@@ -122,8 +122,9 @@ class DWAConfig:
             if getattr(self, name) not in allowed:
                 raise ConfigError(f'{name} must be one of {allowed}, got {getattr(self, name)!r}')
         if self.exact_margin < 2.2 * self.grid_resolution:
-            raise ConfigError(f'exact_margin ({self.exact_margin}) must be >= 2.2 * grid_resolution '
-                              f'({2.2 * self.grid_resolution:.4g}) so that collision tests stay exact')
+            raise ConfigError(f'exact_margin ({self.exact_margin}) must be >= 2.2 * '
+                              f'grid_resolution ({2.2 * self.grid_resolution:.4g}) '
+                              f'so that collision tests stay exact')
         if self.alpha + self.beta + self.gamma + self.theta <= 0.0:
             raise ConfigError('at least one of alpha, beta, gamma, theta must be > 0')
 
@@ -202,7 +203,8 @@ def admissible_velocities(v: np.ndarray, w: np.ndarray, dist: np.ndarray,
 
 
 def rollout(pose: np.ndarray, v: np.ndarray, w: np.ndarray, dt: float, steps: int) -> np.ndarray:
-    """Eq. 6 applied ``steps`` times to every (v, w) at once -> (S, steps + 1, 3), start included."""
+    """Eq. 6 applied ``steps`` times to every (v, w) at once -> (S, steps + 1, 3), start
+    included."""
     k = np.arange(steps + 1, dtype=np.float64)
     yaw = pose[2] + np.outer(w * dt, k)                        # (S, T)
     x = np.empty_like(yaw)
@@ -248,7 +250,8 @@ def _grid_field(pts: np.ndarray, obs: np.ndarray, upper: float, cell: float):
     (field, lower-left corner, obstacles inside the box) or None when no obstacle is inside."""
     lo = pts.min(axis=0) - upper
     hi = pts.max(axis=0) + upper
-    obs = obs[((obs >= lo) & (obs <= hi)).all(axis=1)]   # farther ones are > upper from every point
+    # farther ones are > upper from every point
+    obs = obs[((obs >= lo) & (obs <= hi)).all(axis=1)]
     if obs.shape[0] == 0:
         return None
     shape = (np.ceil((hi - lo) / cell).astype(np.int64) + 2)[::-1]      # (rows = y, cols = x)
@@ -260,7 +263,8 @@ def _grid_field(pts: np.ndarray, obs: np.ndarray, upper: float, cell: float):
 
 
 @njit(cache=True)
-def _field_lookup(pts, field, lox, loy, cell, obs_x, obs_y, exact_below, upper):  # pragma: no cover
+def _field_lookup(pts, field, lox, loy, cell, obs_x, obs_y,  # pragma: no cover
+                  exact_below, upper):
     """Bilinear lookup of the distance field at points (P, 2); exact where the field says
     closer than ``exact_below`` [m] (obstacles sorted by x)."""
     n = pts.shape[0]
@@ -490,7 +494,8 @@ def evaluate(cfg: DWAConfig, heading: np.ndarray, dist: np.ndarray, velocity: np
     return cfg.alpha * heading + cfg.beta * dist + cfg.gamma * velocity + cfg.theta * traj_cost
 
 
-def smooth(scores: np.ndarray, valid: np.ndarray, shape: tuple[int, int], sigma: float) -> np.ndarray:
+def smooth(scores: np.ndarray, valid: np.ndarray, shape: tuple[int, int],
+           sigma: float) -> np.ndarray:
     """sigma of eqs. 11/15 after Fox et al. 1997: Gaussian smoothing of the weighted sum over
     neighbouring (v, w) samples; excluded samples count as 0, so velocities next to
     collisions lose score. Returns -inf where not valid."""
@@ -521,7 +526,8 @@ class DWAPlanner:
         if not isinstance(self.cfg, DWAConfig):
             raise ConfigError(f'cfg must be a DWAConfig, got {type(self.cfg).__name__}')
         self.dt = self.cfg.sim_dt if self.cfg.sim_dt is not None else robot.dt
-        horizon = self.cfg.predict_time if self.cfg.predict_time is not None else robot.predict_time
+        horizon = (self.cfg.predict_time if self.cfg.predict_time is not None
+                   else robot.predict_time)
         self.steps = max(1, int(round(horizon / self.dt)))
         self.r_sum = robot.radius + self.cfg.obstacle_radius
         self.v_floor = min(self.cfg.v_floor, robot.v_max)      # look-ahead speed of slow arcs
@@ -533,7 +539,8 @@ class DWAPlanner:
     def rollout_samples(self, pose: np.ndarray, samples: np.ndarray) -> np.ndarray:
         """(S, T, 3) arcs of the given (v, w) samples from ``pose``."""
         return _rollout_nb(float(pose[0]), float(pose[1]), float(pose[2]),
-                           np.ascontiguousarray(samples[:, 0]), np.ascontiguousarray(samples[:, 1]),
+                           np.ascontiguousarray(samples[:, 0]),
+                           np.ascontiguousarray(samples[:, 1]),
                            float(self.dt), int(self.steps))
 
     def _trajcost_points(self, v: np.ndarray, v_lo: float) -> np.ndarray:
@@ -589,7 +596,8 @@ class DWAPlanner:
             clear_pts = np.minimum(clear_pts, track_clearance(trajs, moving, self.dt,
                                                               self.r_sum)[:, 1:])
         full = np.concatenate((np.full((trajs.shape[0], 1), c0), clear_pts), axis=1)
-        head_pts = heading_score(trajs, goal, None if cfg.heading_mode == 'end' else trajs[0, 0, 2])
+        head_pts = heading_score(trajs, goal,
+                                 None if cfg.heading_mode == 'end' else trajs[0, 0, 2])
         near_goal = ((trajs[..., :2] - goal) ** 2).sum(-1) <= cfg.goal_radius ** 2
         head_pts = np.where(np.maximum.accumulate(near_goal, axis=1), 180.0, head_pts)
         hit = clear_pts <= 0.0

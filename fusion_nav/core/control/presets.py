@@ -52,7 +52,8 @@ def config_dirs() -> list[Path]:
 
 def _resolve_preset(name_or_path: str | Path) -> Path:
     text = str(name_or_path)
-    looks_like_path = isinstance(name_or_path, Path) or '/' in text or text.endswith(('.yaml', '.yml'))
+    looks_like_path = (isinstance(name_or_path, Path) or '/' in text
+                       or text.endswith(('.yaml', '.yml')))
     if looks_like_path:
         path = Path(text).expanduser()
         if not path.is_file():

@@ -81,7 +81,8 @@ class RobotConfig:
 
 
 def step(pose: Any, v: Any, w: Any, dt: float) -> np.ndarray:
-    """Eq. 6: advance pose(s) (..., 3) = (x [m], y [m], yaw [rad]) by (v [m/s], w [rad/s]) for dt [s].
+    """Eq. 6: advance pose(s) (..., 3) = (x [m], y [m], yaw [rad]) by (v [m/s], w [rad/s])
+    for dt [s].
 
     Position moves along the previous heading, then the heading turns by w*dt (the yaw is not
     wrapped). Pure: returns a new float64 array; broadcasts over arrays of poses and commands.

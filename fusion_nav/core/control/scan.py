@@ -36,7 +36,8 @@ def _vector(name: str, value: Any, n: int) -> np.ndarray:
 
 
 def scan_to_points(ranges: Any, angle_min: float, angle_increment: float, range_min: float,
-                   range_max: float, pose: Any, sensor_offset: Any = (0.0, 0.0, 0.0)) -> np.ndarray:
+                   range_max: float, pose: Any,
+                   sensor_offset: Any = (0.0, 0.0, 0.0)) -> np.ndarray:
     """Beam endpoints of a scan as world points (N, 2) [m].
 
     ranges (B,) [m]; beam i points at angle_min + i*angle_increment [rad] in the sensor
@@ -96,6 +97,7 @@ def grid_points(grid: Any, center: Any, radius: float) -> np.ndarray:
     rows, cols = np.nonzero(grid.data[j0:j1, i0:i1] == OCCUPIED)
     if rows.size == 0:
         return np.zeros((0, 2))
-    pts = np.asarray(grid.cell_to_world(np.stack((cols + i0, rows + j0), axis=1)), dtype=np.float64)
+    pts = np.asarray(grid.cell_to_world(np.stack((cols + i0, rows + j0), axis=1)),
+                     dtype=np.float64)
     pts = pts.reshape(-1, 2)
     return pts[((pts - c) ** 2).sum(axis=1) <= rad * rad]

@@ -75,7 +75,8 @@ class GridMap:
         return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
 
     def world_to_cell(self, xy) -> np.ndarray:
-        """World points (..., 2) [m] to integer cells (..., 2) as (col i, row j); no bounds check."""
+        """World points (..., 2) [m] to integer cells (..., 2) as (col i, row j); no bounds
+        check."""
         return np.floor(self._to_map_frame(xy) / self.resolution).astype(np.int64)
 
     def cell_to_world(self, ij) -> np.ndarray:
@@ -91,7 +92,8 @@ class GridMap:
     def in_bounds(self, ij) -> np.ndarray:
         """True where cells (..., 2) lie inside the grid."""
         ij = np.asarray(ij)
-        return (ij[..., 0] >= 0) & (ij[..., 0] < self.width) & (ij[..., 1] >= 0) & (ij[..., 1] < self.height)
+        return ((ij[..., 0] >= 0) & (ij[..., 0] < self.width)
+                & (ij[..., 1] >= 0) & (ij[..., 1] < self.height))
 
     def contains(self, xy) -> np.ndarray:
         """True where world points (..., 2) lie on the map."""

@@ -128,7 +128,8 @@ def _parse_metadata(doc: dict, path: Path) -> dict:
         raise _fail(path, 'origin', f'must be a list [x, y, yaw] of 3 numbers, got {origin!r}')
     origin = tuple(_number({'origin': v}, 'origin', path) for v in origin)
     if max(abs(origin[0]), abs(origin[1])) > MAX_COORDINATE:
-        raise _fail(path, 'origin', f'x and y must be within +-{MAX_COORDINATE:g} m, got {origin!r}')
+        raise _fail(path, 'origin',
+                    f'x and y must be within +-{MAX_COORDINATE:g} m, got {origin!r}')
 
     if 'negate' not in doc:
         raise _fail(path, 'negate', 'missing key')
@@ -165,7 +166,8 @@ def _read_channels(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.nd
             if img.mode == '1':
                 img = img.convert('L')
             elif img.mode in ('P', 'PA'):
-                img = img.convert('RGBA' if 'transparency' in img.info or img.mode == 'PA' else 'RGB')
+                img = img.convert('RGBA' if 'transparency' in img.info or img.mode == 'PA'
+                                  else 'RGB')
             elif img.mode not in ('L', 'LA', 'RGB', 'RGBA', 'I', 'I;16', 'I;16B', 'I;16L'):
                 img = img.convert('RGB')
             mode = img.mode

@@ -112,7 +112,8 @@ def load_scenarios(path: str | os.PathLike) -> np.ndarray:
             ints = [int(w) for w in (words[0], *words[2:8])]
             optimal = float(words[8])
         except ValueError:
-            raise MapError(f'{path}: line {n + 1}: non-numeric field in {line.strip()!r}') from None
+            raise MapError(f'{path}: line {n + 1}: '
+                           f'non-numeric field in {line.strip()!r}') from None
         bucket, w, h, sx, sy, gx, gy = ints
         if w <= 0 or h <= 0 or not (0 <= sx < w and 0 <= gx < w and 0 <= sy < h and 0 <= gy < h):
             raise MapError(f'{path}: line {n + 1}: start/goal outside the {w}x{h} map')

@@ -145,7 +145,8 @@ class SupervisorConfig:
                                  'as a failed recovery [s]')
     progress_window: float = doc(30.0, 'no progress (progress_step toward the goal or '
                                        'along a plan) for this long is a failure [s]')
-    progress_step: float = doc(0.5, 'progress means at least this far toward the goal or along a plan [m]')
+    progress_step: float = doc(0.5, 'progress means at least this far toward the goal or '
+                                    'along a plan [m]')
     circling_angle: float = doc(2.0 * math.pi, 'turning this much without progress is '
                                                'circling [rad]')
     circling_window: float = doc(15.0, 'the window in which circling is judged [s]')

@@ -214,7 +214,8 @@ class GlobalNavigator:
         """A replan deferred by ``replan_min_interval`` once it is due, and periodic
         replanning (``replan_period`` > 0); True when a plan was requested."""
         with self._lock:
-            if self._deferred is not None and t - self._last_plan_t >= self.cfg.replan_min_interval:
+            if self._deferred is not None \
+                    and t - self._last_plan_t >= self.cfg.replan_min_interval:
                 trigger, self._deferred = self._deferred, None
                 if self.plan is not None and self.pose is not None \
                         and self._plan_blocked(self.pose):
@@ -245,7 +246,8 @@ class GlobalNavigator:
                                 goal=goal, trigger=req['trigger'])
             self._request = None
             blocked = self.layer.blocked(self.radius, self.planner.allow_unknown)
-            return PlanJob(goal_id=self.goal['id'], goal=self.goal['xy'], goal_yaw=self.goal['yaw'],
+            return PlanJob(goal_id=self.goal['id'], goal=self.goal['xy'],
+                           goal_yaw=self.goal['yaw'],
                            trigger=req['trigger'], grid=self.layer.grid, blocked=blocked,
                            pose=self.pose.copy())
 

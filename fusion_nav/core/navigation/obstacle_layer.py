@@ -42,8 +42,9 @@ class ObstacleLayer:
     ``update`` applies one scan at the caller's time ``t`` [s]: beams clear the cells they pass
     (up to half a cell before the hit, or ``clear_range`` for a beam without return), returns
     not explained by the static map mark their cell, cells overlapping the disc of
-    ``footprint_radius`` around the robot are cleared, and marks not seen again for ``decay_time`` are forgotten. Static
-    obstacles are never marked nor cleared. ``combined()`` is the map the planner uses,
+    ``footprint_radius`` around the robot are cleared, and marks not seen again for
+    ``decay_time`` are forgotten. Static obstacles are never marked nor cleared.
+    ``combined()`` is the map the planner uses,
     ``blocked(radius)`` its inflated mask (the static part computed once per radius).
     """
 

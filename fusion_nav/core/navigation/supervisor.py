@@ -8,9 +8,9 @@ replans) climb the recovery ladder of ``SupervisorConfig.recoveries`` in order: 
 side to clear the sensed layer around the robot and replan, ask for a replan, back up, rotate
 in place toward the path, wait; after the last one the goal is given up with the reason.
 Getting ``reset_distance`` closer to the goal than ever before the last failure starts the
-ladder over;
-``max_recoveries`` per goal bounds the whole. Every method takes the caller's time [s]; the ROS node
-``local_planner`` and the ROS-free ``run_navigation`` drive the same object.
+ladder over; ``max_recoveries`` per goal bounds the whole. Every method takes the caller's
+time [s]; the ROS node ``local_planner`` and the ROS-free ``run_navigation`` drive the same
+object.
 
 The supervisor owns the moving-obstacle tracker (``tracker.ObstacleTracker``): once per
 control step it feeds it the newest scan (with the static map of ``set_map``), and hands the
@@ -81,7 +81,8 @@ class TrackMonitor:
         if progressed:
             self.t_progress, self.turned = t, 0.0
             return ''
-        if self.turned >= self.cfg.circling_angle and t - self.t_progress <= self.cfg.circling_window:
+        if self.turned >= self.cfg.circling_angle \
+                and t - self.t_progress <= self.cfg.circling_window:
             return (f'circling: turned {math.degrees(self.turned):.0f} deg without '
                     f'{d:g} m of progress')
         if t - self.t_progress >= self.cfg.progress_window:
@@ -109,7 +110,8 @@ class LocalSupervisor:
         self.odom: tuple[float, np.ndarray, np.ndarray] | None = None
         self.scan: tuple[float, np.ndarray] | None = None
         self.plan: Plan | None = None
-        self.phase = 'idle'              # idle | follow | wait_plan | backup | rotate | wait | done
+        # idle | follow | wait_plan | backup | rotate | wait | done
+        self.phase = 'idle'
         self.status = 'idle'
         self.reason = 'no plan yet'
         self.goal: tuple[float, float] | None = None
