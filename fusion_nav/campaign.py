@@ -621,7 +621,10 @@ def format_summary(mode: str, s: dict) -> list[str]:
     lines.append(f'efficiency (reached)       median {_f(s["efficiency_median"], ".3f")}, '
                  f'p10 {_f(s["efficiency_p10"], ".3f")} over {s["reached"]} run(s)')
     lines.append(f'travel time (reached)      median {_f(s["travel_time_median_s"], ".1f", " s")}')
-    ms = (lambda v: None if v is None else 1e3 * v)
+
+    def ms(v):
+        return None if v is None else 1e3 * v
+
     lines.append('plan time                  median '
                  f'{_f(ms(s["plan_time_median_s"]), ".1f", " ms")}, '
                  f'max {_f(ms(s["plan_time_max_s"]), ".1f", " ms")}')

@@ -441,7 +441,8 @@ def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
     stack = Stack(opts, env)
     code = None
     try:
-        print(f'starting {", ".join(NODES)} (ROS_DOMAIN_ID={stack.children.env.get("ROS_DOMAIN_ID", "0")}, '
+        print(f'starting {", ".join(NODES)} '
+              f'(ROS_DOMAIN_ID={stack.children.env.get("ROS_DOMAIN_ID", "0")}, '
               f'discovery {stack.children.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, '
               f'{opts.real_time_factor:g}x real time)', file=out, flush=True)
         stack.start()
@@ -505,7 +506,8 @@ def build_parser():
         'drive the simulated XQ-5 to a goal. Without --goal the stack runs until Ctrl-C.'))
     p.add_argument('--map', default='maps/paper_30x30.yaml', help='Nav2 map YAML of the planner')
     p.add_argument('--world', default=None, help='world map of the simulator (default: --map)')
-    p.add_argument('--params', default=None, help='ROS params file (default: config/fusion_nav.yaml)')
+    p.add_argument('--params', default=None,
+                   help='ROS params file (default: config/fusion_nav.yaml)')
     p.add_argument('--start', nargs=3, type=float, action='append', default=None,
                    metavar=('X', 'Y', 'YAW'),
                    help='initial pose (default 5 2 1.57); once per robot with --robots')
@@ -524,7 +526,8 @@ def build_parser():
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--rtf', type=float, default=None,
                    help='real-time factor of the simulation (default 4 with --goal, 1 without)')
-    p.add_argument('--timeout', type=float, default=300.0, help='simulated seconds to reach the goal')
+    p.add_argument('--timeout', type=float, default=300.0,
+                   help='simulated seconds to reach the goal')
     p.add_argument('--metrics', default=None, help='write the metrics JSON here')
     p.add_argument('--plot', default=None, help='write a PNG of the run here')
     p.add_argument('--log-dir', default=None, help='node logs (default: a temporary directory)')

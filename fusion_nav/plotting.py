@@ -25,7 +25,8 @@ def map_extent(grid) -> tuple[float, float, float, float]:
 
 
 def draw_map(ax, grid, robot_radius: float = 0.0, allow_unknown: bool = False) -> None:
-    """Occupied black, unknown grey, inflated margin light grey, free white (origin yaw ignored)."""
+    """Occupied black, unknown grey, inflated margin light grey, free white (origin yaw
+    ignored)."""
     shade = np.ones(grid.data.shape)
     if robot_radius > 0.0:
         shade[grid.blocked_mask(robot_radius, allow_unknown=True)] = 0.82

@@ -33,8 +33,10 @@ def plot_run(grid, metrics: dict, out_path: str | Path) -> Path:
         for x, y, r, vx, vy in world.get('moving', []):
             ax.add_patch(Circle((x, y), r, color='tab:red', alpha=0.4))
             ax.arrow(x, y, 3 * vx, 3 * vy, color='tab:red', width=0.03)
-        for key, style, label in (('plan_first', dict(color='tab:blue', ls='--', lw=1.2), 'first plan'),
-                                  ('plan_last', dict(color='tab:cyan', ls=':', lw=1.2), 'last plan')):
+        for key, style, label in (('plan_first', dict(color='tab:blue', ls='--', lw=1.2),
+                                   'first plan'),
+                                  ('plan_last', dict(color='tab:cyan', ls=':', lw=1.2),
+                                   'last plan')):
             pts = np.asarray(metrics.get(key) or [], float).reshape(-1, 2)
             if len(pts) and (key == 'plan_first' or metrics.get('plans', 0) > 1):
                 ax.plot(pts[:, 0], pts[:, 1], label=label, **style)
@@ -49,7 +51,8 @@ def plot_run(grid, metrics: dict, out_path: str | Path) -> Path:
         ax.set_ylabel('y [m]')
         ax.set_aspect('equal')
         ax.set_title(f"{metrics.get('outcome')}: {metrics.get('travel_time_s', 0.0):.1f} s, "
-                     f"{metrics.get('collisions', 0)} collisions, {metrics.get('plans', 0)} plan(s)")
+                     f"{metrics.get('collisions', 0)} collisions, "
+                     f"{metrics.get('plans', 0)} plan(s)")
         ax.legend(loc='upper left', fontsize=8)
         fig.tight_layout()
         fig.savefig(out_path, dpi=110)

@@ -82,7 +82,8 @@ def save_runs(path: str | Path, panels: Sequence[tuple[Any, Any, str]], ncols: i
     n = len(panels)
     ncols = ncols or n
     nrows = (n + ncols - 1) // ncols
-    fig, axes = plt.subplots(nrows, ncols, figsize=(panel_size * ncols, panel_size * nrows), squeeze=False)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(panel_size * ncols, panel_size * nrows),
+                             squeeze=False)
     for ax, (grid, result, title) in zip(axes.ravel(), panels):
         draw_run(ax, grid, result, title)
     for ax in axes.ravel()[n:]:

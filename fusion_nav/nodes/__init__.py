@@ -45,7 +45,8 @@ def run_node(factory: Callable[[], object], name: str, args: list[str] | None = 
     signal.signal(signal.SIGINT, _raise_interrupt)
     signal.signal(signal.SIGTERM, _raise_interrupt)
     node = None
-    executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else SingleThreadedExecutor()
+    executor = (MultiThreadedExecutor(num_threads=threads) if threads > 1
+                else SingleThreadedExecutor())
     if events_executor:
         try:
             from rclpy.experimental import EventsExecutor

@@ -97,7 +97,8 @@ class LocalPlanner(Node):
         self.sup = LocalSupervisor(self.robot, self.dwa_cfg, self.ctrl_params.value,
                                    self.sup_params.value, self.tracker_params.value)
         self._warm_up()
-        self._candidates = DWAPlanner(self.robot, self.dwa_cfg) if p['publish_candidates'] else None
+        self._candidates = (DWAPlanner(self.robot, self.dwa_cfg) if p['publish_candidates']
+                            else None)
         self.period = p['control_period'] if p['control_period'] > 0.0 else self.robot.dt
         self._parts: dict[float, dict] = {}
         self._velocity = np.zeros(2)

@@ -77,7 +77,8 @@ class MapLoader(Node):
                     self.get_logger().error(f'map not reloaded: {exc}')
                     return SetParametersResult(successful=False, reason=str(exc))
             elif p.name == 'frame_id':
-                return SetParametersResult(successful=False, reason='frame_id is read-only at run time')
+                return SetParametersResult(successful=False,
+                                           reason='frame_id is read-only at run time')
         return SetParametersResult(successful=True)
 
     def _after_set_parameters(self, params) -> None:

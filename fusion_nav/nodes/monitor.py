@@ -76,7 +76,8 @@ class Monitor(Node):
             out.append('sim_base /odom and /sim/world')
         if self.sim_time() <= 0.0:
             out.append('/clock')
-        if self.goal_pub.get_subscription_count() < 1 or not self._has('scan', 'global_planner', True) \
+        if self.goal_pub.get_subscription_count() < 1 \
+                or not self._has('scan', 'global_planner', True) \
                 or not self.infos:
             out.append('global_planner on /goal_pose and /plan_info (ready)')
         if self.status is None or not self._has('plan', 'local_planner', True):

@@ -11,8 +11,9 @@ other node then runs with use_sim_time), and the ground truth: ``/sim/obstacles`
 frame coincides with ``map`` (odometry is exact, the robot starts at ``initial_pose`` in map
 coordinates); with tf2_ros it broadcasts ``map -> odom`` (identity) and ``odom -> base_link``
 with every odometry message and the static ``base_link -> base_scan`` (``nodes/tf_publish``;
-frame names are parameters). The robot stops when no command arrived for ``cmd_timeout`` simulated seconds.
-Physics runs in a thread paced by the wall clock; when the machine cannot keep up the
+frame names are parameters). The robot stops when no command arrived for ``cmd_timeout``
+simulated seconds. Physics runs in a thread paced by the wall clock; when the machine cannot
+keep up the
 simulation slows down instead of jumping. With ``lockstep`` it also waits for the controller:
 it never runs more than ``lockstep_horizon`` simulated seconds past the last command, so a
 starved controller slows the simulation down instead of driving blind (used by the tests).
@@ -69,7 +70,8 @@ PARAMS = {  # name: (default, description)
     'map_yaml': ('', "world map (Nav2 YAML); may differ from the planner's map"),
     'preset': ('xq5', 'robot preset (paper | xq5 | path to a preset YAML)'),
     'initial_pose': ([0.0, 0.0, 0.0], 'x [m], y [m], yaw [rad] in the map frame'),
-    'random_obstacles': (0, 'unknown square obstacles dropped on the path to obstacle_goal (Table 4)'),
+    'random_obstacles': (0, 'unknown square obstacles dropped on the path to obstacle_goal '
+                            '(Table 4)'),
     'random_moving': (0, 'moving discs crossing the path to obstacle_goal'),
     'obstacle_goal': ([0.0, 0.0], 'goal whose planned path the random obstacles are put on'),
     'obstacle_size': (0.0, 'side of a random square obstacle [m]; 0.0: the map resolution, '
@@ -211,7 +213,8 @@ class SimBase(Node):
         self._stop = threading.Event()
         self._cmd_event = threading.Event()
 
-        self.pub_clock = self.create_publisher(Clock, '/clock', CLOCK_QOS) if p['publish_clock'] else None
+        self.pub_clock = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
+                          if p['publish_clock'] else None)
         self.pub_markers = self.create_publisher(MarkerArray, 'sim/obstacles', DEFAULT_QOS)
         self.pub_world = self.create_publisher(String, 'sim/world', STATUS_QOS)
         self.frames = Frames(p['map_frame'], p['odom_frame'], p['base_frame'], p['scan_frame'])

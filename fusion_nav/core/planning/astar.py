@@ -40,13 +40,15 @@ OPTIMAL_ALGORITHMS = ('astar', 'jps', 'alt')  # the traditional A*'s optimal pat
 
 @njit(cache=True)
 def euclidean_heuristic(dx: float, dy: float) -> float:
-    """Eq. 2: h(n) = sqrt((x_goal - x_n)^2 + (y_goal - y_n)^2) for offsets (dx, dy) [cells or m]."""
+    """Eq. 2: h(n) = sqrt((x_goal - x_n)^2 + (y_goal - y_n)^2) for offsets (dx, dy) [cells
+    or m]."""
     return math.sqrt(dx * dx + dy * dy)
 
 
 @njit(cache=True)
 def octile_heuristic(dx: float, dy: float) -> float:
-    """Octile distance: the shortest 8-connected path length on an empty grid (not in the paper)."""
+    """Octile distance: the shortest 8-connected path length on an empty grid (not in the
+    paper)."""
     ax = abs(dx)
     ay = abs(dy)
     return max(ax, ay) + (SQRT2 - 1.0) * min(ax, ay)
@@ -129,7 +131,8 @@ def _search(blocked_pad, width_pad, start, goal, adaptive, octile, corner_cuttin
     parent = np.full(n, -1, dtype=np.int32)
     done = blocked_pad.copy()  # 1 = blocked or closed: one test per neighbour
     offsets = np.array([1, -1, width_pad, -width_pad,
-                        width_pad + 1, width_pad - 1, -width_pad + 1, -width_pad - 1], dtype=np.int64)
+                        width_pad + 1, width_pad - 1, -width_pad + 1, -width_pad - 1],
+                       dtype=np.int64)
     # (x, y) parts of each step; a diagonal step (k >= 4) must not cut cur + x or cur + y * W
     off_x = np.array([1, -1, 0, 0, 1, -1, 1, -1], dtype=np.int64)
     off_y = np.array([0, 0, 1, -1, 1, 1, -1, -1], dtype=np.int64)
@@ -283,7 +286,8 @@ def astar_search(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, i
     if padded is None:
         padded = pad_blocked(blocked)
     elif padded.shape != (blocked.shape[0] + 2, blocked.shape[1] + 2):
-        raise ConfigError(f'padded mask shape {padded.shape} does not fit the grid {blocked.shape}')
+        raise ConfigError(f'padded mask shape {padded.shape} does not fit the grid '
+                          f'{blocked.shape}')
     height, width = blocked.shape
     for name, (i, j) in (('start', start), ('goal', goal)):
         if not (0 <= i < width and 0 <= j < height):

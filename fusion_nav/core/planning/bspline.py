@@ -78,7 +78,8 @@ def resample(polyline: np.ndarray, spacing: float) -> np.ndarray:
     if s[-1] <= 0.0:
         return polyline[:1].copy()
     target = np.linspace(0.0, s[-1], max(int(math.ceil(s[-1] / spacing)), 1) + 1)
-    return np.stack([np.interp(target, s, polyline[:, c]) for c in range(polyline.shape[1])], axis=-1)
+    return np.stack([np.interp(target, s, polyline[:, c]) for c in range(polyline.shape[1])],
+                    axis=-1)
 
 
 def densify(polyline: np.ndarray, spacing: float) -> np.ndarray:
@@ -99,7 +100,8 @@ def _smooth_once(ctrl: np.ndarray, spacing: float, oversample: int) -> np.ndarra
     passes through it at a knot, so the sampled polyline keeps that vertex exactly.
     """
     poly_len = float(np.hypot(*np.diff(ctrl, axis=0).T).sum())
-    u = np.linspace(0.0, 1.0, max(int(math.ceil(poly_len / spacing)) * oversample, 2 * len(ctrl)) + 1)
+    u = np.linspace(0.0, 1.0,
+                    max(int(math.ceil(poly_len / spacing)) * oversample, 2 * len(ctrl)) + 1)
     dense = bspline_curve(ctrl, u)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(dense, axis=0).T))])
     if s[-1] <= 0.0:
@@ -129,7 +131,8 @@ def smooth_path(key_points, spacing: float, collision: GridCollision | None = No
     """
     key = np.asarray(key_points, dtype=float)
     if key.ndim != 2 or key.shape[1] != 2 or len(key) == 0 or not np.isfinite(key).all():
-        raise ConfigError(f'key_points must be a finite, non-empty (K, 2) array, got shape {key.shape}')
+        raise ConfigError(f'key_points must be a finite, non-empty (K, 2) array, '
+                          f'got shape {key.shape}')
     if not (np.isfinite(spacing) and spacing > 0.0):
         raise ConfigError(f'spacing must be a positive distance [m], got {spacing!r}')
     if len(key) < 3:  # a point, or a straight segment (the spline of two points)
@@ -148,7 +151,8 @@ def smooth_path(key_points, spacing: float, collision: GridCollision | None = No
         # deg + 1 points of every knot span the piece touches (the support of eq. 16)
         deg = min(DEGREE, len(ctrl) - 1)
         knots = clamped_uniform_knots(len(ctrl), deg)
-        spans = np.clip(np.searchsorted(knots, samples[:, 2], side='right') - 1, deg, len(ctrl) - 1)
+        spans = np.clip(np.searchsorted(knots, samples[:, 2], side='right') - 1, deg,
+                        len(ctrl) - 1)
         lo, hi = spans[bad], spans[bad + 1]
         touched = np.zeros(len(ctrl) + 1, dtype=int)
         np.add.at(touched, lo - deg, 1)

@@ -205,7 +205,8 @@ def douglas_peucker_indices(points, d_threshold: float,
     return np.flatnonzero(keep)
 
 
-def douglas_peucker(points, d_threshold: float, collision: GridCollision | None = None) -> np.ndarray:
+def douglas_peucker(points, d_threshold: float,
+                    collision: GridCollision | None = None) -> np.ndarray:
     """The key points (K, 2) of ``points`` (N, 2) kept by :func:`douglas_peucker_indices`."""
     pts = np.asarray(points, dtype=float)
     return pts[douglas_peucker_indices(pts, d_threshold, collision)]

@@ -35,7 +35,8 @@ class LidarConfig:
     seed: int | None = 0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.beams, (int, np.integer)) or isinstance(self.beams, bool) or self.beams < 1:
+        if not isinstance(self.beams, (int, np.integer)) or isinstance(self.beams, bool) \
+                or self.beams < 1:
             raise ConfigError(f'LidarConfig.beams must be an integer >= 1, got {self.beams!r}')
         for name in ('range_min', 'range_max', 'rate_hz', 'angle_min', 'noise_std'):
             val = getattr(self, name)
@@ -44,19 +45,23 @@ class LidarConfig:
         if self.range_min < 0.0:
             raise ConfigError(f'LidarConfig.range_min must be >= 0, got {self.range_min!r}')
         if not self.range_max > self.range_min:
-            raise ConfigError(f'LidarConfig.range_max must exceed range_min, got {self.range_max!r}')
+            raise ConfigError(f'LidarConfig.range_max must exceed range_min, '
+                              f'got {self.range_max!r}')
         if self.rate_hz <= 0.0:
             raise ConfigError(f'LidarConfig.rate_hz must be > 0, got {self.rate_hz!r}')
         if self.noise_std < 0.0:
             raise ConfigError(f'LidarConfig.noise_std must be >= 0, got {self.noise_std!r}')
         inc = self.angle_increment
-        if inc is not None and not (isinstance(inc, (int, float)) and math.isfinite(inc) and inc > 0.0):
-            raise ConfigError(f'LidarConfig.angle_increment must be a finite number > 0, got {inc!r}')
+        if inc is not None and not (isinstance(inc, (int, float)) and math.isfinite(inc)
+                                    and inc > 0.0):
+            raise ConfigError(f'LidarConfig.angle_increment must be a finite number > 0, '
+                              f'got {inc!r}')
 
     @property
     def increment(self) -> float:
         """Angle between beams [rad]."""
-        return self.angle_increment if self.angle_increment is not None else 2.0 * math.pi / self.beams
+        return (self.angle_increment if self.angle_increment is not None
+                else 2.0 * math.pi / self.beams)
 
     @property
     def angle_max(self) -> float:
@@ -226,7 +231,8 @@ def cast_rays(world: World, origin_xy, angles: np.ndarray, max_range: float,
         cg, sg = np.cos(angles - yaw), np.sin(angles - yaw)
     else:
         cg, sg = cos_a, sin_a
-    r = _dda(world.occupied, g.resolution, dxm, dym, cg, sg, float(max_range), world.bounds_are_walls)
+    r = _dda(world.occupied, g.resolution, dxm, dym, cg, sg, float(max_range),
+             world.bounds_are_walls)
     circles = world.circle_array
     if include_moving and len(world.moving):
         circles = np.vstack([circles, world.moving[:, :3]])

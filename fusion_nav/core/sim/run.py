@@ -104,7 +104,8 @@ class NavResult:
         """JSON-able summary; ``arrays`` adds the track and the plans."""
         out = {k: getattr(self, k) for k in (
             'reached', 'status', 'reason', 'collisions', 'travel_time_s', 'length_m',
-            'turning_angle_deg', 'rotation_deg', 'mean_abs_w', 'rms_angular_acc', 'min_clearance_m',
+            'turning_angle_deg', 'rotation_deg', 'mean_abs_w', 'rms_angular_acc',
+            'min_clearance_m',
             'plan_time_s', 'planned_length_m', 'planned_turning_angle_deg', 'replans', 'steps',
             'recoveries',
             'wall_time_s', 'real_time_factor', 'planner', 'theta', 'seed')}
@@ -410,7 +411,8 @@ def drive(agents: list[RobotRun], step) -> float:
 
 def run_navigation(grid: GridMap, start_pose, goal_xy, planner: str = 'adaptive',
                    preset='xq5', theta: float | None = None, obstacles=0, moving=0,
-                   seed: int = 0, timeout_s: float | None = None, world_grid: GridMap | None = None,
+                   seed: int = 0, timeout_s: float | None = None,
+                   world_grid: GridMap | None = None,
                    replan: bool = True, controller_cfg: ControllerConfig | None = None,
                    lidar_cfg: LidarConfig | None = None, obstacle_size: float | None = None,
                    moving_speed: float = 0.3, moving_radius: float = 0.3,

@@ -118,7 +118,8 @@ class Simulator:
         try:
             v_cmd, w_cmd = float(v_cmd), float(w_cmd)
         except (TypeError, ValueError):
-            raise ConfigError(f'a command must be two numbers (v, w), got {v_cmd!r}, {w_cmd!r}') from None
+            raise ConfigError(f'a command must be two numbers (v, w), '
+                              f'got {v_cmd!r}, {w_cmd!r}') from None
         v_cmd = v_cmd if math.isfinite(v_cmd) else 0.0
         w_cmd = w_cmd if math.isfinite(w_cmd) else 0.0
         v_lo = min(r.v_min, -r.v_max)

@@ -24,7 +24,8 @@ from ..maps.grid import OCCUPIED, GridMap
 
 def _finite(name: str, **values: float) -> None:
     for field_name, value in values.items():
-        if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value):
+        if not isinstance(value, (int, float, np.floating, np.integer)) \
+                or not math.isfinite(value):
             raise ConfigError(f'{name}.{field_name} must be a finite number, got {value!r}')
 
 
@@ -54,9 +55,11 @@ class BoxObstacle:
     def __post_init__(self) -> None:
         _finite('BoxObstacle', xmin=self.xmin, ymin=self.ymin, xmax=self.xmax, ymax=self.ymax)
         if not self.xmax > self.xmin:
-            raise ConfigError(f'BoxObstacle.xmax must exceed xmin, got xmin={self.xmin!r} xmax={self.xmax!r}')
+            raise ConfigError(f'BoxObstacle.xmax must exceed xmin, '
+                              f'got xmin={self.xmin!r} xmax={self.xmax!r}')
         if not self.ymax > self.ymin:
-            raise ConfigError(f'BoxObstacle.ymax must exceed ymin, got ymin={self.ymin!r} ymax={self.ymax!r}')
+            raise ConfigError(f'BoxObstacle.ymax must exceed ymin, '
+                              f'got ymin={self.ymin!r} ymax={self.ymax!r}')
 
     @classmethod
     def square(cls, cx: float, cy: float, side: float) -> 'BoxObstacle':
@@ -124,12 +127,14 @@ def circle_distance(points: np.ndarray, circles: np.ndarray) -> np.ndarray:
     """Distance [m] from points (N, 2) to the nearest of discs (C, 3) = (x, y, r); 0 inside."""
     if len(circles) == 0:
         return np.full(len(points), np.inf)
-    d = np.hypot(points[:, None, 0] - circles[None, :, 0], points[:, None, 1] - circles[None, :, 1])
+    d = np.hypot(points[:, None, 0] - circles[None, :, 0],
+                 points[:, None, 1] - circles[None, :, 1])
     return np.maximum(d - circles[None, :, 2], 0.0).min(axis=1)
 
 
 def box_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    """Distance [m] from points (N, 2) to the nearest of boxes (B, 4) = (xmin, ymin, xmax, ymax)."""
+    """Distance [m] from points (N, 2) to the nearest of boxes (B, 4) = (xmin, ymin, xmax,
+    ymax)."""
     if len(boxes) == 0:
         return np.full(len(points), np.inf)
     px, py = points[:, None, 0], points[:, None, 1]
@@ -265,7 +270,8 @@ class World:
         for x0, y0, x1, y1 in self.box_array:
             hit |= ((centres[:, 0] + h > x0) & (centres[:, 0] - h < x1)
                     & (centres[:, 1] + h > y0) & (centres[:, 1] - h < y1))
-        data = np.where(hit.reshape(g.height, g.width), OCCUPIED, np.asarray(g.data)).astype(np.int8)
+        data = np.where(hit.reshape(g.height, g.width), OCCUPIED,
+                        np.asarray(g.data)).astype(np.int8)
         return g.with_data(data)
 
     def box_clearance(self, box: BoxObstacle) -> float:
@@ -292,7 +298,8 @@ class World:
             gaps.append(float(np.hypot(dx, dy).min()))
         if len(self.circle_array):
             c = self.circle_array
-            d = box_distance(c[:, :2], np.array([[box.xmin, box.ymin, box.xmax, box.ymax]])) - c[:, 2]
+            d = box_distance(c[:, :2],
+                             np.array([[box.xmin, box.ymin, box.xmax, box.ymax]])) - c[:, 2]
             gaps.append(float(np.maximum(d, 0.0).min()))
         return min(gaps)
 
