@@ -82,7 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--steps', type=int, default=31, help='poses per trajectory (start included)')
     ap.add_argument('--beams', type=int, default=360, help='laser beams (obstacle points)')
     ap.add_argument('--repeats', type=int, default=200, help='timed steps')
-    ap.add_argument('--method', default='grid', choices=('grid', 'kdtree'), help='clearance method')
+    ap.add_argument('--method', default='grid', choices=('grid', 'kdtree'),
+                    help='clearance method')
     ap.add_argument('--tracks', type=int, default=0,
                     help='moving discs checked at their predicted positions (default 0)')
     ap.add_argument('--json', action='store_true', help='print one JSON object')
@@ -114,7 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     out = {
         'median_step_ms': round(statistics.median(times), 4),
         'p90_step_ms': round(float(np.percentile(times, 90)), 4),
-        'median_step_cpu_ms': round(statistics.median(cpu), 4),   # less sensitive to a busy machine
+        # less sensitive to a busy machine
+        'median_step_cpu_ms': round(statistics.median(cpu), 4),
         'trajectories': int(res.samples.shape[0]),
         'steps': int(res.trajectory.shape[0]),
         'beams': args.beams,

@@ -132,7 +132,8 @@ def format_tcod(rows: list[dict]) -> str:
     lines = ['Traditional A* vs tcod.path.AStar (libtcod C), corner cutting allowed, '
              'medians [ms]:',
              f'{"map":34s} {"ours search":>11s} {"ours call":>10s} {"tcod":>8s} '
-             f'{"ratio":>6s} {"ratio call":>10s} {"ratio min":>9s} {"len ours":>9s} {"len tcod":>9s}']
+             f'{"ratio":>6s} {"ratio call":>10s} {"ratio min":>9s} {"len ours":>9s} '
+             f'{"len tcod":>9s}']
     for r in rows:
         lines.append(f'{r["map"]:34s} {r["ours_search_ms"]:11.3f} {r["ours_plan_path_ms"]:10.3f} '
                      f'{r["tcod_ms"]:8.3f} {r["ratio_search"]:6.2f} {r["ratio_plan_path"]:10.2f} '
@@ -441,15 +442,17 @@ def main(argv: list[str] | None = None) -> int:
     print(format_tcod(tcod_rows))
     first = first_call_cost(args.map)
     if 'error' not in first:
-        print(f'\nfresh process: import fusion_nav.core {first["import_s"]:.2f} s, first plan_path '
-              f'call {first["first_call_ms"]:.0f} ms (of which "search" {first["first_search_time_ms"]:.0f} '
-              f'ms: loading the numba cache), second call {first["second_call_ms"]:.1f} ms')
+        print(f'\nfresh process: import fusion_nav.core {first["import_s"]:.2f} s, '
+              f'first plan_path call {first["first_call_ms"]:.0f} ms (of which "search" '
+              f'{first["first_search_time_ms"]:.0f} ms: loading the numba cache), '
+              f'second call {first["second_call_ms"]:.1f} ms')
     if args.json:
         out = {'table1': {'map': args.map, 'rows': rows, 'reductions_pct': reductions(rows),
                           'paper_reductions_pct': PAPER_REDUCTIONS},
                'tcod': tcod_rows, 'first_call': first,
                'versions': versions(),
-               'random_grid': {'size': RANDOM_SIZE, 'density': RANDOM_DENSITY, 'seed': RANDOM_SEED}}
+               'random_grid': {'size': RANDOM_SIZE, 'density': RANDOM_DENSITY,
+                               'seed': RANDOM_SEED}}
         Path(args.json).write_text(json.dumps(out, indent=2) + '\n')
         print(f'\nwrote {args.json}')
     return 0

@@ -125,13 +125,15 @@ def measure_latency(name: str, repeats: int, log_dir: Path, algorithm: str | Non
         rclpy.try_shutdown(context=context)
         procs.stop_all()
     med = statistics.median(lat)
-    return {'map': name, 'algorithm': algorithm, 'median_ms': 1e3 * med, 'max_ms': 1e3 * max(lat), 'min_ms': 1e3 * min(lat),
+    return {'map': name, 'algorithm': algorithm, 'median_ms': 1e3 * med,
+            'max_ms': 1e3 * max(lat), 'min_ms': 1e3 * min(lat),
             'repeats': repeats, 'target_ms': target, 'ok': 1e3 * med < target}
 
 
 def run_rtf(rtf: float, log_dir: Path) -> dict:
     opts = LaunchOptions(map=str(REPO / 'maps/paper_30x30.yaml'), start=(5.0, 2.0, 1.57),
-                         goal=(23.0, 25.0), rtf=rtf, timeout=400.0, log_dir=str(log_dir / f'rtf{rtf:g}'))
+                         goal=(23.0, 25.0), rtf=rtf, timeout=400.0,
+                         log_dir=str(log_dir / f'rtf{rtf:g}'))
     t0 = time.monotonic()
     with Stack(opts) as stack:
         stack.start()

@@ -39,7 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     cmd = [sys.executable, str(ROOT / 'scripts' / 'launch.py'),
            '--map', str(DEFAULT_MAP), '--start', '5', '2', '1.57', '--goal', '23', '25',
            '--obstacles', '2', '--seed', '1',
-           '--metrics', str(args.out / 'demo_metrics.json'), '--plot', str(args.out / 'demo_run.png')]
+           '--metrics', str(args.out / 'demo_metrics.json'),
+           '--plot', str(args.out / 'demo_run.png')]
     print('\nFull stack (map_loader, sim_base, global_planner, local_planner):\n  '
           + ' '.join(cmd[1:]), flush=True)
     try:

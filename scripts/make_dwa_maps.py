@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Write ``maps/dwa_map1`` and ``maps/dwa_map2`` (YAML + PGM): the two DWA test maps of Section 4.1.2.
+"""Write ``maps/dwa_map1`` and ``maps/dwa_map2`` (YAML + PGM): the two DWA test maps of \
+Section 4.1.2.
 
 Both maps run from start (0, 0): map 1 to the goal (10, 8), map 2 to the goal (10, 4), with
 square obstacles (0.6-1.0 m) scattered between them, as in the paper's Figure 8. 0.1 m cells,

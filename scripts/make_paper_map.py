@@ -2,11 +2,11 @@
 """Write ``maps/paper_30x30.yaml`` + ``.pgm``: the 30 x 30 multi-obstacle map of Section 4.1.1.
 
 1 m cells, origin (-0.5, -0.5) so that cell (i, j) has its centre at world (i, j); start (5, 2),
-goal (23, 25). The paper does not publish its map, so this is a layout in the spirit of its Figure 6: a
-closed room (a one-cell border wall) with wall segments and blocks scattered between start
-and goal, and a long partition wall separating the start half from the goal half with a
-two-cell doorway on the right. The passages on the routes are two or more cells (2 m) wide,
-so a robot of radius 0.25-0.3 m fits with margin.
+goal (23, 25). The paper does not publish its map, so this is a layout in the spirit of its
+Figure 6: a closed room (a one-cell border wall) with wall segments and blocks scattered
+between start and goal, and a long partition wall separating the start half from the goal
+half with a two-cell doorway on the right. The passages on the routes are two or more cells
+(2 m) wide, so a robot of radius 0.25-0.3 m fits with margin.
 
 Why a partition wall: with tau = h/g (eq. 4-5) the adaptive search is greedy while g < h and
 close to Dijkstra near the goal. It saves nodes when the big detour lies early on the way

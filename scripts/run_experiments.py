@@ -52,7 +52,8 @@ from fusion_nav.core.navigation.config import TrackerConfig  # noqa: E402
 from fusion_nav.core.sim.run import run_navigation  # noqa: E402
 from fusion_nav.core.sim.scenario import ScenarioError, ScenarioSpec, build_world  # noqa: E402
 
-DWA_MAPS = {'map1': ('maps/dwa_map1.yaml', (10.0, 8.0)), 'map2': ('maps/dwa_map2.yaml', (10.0, 4.0))}
+DWA_MAPS = {'map1': ('maps/dwa_map1.yaml', (10.0, 8.0)),
+            'map2': ('maps/dwa_map2.yaml', (10.0, 4.0))}
 PAPER_MAP = 'maps/paper_30x30.yaml'
 PAPER_START, PAPER_GOAL = (5.0, 2.0), (23.0, 25.0)
 WEIGHTS = {'alpha': 0.06, 'beta': 0.20, 'gamma': 0.25}
@@ -87,7 +88,8 @@ def job(spec: dict) -> dict:
         out['tracks'] = [(t, rows[:, :7].round(3).tolist()) for t, rows in res.tracks]
 
     out.update(tag=spec['tag'], track=res.track[:, :2].round(3).tolist(),
-               moving_track=res.moving_track[::5].round(3).tolist() if res.moving_track.shape[1] else [],
+               moving_track=(res.moving_track[::5].round(3).tolist()
+                             if res.moving_track.shape[1] else []),
                plans=[np.asarray(p).round(3).tolist() for p in res.plans],
                boxes=out['obstacles']['boxes'])
     return out
@@ -110,7 +112,8 @@ def table2_specs(thetas) -> list[dict]:
     following the adaptive A* path's key points (the fusion controller's rule)."""
     return [{'tag': (kind, name, th), 'map': path, 'start': (0.0, 0.0, 0.0), 'goal': goal,
              'theta': float(th), 'weights': WEIGHTS, 'straight': kind == 'dwa', 'timeout': 90.0}
-            for kind in ('dwa', 'dwap') for name, (path, goal) in DWA_MAPS.items() for th in thetas]
+            for kind in ('dwa', 'dwap') for name, (path, goal) in DWA_MAPS.items()
+            for th in thetas]
 
 
 def table4_obstacles(n: int, seed: int) -> list[list[float]]:
@@ -320,7 +323,8 @@ def algorithm_rows(by: dict, tag: str, counts, mean_keys, replans: bool) -> list
             ok = [r for r in rs if r['reached']]
             means = [f'{np.mean([r[key] for r in ok]):.2f}' if ok else '-' for key in mean_keys]
             row = [n, label, f'{len(ok)}/{len(rs)}', *means,
-                   f'{np.mean([r["collisions"] for r in rs]):.2f}', sum(r['collisions'] > 0 for r in rs)]
+                   f'{np.mean([r["collisions"] for r in rs]):.2f}',
+                   sum(r['collisions'] > 0 for r in rs)]
             if replans:
                 row.append(f'{np.mean([r["replans"] for r in rs]):.1f}')
             rows.append(row)
@@ -338,9 +342,12 @@ def dwa_sections(by: dict, kind: str, label: str, text: str, suffix: str, out: P
     for name in DWA_MAPS:
         for th in thetas:
             r = by[(kind, name, th)]
-            rows.append([name, f'{th:g}', _time(r), f'{_yes(r["collisions"] > 0)} ({r["collisions"]})',
-                         _yes(r['reached']), f'{r["length_m"]:.2f}', f'{r["turning_angle_deg"]:.0f}',
-                         f'{r["min_clearance_m"]:.3f}' if r['min_clearance_m'] is not None else '-'])
+            rows.append([name, f'{th:g}', _time(r),
+                         f'{_yes(r["collisions"] > 0)} ({r["collisions"]})',
+                         _yes(r['reached']), f'{r["length_m"]:.2f}',
+                         f'{r["turning_angle_deg"]:.0f}',
+                         f'{r["min_clearance_m"]:.3f}' if r['min_clearance_m'] is not None
+                         else '-'])
     parts = [f'## 1{letter}. Table 2: the theta parameter ({label})', '',
              f'alpha 0.06, beta 0.20, gamma 0.25. {text}', '',
              md_table(['map', 'theta', 'time (s)', 'collision (count)', 'reached', 'length (m)',
@@ -349,7 +356,8 @@ def dwa_sections(by: dict, kind: str, label: str, text: str, suffix: str, out: P
              'map 2: 19.27 s (collision) / 11.89 s / not reached.', '']
     for name in DWA_MAPS:
         panels = [(grid(DWA_MAPS[name][0]), Panel(by[(kind, name, th)]),
-                   f'{name} theta={th:g}: {_time(by[(kind, name, th)])} s') for th in thetas if th > 0]
+                   f'{name} theta={th:g}: {_time(by[(kind, name, th)])} s')
+                  for th in thetas if th > 0]
         f = save_runs(out / f'fig_theta_{name}{suffix}.png', panels)
         parts += [f'![theta on {name}]({f.name})', '']
     if 0.0 in thetas and 2.0 in thetas:
@@ -363,7 +371,8 @@ def dwa_sections(by: dict, kind: str, label: str, text: str, suffix: str, out: P
                              f'{r["rms_angular_acc"]:.3f}'])
             a, b = by[(kind, name, 0.0)], by[(kind, name, 2.0)]
             if a['reached'] and b['reached']:
-                gains.append(100.0 * (a['travel_time_s'] - b['travel_time_s']) / a['travel_time_s'])
+                gains.append(100.0 * (a['travel_time_s'] - b['travel_time_s'])
+                             / a['travel_time_s'])
         gain = f'{np.mean(gains):.1f} %' if gains else 'n/a'
         parts += [f'## 2{letter}. Figs 13-14: traditional vs improved DWA ({label})', '',
                   md_table(['map', 'DWA', 'time (s)', 'collisions', 'length (m)', 'turning (deg)',
@@ -403,14 +412,16 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
     rows = algorithm_rows(by, 't4', counts, ('travel_time_s', 'length_m', 'turning_angle_deg'),
                           replans=True)
     parts += ['## 3. Table 4: fusion vs baseline with random unknown obstacles (paper map)', '',
-              f'{seeds} seeds per row; means over the runs that reached the goal; collisions: mean '
-              'contacts per run and the number of runs with any contact.', '',
+              f'{seeds} seeds per row; means over the runs that reached the goal; '
+              'collisions: mean contacts per run and the number of runs with any contact.', '',
               md_table(['obstacles', 'algorithm', 'reached', 'travel time (s)', 'length (m)',
                         'turning (deg)', 'collisions (mean)', 'runs with collision',
                         'replans (mean)'], rows), '',
               'Paper (Table 4, this article vs Reference [24]): 199.66/209.89, 201.06/214.43, '
-              '204.71/218.39, 206.49/222.01 s; lengths 29.5-30.4 m; angles 216-309 vs 243-332 deg; '
-              "the paper's simulated times are ~4x longer than a 1 m/s robot needs for a 30 m path.", '']
+              '204.71/218.39, 206.49/222.01 s; lengths 29.5-30.4 m; '
+              'angles 216-309 vs 243-332 deg; '
+              "the paper's simulated times are ~4x longer than a 1 m/s robot needs "
+              'for a 30 m path.', '']
     panels = []
     for n in counts:
         first = min(k[3] for k in by if k[:3] == ('t4', 'fusion', n))    # skipped seeds are absent
@@ -424,13 +435,14 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
     if failed:
         where = ', '.join(f'{r["tag"][1]} {r["tag"][2]}/{r["tag"][3]} {r["status"]} at '
                           f'({r["track"][-1][0]:.1f}, {r["track"][-1][1]:.1f})' for r in failed)
-        parts += [f'Runs that did not reach the goal (algorithm obstacles/seed, outcome, where the '
-                  f'robot stopped): {where}.', '']
+        parts += [f'Runs that did not reach the goal (algorithm obstacles/seed, outcome, '
+                  f'where the robot stopped): {where}.', '']
     pairs = [(by[('t4', 'fusion', n, sd)], by[('t4', 'baseline', n, sd)])
              for n in counts for sd in range(seeds) if ('t4', 'fusion', n, sd) in by]
     both = [(a, b) for a, b in pairs if a['reached'] and b['reached']]
     if both:
-        dt = np.mean([(b['travel_time_s'] - a['travel_time_s']) / b['travel_time_s'] for a, b in both])
+        dt = np.mean([(b['travel_time_s'] - a['travel_time_s']) / b['travel_time_s']
+                      for a, b in both])
         da = np.mean([(b['turning_angle_deg'] - a['turning_angle_deg']) / b['turning_angle_deg']
                       for a, b in both])
         parts += [f'Over the {len(both)} obstacle draws that both reached, the fusion is '
@@ -443,7 +455,8 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
         rows = algorithm_rows(by, 'mv', mcounts, ('travel_time_s', 'length_m'), replans=False)
         parts += ['## 4. Moving obstacles (not in the paper: its future work)', '',
                   f'Paper map, discs of radius 0.3 m crossing the A* reference path at 0.3 m/s '
-                  f'(bouncing off walls), {seeds} seeds per row. The DWA treats the scan points as '
+                  f'(bouncing off walls), {seeds} seeds per row. '
+                  'The DWA treats the scan points as '
                   'static, so a disc that cuts in from the side can still hit the robot.', '',
                   md_table(['moving', 'algorithm', 'reached', 'travel time (s)', 'length (m)',
                             'collisions (mean)', 'runs with collision'], rows), '']
@@ -453,8 +466,9 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
             for name in ('fusion', 'baseline'):
                 r = by[('mv', name, n, first)]
                 p = Panel(r)
-                p.moving_track = np.array(r['moving_track']).reshape(len(r['moving_track']), -1, 2) \
-                    if r.get('moving_track') else None
+                p.moving_track = (np.array(r['moving_track']).reshape(len(r['moving_track']),
+                                                                      -1, 2)
+                                  if r.get('moving_track') else None)
                 panels.append((grid(PAPER_MAP), p, f'{n} moving, {name}: {_time(r)} s, '
                                                    f'{r["collisions"]} coll.'))
         f = save_runs(out / 'fig_moving.png', panels, ncols=4)
@@ -465,20 +479,27 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
         for name in DWA_MAPS:
             ag = {k: r for k, r in by.items() if k[0] == 'ag' and k[1] == name}
             alphas, gammas = sorted({k[2] for k in ag}), sorted({k[3] for k in ag})
-            t = lambda r: r['travel_time_s'] if r['reached'] else float('nan')
+
+            def t(r):
+                return r['travel_time_s'] if r['reached'] else float('nan')
+
             f = save_bars(out / f'fig9_alpha_gamma_{name}.png', [f'a={a:g}' for a in alphas],
-                          {f'g={gm:g}': [t(ag[('ag', name, a, gm)]) for a in alphas] for gm in gammas},
+                          {f'g={gm:g}': [t(ag[('ag', name, a, gm)]) for a in alphas]
+                           for gm in gammas},
                           'time (s)', f'{name}: beta 0.3, theta 0')
-            rows = [[f'{a:g}'] + [f'{t(ag[("ag", name, a, gm)]):.2f}' for gm in gammas] for a in alphas]
+            rows = [[f'{a:g}'] + [f'{t(ag[("ag", name, a, gm)]):.2f}' for gm in gammas]
+                    for a in alphas]
             parts += [f'### {name}: time (s) over alpha (rows) x gamma (columns), beta 0.3', '',
                       md_table(['alpha \\ gamma'] + [f'{gm:g}' for gm in gammas], rows), '',
                       f'![alpha gamma {name}]({f.name})', '']
             bs = {k: r for k, r in by.items() if k[0] == 'b' and k[1] == name}
             betas, gammas = sorted({k[2] for k in bs}), sorted({k[3] for k in bs})
             f = save_bars(out / f'fig10_beta_{name}.png', [f'b={b:g}' for b in betas],
-                          {f'g={gm:g}': [t(bs[('b', name, b, gm)]) for b in betas] for gm in gammas},
+                          {f'g={gm:g}': [t(bs[('b', name, b, gm)]) for b in betas]
+                           for gm in gammas},
                           'time (s)', f'{name}: alpha 0.06, theta 0')
-            rows = [[f'{b:g}'] + [f'{t(bs[("b", name, b, gm)]):.2f}' for gm in gammas] for b in betas]
+            rows = [[f'{b:g}'] + [f'{t(bs[("b", name, b, gm)]):.2f}' for gm in gammas]
+                    for b in betas]
             parts += [f'### {name}: time (s) over beta (rows) x gamma (columns), alpha 0.06', '',
                       md_table(['beta \\ gamma'] + [f'{gm:g}' for gm in gammas], rows), '',
                       f'![beta {name}]({f.name})', '']
@@ -488,8 +509,10 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--out', default=str(ROOT / 'results'))
-    parser.add_argument('--seeds', type=int, default=5, help='random obstacle draws per Table 4 row')
-    parser.add_argument('--quick', action='store_true', help='2 seeds, obstacle counts 1 and 4 only')
+    parser.add_argument('--seeds', type=int, default=5,
+                        help='random obstacle draws per Table 4 row')
+    parser.add_argument('--quick', action='store_true',
+                        help='2 seeds, obstacle counts 1 and 4 only')
     parser.add_argument('--sweep', action='store_true', help='add the Figs 9-10 parameter sweeps')
     parser.add_argument('--workers', type=int, default=2, help='processes (at most 2)')
     parser.add_argument('--only', choices=('predictive',), default=None,
@@ -527,8 +550,9 @@ def main(argv: list[str] | None = None) -> int:
     sim_s = sum(r['travel_time_s'] for g in res.values() for r in g)
     wall = time.perf_counter() - t0
     rtf = [r['real_time_factor'] for r in res['table4'] if r['real_time_factor']]
-    report += (f'\n{sum(len(g) for g in res.values())} runs, {sim_s:.0f} simulated s in {wall:.0f} s '
-               f'wall with {workers} workers; control loop on the paper map (Table 4 runs): median '
+    report += (f'\n{sum(len(g) for g in res.values())} runs, {sim_s:.0f} simulated s '
+               f'in {wall:.0f} s wall with {workers} workers; '
+               f'control loop on the paper map (Table 4 runs): median '
                f'{np.median(rtf):.0f}x real time (min {min(rtf):.0f}x) per process.\n')
     (out / 'REPORT.md').write_text(report, encoding='utf-8')
     slim = {k: [{kk: vv for kk, vv in r.items()
