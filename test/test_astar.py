@@ -50,7 +50,8 @@ def step_costs(cells: np.ndarray) -> float:
     return float(np.hypot(steps[:, 0], steps[:, 1]).sum())
 
 
-def assert_valid(cells: np.ndarray, blocked: np.ndarray, start, goal, corner_cutting: bool) -> None:
+def assert_valid(cells: np.ndarray, blocked: np.ndarray, start, goal,
+                 corner_cutting: bool) -> None:
     assert tuple(cells[0]) == tuple(start) and tuple(cells[-1]) == tuple(goal)
     assert not blocked[cells[:, 1], cells[:, 0]].any()
     steps = np.diff(cells, axis=0)
@@ -96,7 +97,8 @@ def test_traditional_astar_is_optimal(corner_cutting, heuristic):
                         indices=start[1] * w + start[0])[goal[1] * w + goal[0]]
         if not np.isfinite(dist):
             with pytest.raises(NoPathError):
-                astar_search(blocked, start, goal, heuristic=heuristic, corner_cutting=corner_cutting)
+                astar_search(blocked, start, goal, heuristic=heuristic,
+                             corner_cutting=corner_cutting)
             continue
         res = astar_search(blocked, start, goal, heuristic=heuristic,
                            corner_cutting=corner_cutting, resolution=0.5)

@@ -185,7 +185,9 @@ def test_replayed_view_places_the_scan_on_the_walls_through_tf(sim_bag, tmp_path
                 k = ij + np.array([di, dj])
                 inside = grid.in_bounds(k)
                 near_wall[inside] |= occupied[k[inside, 1], k[inside, 0]]
-        dx = np.maximum(np.maximum(boxes[:, None, 0] - pts[:, 0], pts[:, 0] - boxes[:, None, 2]), 0)
-        dy = np.maximum(np.maximum(boxes[:, None, 1] - pts[:, 1], pts[:, 1] - boxes[:, None, 3]), 0)
+        dx = np.maximum(np.maximum(boxes[:, None, 0] - pts[:, 0], pts[:, 0] - boxes[:, None, 2]),
+                        0)
+        dy = np.maximum(np.maximum(boxes[:, None, 1] - pts[:, 1], pts[:, 1] - boxes[:, None, 3]),
+                        0)
         near_box = (np.hypot(dx, dy) < 0.05).any(axis=0)
         assert (near_wall | near_box).mean() > 0.98, at

@@ -18,7 +18,8 @@ def sim(*args, timeout=120):
 
 def test_reaches_and_prints_json(tmp_path):
     png = tmp_path / 'run.png'
-    p = sim('--map', MAP, '--start', '0', '0', '0', '--goal', '10', '4', '--json', '--plot', str(png))
+    p = sim('--map', MAP, '--start', '0', '0', '0', '--goal', '10', '4', '--json',
+            '--plot', str(png))
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
     for key in ('reached', 'collisions', 'travel_time_s', 'length_m', 'turning_angle_deg',
@@ -32,7 +33,8 @@ def test_reaches_and_prints_json(tmp_path):
 
 
 def test_not_reached_exits_1():
-    p = sim('--map', MAP, '--start', '0', '0', '0', '--goal', '10', '4', '--timeout', '2', '--json')
+    p = sim('--map', MAP, '--start', '0', '0', '0', '--goal', '10', '4', '--timeout', '2',
+            '--json')
     assert p.returncode == 1, p.stderr
     d = json.loads(p.stdout)
     assert d['reached'] is False and d['status'] == 'timeout'

@@ -59,8 +59,8 @@ def test_install_layout(install_base):
     assert (share / 'fusion_nav' / 'launch' / 'fusion_nav.launch.py').is_file()
 
 
-def test_installed_nodes_start_from_the_installed_params_file(install_base, children, rclpy_context,
-                                                             tmp_path):
+def test_installed_nodes_start_from_the_installed_params_file(install_base, children,
+                                                             rclpy_context, tmp_path):
     """As `ros2 run fusion_nav map_loader --ros-args --params-file <share>/config/...`: the
     installed copy runs, finds its map and preset in the share directory and answers."""
     from nav_msgs.msg import OccupancyGrid, Odometry
@@ -75,8 +75,10 @@ def test_installed_nodes_start_from_the_installed_params_file(install_base, chil
         p for p in (str(site), children.env.get('PYTHONPATH')) if p)
     children.env['AMENT_PREFIX_PATH'] = os.pathsep.join(
         p for p in (str(prefix), children.env.get('AMENT_PREFIX_PATH'), sys.prefix) if p)
-    which = subprocess.run([sys.executable, '-c', 'import fusion_nav; print(fusion_nav.__file__)'],
-                           env=children.env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    which = subprocess.run([sys.executable, '-c',
+                            'import fusion_nav; print(fusion_nav.__file__)'],
+                           env=children.env, cwd=tmp_path, capture_output=True, text=True,
+                           timeout=60)
     assert str(site) in which.stdout, which.stdout + which.stderr
     params = prefix / 'share' / 'fusion_nav' / 'config' / 'fusion_nav.yaml'
     lib = prefix / 'lib' / 'fusion_nav'
@@ -101,4 +103,5 @@ def test_installed_nodes_start_from_the_installed_params_file(install_base, chil
     logs = children.log_tail(loader, 10) + '\n' + children.log_tail(sim, 10)
     assert maps and odom, logs
     assert (maps[0].info.width, maps[0].info.height) == (30, 30)
-    assert odom[-1].pose.pose.position.x == pytest.approx(5.0, abs=0.1)   # initial_pose of the file
+    # initial_pose of the file
+    assert odom[-1].pose.pose.position.x == pytest.approx(5.0, abs=0.1)

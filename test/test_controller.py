@@ -16,8 +16,10 @@ SENSOR_RANGE = 8.0
 def box(cx, cy, w, h, spacing=0.05):
     xs = np.arange(cx - w / 2, cx + w / 2 + 1e-9, spacing)
     ys = np.arange(cy - h / 2, cy + h / 2 + 1e-9, spacing)
-    return np.concatenate([np.c_[xs, np.full_like(xs, cy - h / 2)], np.c_[xs, np.full_like(xs, cy + h / 2)],
-                           np.c_[np.full_like(ys, cx - w / 2), ys], np.c_[np.full_like(ys, cx + w / 2), ys]])
+    return np.concatenate([np.c_[xs, np.full_like(xs, cy - h / 2)],
+                           np.c_[xs, np.full_like(xs, cy + h / 2)],
+                           np.c_[np.full_like(ys, cx - w / 2), ys],
+                           np.c_[np.full_like(ys, cx + w / 2), ys]])
 
 
 def polyline(points, spacing=0.1):
@@ -226,8 +228,10 @@ def test_set_path_rejects_bad_paths(kp, path):
 
 @pytest.mark.parametrize('kwargs, field', [
     (dict(xy_goal_tolerance=0.0), 'xy_goal_tolerance'), (dict(mode='carrot'), 'mode'),
-    (dict(no_admissible_time=-1.0), 'no_admissible_time'), (dict(progress_time=math.nan), 'progress_time'),
-    (dict(rotate_to_goal_yaw='yes'), 'rotate_to_goal_yaw'), (dict(progress_metric='x'), 'progress_metric'),
+    (dict(no_admissible_time=-1.0), 'no_admissible_time'),
+    (dict(progress_time=math.nan), 'progress_time'),
+    (dict(rotate_to_goal_yaw='yes'), 'rotate_to_goal_yaw'),
+    (dict(progress_metric='x'), 'progress_metric'),
     (dict(progress_reach=0.0), 'progress_reach'),
 ])
 def test_controller_config_validation(kwargs, field):

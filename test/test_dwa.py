@@ -66,13 +66,15 @@ def test_admissibility_eq9():
     dist = np.full(4, 0.5)            # sqrt(2*0.5*0.4) = 0.632 m/s, sqrt(2*0.5*5pi) = 3.96 rad/s
     assert D.admissible_velocities(v, w, dist, PAPER).tolist() == [True, False, True, False]
     assert D.admissible_velocities(v, w, np.full(4, np.inf), PAPER).all()
-    assert not D.admissible_velocities(np.array([0.01]), np.array([0.0]), np.array([0.0]), PAPER)[0]
+    assert not D.admissible_velocities(np.array([0.01]), np.array([0.0]), np.array([0.0]),
+                                       PAPER)[0]
 
 
 def test_stopping_distance_limits_speed_toward_a_wall():
     # At 0.6 m/s straight at a wall 1.0 m ahead (0.3 m of radii): the stopping distance
     # 0.6^2 / 0.8 = 0.45 m fits, but the arcs that reach the wall are excluded or inadmissible.
-    r = DWAPlanner(PAPER, DWAConfig(max_turn=None)).compute([0, 0, 0], [0.6, 0.0], [5, 0], wall(1.3))
+    r = DWAPlanner(PAPER, DWAConfig(max_turn=None)).compute([0, 0, 0], [0.6, 0.0], [5, 0],
+                                                            wall(1.3))
     straight = np.abs(r.samples[:, 1]) < 1e-9
     assert (r.colliding[straight]).all() and not r.valid[straight].any()
 
@@ -100,7 +102,8 @@ def test_heading_score():
     poses = np.array([[0, 0, 0], [0, 0, math.pi / 2], [0, 0, math.pi], [2, 0, 0]], float)
     assert D.heading_score(poses, goal) == pytest.approx([180, 90, 0, 0])
     # 'turn' mode: an arc that turned a full circle does not count as facing the goal
-    assert D.heading_score(np.array([[0, 0, 2 * math.pi]]), goal, yaw0=0.0)[0] == pytest.approx(0.0)
+    assert D.heading_score(np.array([[0, 0, 2 * math.pi]]), goal,
+                           yaw0=0.0)[0] == pytest.approx(0.0)
     assert D.heading_score(np.array([[0, 0, 2 * math.pi]]), goal)[0] == pytest.approx(180.0)
 
 
@@ -148,8 +151,10 @@ def test_theta_zero_is_the_traditional_evaluation_eq11():
     t = r.terms
     expect = 0.06 * t['heading'] + 0.20 * t['dist'] + 0.25 * t['velocity']
     assert r.scores[r.valid] == pytest.approx(expect[r.valid])
-    full = DWAPlanner(PAPER, DWAConfig(theta=2.0)).compute([0, 0, 0], [0.3, 0.0], [4, 2], wall(3.0))
-    assert full.scores[full.valid] == pytest.approx((expect + 2.0 * full.terms['trajcost'])[full.valid])
+    full = DWAPlanner(PAPER, DWAConfig(theta=2.0)).compute([0, 0, 0], [0.3, 0.0], [4, 2],
+                                                           wall(3.0))
+    assert full.scores[full.valid] == pytest.approx(
+        (expect + 2.0 * full.terms['trajcost'])[full.valid])
 
 
 # --- planner behaviour ------------------------------------------------------------------
@@ -200,7 +205,8 @@ def test_empty_obstacles_drive_straight_to_the_goal(obstacles):
 
 def test_smoothing_option():
     obs = wall(1.5, -0.4, 0.4, 33)
-    base = DWAPlanner(PAPER, DWAConfig(smoothing='none')).compute([0, 0, 0], [0.5, 0.0], [5, 0], obs)
+    base = DWAPlanner(PAPER, DWAConfig(smoothing='none')).compute([0, 0, 0], [0.5, 0.0], [5, 0],
+                                                                  obs)
     fox = DWAPlanner(PAPER, DWAConfig(smoothing='fox', smoothing_sigma=1.5)).compute(
         [0, 0, 0], [0.5, 0.0], [5, 0], obs)
     assert fox.valid[fox.best] and np.isneginf(fox.scores[~fox.valid]).all()
@@ -220,8 +226,10 @@ def test_grid_clearance_agrees_with_exact_methods():
     for m in ('grid', 'kdtree'):
         assert (out[m].colliding == out['brute'].colliding).all(), m
         np.testing.assert_allclose(out[m].clearance, out['brute'].clearance, atol=0.08)
-        np.testing.assert_allclose(out[m].terms['heading'], out['brute'].terms['heading'], rtol=1e-4)
-        np.testing.assert_allclose(out[m].terms['trajcost'], out['brute'].terms['trajcost'], rtol=0.05)
+        np.testing.assert_allclose(out[m].terms['heading'], out['brute'].terms['heading'],
+                                   rtol=1e-4)
+        np.testing.assert_allclose(out[m].terms['trajcost'], out['brute'].terms['trajcost'],
+                                   rtol=0.05)
     pts = rng.uniform(-2, 2, (500, 2))
     exact = D.point_clearance(pts, obs, 1.0, 'brute')
     grid = D.point_clearance(pts, obs, 1.0, 'grid', cell=0.05, exact_below=0.3)
@@ -233,7 +241,8 @@ def test_compiled_rollout_is_eq6():
     planner = DWAPlanner(PAPER, PAPER_DWA)
     samples = np.array([[0.5, 0.3], [1.0, -2.0], [0.0, 1.0]])
     fast = planner.rollout_samples(np.array([1.0, 2.0, 0.4]), samples)
-    ref = D.rollout(np.array([1.0, 2.0, 0.4]), samples[:, 0], samples[:, 1], planner.dt, planner.steps)
+    ref = D.rollout(np.array([1.0, 2.0, 0.4]), samples[:, 0], samples[:, 1], planner.dt,
+                    planner.steps)
     np.testing.assert_allclose(fast, ref, atol=1e-9)
     pose = np.array([1.0, 2.0, 0.4])
     for _ in range(planner.steps):
@@ -269,7 +278,8 @@ def test_bad_input_raises(args):
     (dict(alpha=-1.0), 'alpha'), (dict(dist_cap=0.0), 'dist_cap'),
     (dict(smoothing='gauss'), 'smoothing'), (dict(clearance_method='x'), 'clearance_method'),
     (dict(heading_mode='x'), 'heading_mode'), (dict(theta=math.nan), 'theta'),
-    (dict(alpha=0, beta=0, gamma=0, theta=0), 'at least one'), (dict(predict_time=-1), 'predict_time'),
+    (dict(alpha=0, beta=0, gamma=0, theta=0), 'at least one'),
+    (dict(predict_time=-1), 'predict_time'),
 ])
 def test_dwa_config_validation(kwargs, field):
     with pytest.raises(ConfigError, match=field):
@@ -282,7 +292,8 @@ def test_slow_arcs_are_judged_where_they_lead():
     straight = np.flatnonzero(np.abs(r.samples[:, 1]) < 1e-9)
     assert r.valid[straight].all() and not r.colliding[straight].any()
     assert (r.clearance[straight] <= 0.0).all() and (r.terms['dist'][straight] == 0.0).all()
-    off = DWAPlanner(PAPER, DWAConfig(v_floor=0.0)).compute([0, 0, 0], [0.0, 0.0], [5, 0], wall(1.0))
+    off = DWAPlanner(PAPER, DWAConfig(v_floor=0.0)).compute([0, 0, 0], [0.0, 0.0], [5, 0],
+                                                            wall(1.0))
     assert (off.clearance[straight] > 0.5).all()
 
 

@@ -17,7 +17,8 @@ def walled(x_wall_col=60):
 
 
 def test_config_validation():
-    for kwargs, field in [({'beams': 0}, 'beams'), ({'range_min': 2.0, 'range_max': 1.0}, 'range_max'),
+    for kwargs, field in [({'beams': 0}, 'beams'),
+                          ({'range_min': 2.0, 'range_max': 1.0}, 'range_max'),
                           ({'noise_std': -0.1}, 'noise_std'), ({'rate_hz': 0.0}, 'rate_hz'),
                           ({'range_max': float('inf')}, 'range_max')]:
         with pytest.raises(ConfigError, match=field):
@@ -45,7 +46,8 @@ def test_map_edge_is_a_wall_when_asked():
 
 def test_circle_and_box_ranges_are_exact():
     grid = GridMap(np.zeros((60, 100), np.int8), 0.1, (-1.0, -3.0, 0.0))
-    w = World(grid, circles=[CircleObstacle(3.0, 0.0, 0.5)], boxes=[BoxObstacle(-0.5, 1.0, 0.5, 2.0)],
+    w = World(grid, circles=[CircleObstacle(3.0, 0.0, 0.5)],
+              boxes=[BoxObstacle(-0.5, 1.0, 0.5, 2.0)],
               moving=[MovingObstacle(0.0, -2.0, 0.25, 0.0, 0.0)], bounds_are_walls=False)
     a = math.atan2(0.3, 3.0)
     r = cast_rays(w, (0.0, 0.0), np.array([0.0, math.pi / 2, -math.pi / 2, a, math.pi]), 12.0)
@@ -64,7 +66,8 @@ def test_scan_limits_and_layout():
     lidar = Lidar(LidarConfig(beams=4, range_max=6.0))     # beams at -180, -90, 0, 90 deg
     r = lidar.scan(w, (0.0, 0.0, 0.0))
     assert r.shape == (4,)
-    assert np.isinf(r[0]) and r[0] > 0 and np.isinf(r[1]) and math.isclose(r[2], 5.0) and np.isinf(r[3])
+    assert np.isinf(r[0]) and r[0] > 0 and np.isinf(r[1]) and math.isclose(r[2], 5.0) \
+        and np.isinf(r[3])
     # rotate the robot: the wall is now seen by beam index 1 (-90 deg)
     r = lidar.scan(w, (0.0, 0.0, math.pi / 2))
     assert math.isclose(r[1], 5.0)
@@ -76,13 +79,15 @@ def test_scan_limits_and_layout():
 
 def test_noise_is_seeded_and_deterministic():
     w = World(walled(), bounds_are_walls=False)
-    cfg = LidarConfig(beams=90, noise_std=0.02, angle_min=-math.pi / 4, angle_increment=math.radians(1))
+    cfg = LidarConfig(beams=90, noise_std=0.02, angle_min=-math.pi / 4,
+                      angle_increment=math.radians(1))
     a, b = Lidar(cfg, seed=3), Lidar(cfg, seed=3)
     ra1, ra2 = a.scan(w, (0, 0, 0)), a.scan(w, (0, 0, 0))
     np.testing.assert_array_equal(ra1, b.scan(w, (0, 0, 0)))
     np.testing.assert_array_equal(ra2, b.scan(w, (0, 0, 0)))
     assert not np.array_equal(ra1, ra2)
-    clean = Lidar(LidarConfig(beams=90, angle_min=-math.pi / 4, angle_increment=math.radians(1))).scan(w, (0, 0, 0))
+    clean = Lidar(LidarConfig(beams=90, angle_min=-math.pi / 4,
+                              angle_increment=math.radians(1))).scan(w, (0, 0, 0))
     fin = np.isfinite(clean)
     err = ra1[fin] - clean[fin]
     assert 0.01 < err.std() < 0.03 and abs(err.mean()) < 0.01

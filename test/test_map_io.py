@@ -176,7 +176,8 @@ def test_image_path_relative_to_yaml_and_absolute(tmp_path, monkeypatch):
     write_yaml(sub / 'rel.yaml')
     write_yaml(tmp_path / 'abs.yaml', image=str(sub / 'map.pgm'))
     monkeypatch.chdir(tmp_path.parent)
-    np.testing.assert_array_equal(load_map(sub / 'rel.yaml').data, load_map(tmp_path / 'abs.yaml').data)
+    np.testing.assert_array_equal(load_map(sub / 'rel.yaml').data,
+                                  load_map(tmp_path / 'abs.yaml').data)
 
 
 def test_round_trip(tmp_path):
@@ -287,7 +288,8 @@ def test_missing_and_unreadable_yaml(tmp_path):
 ])
 def test_shared_ros_maps_counts(yaml_name, pgm_name, free_thresh):
     if not ROSMAPS.is_dir():
-        pytest.skip(f'shared benchmark maps not found at {ROSMAPS} (only in the project workspace)')
+        pytest.skip(f'shared benchmark maps not found at {ROSMAPS} '
+                    f'(only in the project workspace)')
     pixels = read_pgm(ROSMAPS / pgm_name)
     p = (255.0 - pixels.astype(float)) / 255.0
     occupied = int((p >= 0.65).sum())

@@ -67,7 +67,8 @@ def test_repeated_points_and_tolerance():
 
 
 def test_degenerate_and_bad_paths():
-    assert path_metrics([(1.0, 2.0)]) == {'length_m': 0.0, 'turning_angle_deg': 0.0, 'turning_points': 0}
+    assert path_metrics([(1.0, 2.0)]) == {'length_m': 0.0, 'turning_angle_deg': 0.0,
+                                          'turning_points': 0}
     assert path_metrics(np.zeros((0, 2))) == {'length_m': 0.0, 'turning_angle_deg': 0.0,
                                               'turning_points': 0}
     with pytest.raises(ConfigError):

@@ -86,11 +86,12 @@ def test_moving_obstacle_crossing_the_path_causes_no_collision(x0, speed):
 def test_goal_behind_an_unknown_wall_stops_short_without_collision():
     planner_map = room()
     data = np.array(planner_map.data)
-    res, (ox, oy, _) = planner_map.resolution, planner_map.origin
+    res, (ox, _, _) = planner_map.resolution, planner_map.origin
     col = round((7.0 - ox) / res)
     data[:, col:col + 2] = 100                           # a wall the planner does not know
     truth = planner_map.with_data(data)
-    r = run_navigation(planner_map, (0.0, 0.0, 0.0), (10.0, 0.0), world_grid=truth, timeout_s=150.0)
+    r = run_navigation(planner_map, (0.0, 0.0, 0.0), (10.0, 0.0), world_grid=truth,
+                       timeout_s=150.0)
     assert not r.reached and r.collisions == 0
     assert r.track[:, 0].max() < 7.0 - 0.25
     assert r.min_clearance_m > 0.0

@@ -19,9 +19,11 @@ def test_obstacle_layer_marks_hits_and_clears_along_beams():
     pose = (2.0, 10.0, 0.0)
     angles = np.array([0.0, np.pi / 2])
     new = layer.update(0.0, pose, [5.5, np.inf], angles, 0.1, 15.0)   # a return at x = 7.5 ahead
-    np.testing.assert_allclose(new, [[8.0, 10.0]])                # nudged into the cell behind the edge
+    # nudged into the cell behind the edge
+    np.testing.assert_allclose(new, [[8.0, 10.0]])
     assert layer.combined().data[10, 8] == 100
-    assert layer.update(0.0, pose, [5.5, np.inf], angles, 0.1, 15.0).shape == (0, 2)  # not new again
+    # not new again
+    assert layer.update(0.0, pose, [5.5, np.inf], angles, 0.1, 15.0).shape == (0, 2)
     # the obstacle went away: a longer beam clears it; static walls are never marked nor cleared
     assert layer.update(0.0, pose, [16.5, np.inf], angles, 0.1, 17.0).shape == (0, 2)
     assert not layer.marked.any()

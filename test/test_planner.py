@@ -38,7 +38,8 @@ def test_paper_map_both_algorithms():
         assert res.start_cell == (5, 2) and res.goal_cell == (23, 25)
         assert np.allclose(res.raw_path[0], (5, 2)) and np.allclose(res.raw_path[-1], (23, 25))
         col = GridCollision(grid, grid.blocked_mask(0.3))
-        assert col.path_free(res.raw_path) and col.path_free(res.key_points) and col.path_free(res.path)
+        assert col.path_free(res.raw_path) and col.path_free(res.key_points) \
+            and col.path_free(res.path)
         assert res.smoothed and len(res.key_points) < len(res.raw_path)
         assert res.length_m <= res.raw_length_m + 1e-9
         assert res.turning_angle_deg < res.raw_turning_angle_deg
@@ -166,7 +167,8 @@ def test_postprocess_and_smoothing_switches():
 
 
 def test_to_dict_is_json():
-    res = plan_path(grid_of(room()), (3.5, 2.5), (15.5, 2.5), algorithm='astar', heuristic='octile')
+    res = plan_path(grid_of(room()), (3.5, 2.5), (15.5, 2.5), algorithm='astar',
+                    heuristic='octile')
     d = json.loads(json.dumps(res.to_dict()))
     assert d['algorithm'] == 'astar' and d['heuristic'] == 'octile'
     assert d['expanded'] == res.expanded and d['start_cell'] == [3, 2]

@@ -58,7 +58,8 @@ def _dist(a, b) -> float:
 
 
 def _logs(stack) -> str:
-    return '\n'.join(f'--- {c.name}\n{stack.children.log_tail(c, 15)}' for c in stack.children.children)
+    return '\n'.join(f'--- {c.name}\n{stack.children.log_tail(c, 15)}'
+                     for c in stack.children.children)
 
 
 def test_paper_map_goal_reached_without_collision(stack_factory):
@@ -117,7 +118,8 @@ def test_new_goal_while_driving_replaces_the_old_one(stack_factory):
     assert m['collisions'] == 0
 
 
-@pytest.mark.parametrize('goal, words', [((25.0, 21.0), ('occupied', 'obstacle', 'blocked', 'free')),
+@pytest.mark.parametrize('goal, words', [((25.0, 21.0),
+                                          ('occupied', 'obstacle', 'blocked', 'free')),
                                          ((100.0, 100.0), ('outside', 'map', 'bounds'))])
 def test_bad_goal_fails_with_a_reason_and_the_robot_stays(stack_factory, goal, words):
     stack = stack_factory(goal=goal)
@@ -126,7 +128,8 @@ def test_bad_goal_fails_with_a_reason_and_the_robot_stays(stack_factory, goal, w
     stack.send_goal(*goal)
     outcome = stack.wait_outcome(30.0, wall_timeout=60.0)
     assert outcome == 'failed', _logs(stack)
-    assert any(w in mon.metrics(outcome)['reason'].lower() for w in words), mon.metrics(outcome)['reason']
+    assert any(w in mon.metrics(outcome)['reason'].lower() for w in words), \
+        mon.metrics(outcome)['reason']
     status = stack.spin(20.0, lambda: mon.status and mon.status.get('status') == 'failed')
     assert status and mon.status['reason']                 # /navigation_status says why
     stack.spin(3.0)                                        # a few more control periods
@@ -141,7 +144,8 @@ def test_latched_map_reaches_late_node_and_malformed_map_fails(children, rclpy_c
 
     from fusion_nav.nodes.qos import MAP_QOS
 
-    loader = children.start('map_loader', node_command('map_loader', None, {'yaml_filename': PAPER}))
+    loader = children.start('map_loader',
+                            node_command('map_loader', None, {'yaml_filename': PAPER}))
     time.sleep(3.0)                                        # the map is published before we listen
     node = rclpy.create_node('late_listener', context=rclpy_context)
     got = []
@@ -258,7 +262,8 @@ def test_map_loader_serves_get_map_and_reloads_at_run_time(children, rclpy_conte
 
     other = next(p for p in sorted((REPO / 'maps').glob('*.yaml'))
                  if p.name not in ('paper_30x30.yaml', 'warehouse.yaml'))
-    loader = children.start('map_loader', node_command('map_loader', None, {'yaml_filename': PAPER}))
+    loader = children.start('map_loader',
+                            node_command('map_loader', None, {'yaml_filename': PAPER}))
     node = rclpy.create_node('map_client', context=rclpy_context)
     got = []
     node.create_subscription(OccupancyGrid, '/map', got.append, MAP_QOS)
@@ -354,8 +359,9 @@ def test_local_planner_stops_on_stale_scan_and_on_shutdown(children, rclpy_conte
         path = np.stack([np.linspace(0.0, 5.0, 51), np.zeros(51)], axis=1)
         pub_plan.publish(array_to_path(path, stamp))
         pub_keys.publish(array_to_path(path[[0, -1]], stamp))
-        pub_info.publish(String(data=_json.dumps({'status': 'planned', 'stamp': 1.0, 'goal': [5.0, 0.0],
-                                                  'goal_yaw': None, 'plan_id': 1, 'trigger': 'goal'})))
+        pub_info.publish(String(data=_json.dumps({'status': 'planned', 'stamp': 1.0,
+                                                  'goal': [5.0, 0.0], 'goal_yaw': None,
+                                                  'plan_id': 1, 'trigger': 'goal'})))
         assert spin_for(30.0, lambda: cmds[-1].linear.x > 0.01), children.log_tail(lp, 20)
         feed['scan'] = False                          # the lidar goes quiet
         assert spin_for(10.0, lambda: cmds[-1].linear.x == 0.0 and cmds[-1].angular.z == 0.0)
@@ -364,8 +370,10 @@ def test_local_planner_stops_on_stale_scan_and_on_shutdown(children, rclpy_conte
         n = len(cmds)
         os.killpg(lp.proc.pid, signal.SIGINT)
         spin_for(10.0, lambda: lp.proc.poll() is not None)
-        last_is_zero = (lambda: len(cmds) > n and cmds[-1].linear.x == 0.0
-                        and cmds[-1].angular.z == 0.0)
+
+        def last_is_zero():
+            return len(cmds) > n and cmds[-1].linear.x == 0.0 and cmds[-1].angular.z == 0.0
+
         deadline = time.monotonic() + 5.0             # drain what it sent before exiting
         while not last_is_zero() and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
@@ -423,7 +431,8 @@ def test_sim_base_stops_without_commands_and_publishes_clock(children, rclpy_con
         y = odom[-1].pose.pose.position.y
         spin_until(lambda: False, 1.0)
         assert odom[-1].pose.pose.position.y == pytest.approx(y, abs=1e-6)
-        rate = len(scans) / max(time_to_sec(odom[-1].header.stamp) - time_to_sec(odom[0].header.stamp), 1e-9)
+        rate = len(scans) / max(time_to_sec(odom[-1].header.stamp)
+                                - time_to_sec(odom[0].header.stamp), 1e-9)
         assert 5.0 < rate < 15.0                      # 10 Hz lidar in simulated time
     finally:
         executor.shutdown()
@@ -445,8 +454,9 @@ def test_global_planner_rejects_bad_goals_and_keeps_answering(children, rclpy_co
 
     children.start('sim_base', node_command('sim_base', None, {'map_yaml': PAPER,
                                                                'initial_pose': [5.0, 2.0, 1.57]}))
-    planner = children.start('global_planner', node_command('global_planner', None,
-                                                            {'use_sim_time': True, 'input_wait': 1.0}))
+    planner = children.start('global_planner',
+                             node_command('global_planner', None,
+                                          {'use_sim_time': True, 'input_wait': 1.0}))
     node = rclpy.create_node('goal_sender', context=rclpy_context,
                              parameter_overrides=[Parameter('use_sim_time', value=True)])
     infos = []
@@ -475,7 +485,8 @@ def test_global_planner_rejects_bad_goals_and_keeps_answering(children, rclpy_co
 
     try:
         assert spin_until(lambda: pub.get_subscription_count() > 0
-                          and any(i['status'] == 'ready' for i in infos)), children.log_tail(planner, 20)
+                          and any(i['status'] == 'ready' for i in infos)), \
+            children.log_tail(planner, 20)
         info = send(*GOAL)                                  # map_loader is not up yet
         assert info['status'] == 'failed' and 'no map' in info['reason'], info
         children.start('map_loader', node_command('map_loader', None, {'yaml_filename': PAPER}))

@@ -17,8 +17,8 @@ def test_beams_land_in_the_world_frame():
 
 
 def test_robot_yaw_and_sensor_offset_are_applied():
-    pts = scan_to_points([1.0], pose=(0.0, 0.0, math.pi / 2), sensor_offset=(0.5, 0.0, math.pi / 2),
-                         **ARGS)
+    pts = scan_to_points([1.0], pose=(0.0, 0.0, math.pi / 2),
+                         sensor_offset=(0.5, 0.0, math.pi / 2), **ARGS)
     # sensor at (0, 0.5) in the world, looking along -x
     assert pts == pytest.approx(np.array([[-1.0, 0.5]]))
 

@@ -51,7 +51,8 @@ def test_straight_and_turning_motion_follow_eq6():
 
 
 def test_contacts_are_counted_per_event_and_the_robot_stops_at_the_wall():
-    sim = Simulator(world(boxes=[BoxObstacle(1.0, -1.0, 1.5, 1.0)]), ROBOT, initial_pose=(0.0, 0.0, 0.0))
+    sim = Simulator(world(boxes=[BoxObstacle(1.0, -1.0, 1.5, 1.0)]), ROBOT,
+                    initial_pose=(0.0, 0.0, 0.0))
     for _ in range(60):                        # drive into the box and keep pushing
         sim.step(0.5, 0.0, 0.1)
     assert sim.collisions == 1 and sim.in_collision

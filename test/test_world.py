@@ -74,7 +74,8 @@ def test_moving_obstacle_moves_and_bounces_off_a_wall():
 
 def test_occupancy_rasterises_every_shape():
     w = World(open_grid(), circles=[CircleObstacle(2.0, 0.0, 0.25)],
-              boxes=[BoxObstacle(0.0, 1.0, 1.0, 2.0)], moving=[MovingObstacle(-0.5, -2.0, 0.2, 0, 0)])
+              boxes=[BoxObstacle(0.0, 1.0, 1.0, 2.0)],
+              moving=[MovingObstacle(-0.5, -2.0, 0.2, 0, 0)])
     occ = w.occupancy_at()
     g = w.grid
     def at(x, y):

@@ -15,7 +15,8 @@ def scenes():
         robot, cfg = load_preset(preset)
         for method in ('grid', 'kdtree'):
             for k in range(3):
-                pose = [float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)), float(rng.uniform(-3, 3))]
+                pose = [float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)),
+                        float(rng.uniform(-3, 3))]
                 vel = [float(rng.uniform(0, robot.v_max)), float(rng.uniform(-0.3, 0.3))]
                 goal = [pose[0] + float(rng.uniform(2, 4)), pose[1] + float(rng.uniform(-2, 2))]
                 ang = rng.uniform(-math.pi, math.pi, 40)
