@@ -219,10 +219,11 @@ def scenario():
 
 
 def test_launch_argv_parses_as_the_launcher_reads_it():
-    from fusion_nav.launcher import build_parser
+    from fusion_nav.launcher import build_parser, options_from_args
     sc = scenario()
     a = build_parser().parse_args(campaign.launch_argv(sc, 4.0, 'm.json'))
-    assert (a.map, tuple(a.start), tuple(a.goal)) == (PAPER, sc.start, sc.goal)
+    opts = options_from_args(a)
+    assert (opts.map, opts.start, opts.goal) == (PAPER, sc.start, sc.goal)
     assert (a.obstacles, a.moving, a.seed, a.rtf, a.timeout, a.metrics) == \
         (2, 0, 12345, 4.0, 282.1, 'm.json')
 

@@ -331,16 +331,20 @@ def _ref_planner(case):
                          ids=lambda c: f"{c['preset']}-{c['method']}")
 def test_without_moving_obstacles_the_decision_is_bit_identical_to_the_paper_dwa(case):
     """Stored decisions of the DWA before moving obstacles existed (data/make_dwa_reference.py
-    run on that code): every score and clearance bit for bit, with no moving obstacles, with
-    an empty set and with one far beyond reach."""
+    run on that code): the same command and best index bit for bit, every score and clearance
+    to 1e-12, with no moving obstacles, with an empty set and with one far beyond reach."""
     planner = _ref_planner(case)
     args = (case['pose'], case['velocity'], case['goal'], np.array(case['obstacles']))
     far = MovingObstacles(np.array([[100.0, 100.0, 0.1, 0.0, 0.3, 0.05, 0.1]]))
     for moving in (None, MovingObstacles(np.zeros((0, 7))), far):
         r = planner.compute(*args, moving=moving)
         assert r.v.hex() == case['v'] and r.w.hex() == case['w'] and r.best == case['best']
-        assert [float(s).hex() for s in r.scores] == case['scores']
-        assert [float(c).hex() for c in r.clearance] == case['clearance']
+        # numba compiles for the host CPU (fused multiply-add or not): the sums may differ in
+        # their last bits from the machine that stored them, never by more
+        scores = [float.fromhex(h) for h in case['scores']]
+        clearance = [float.fromhex(h) for h in case['clearance']]
+        np.testing.assert_allclose(r.scores, scores, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(r.clearance, clearance, rtol=1e-12, atol=1e-15)
 
 
 def _crossing(planner, method='grid'):

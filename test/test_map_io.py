@@ -213,7 +213,7 @@ BAD_KEYS = [
     ({'resolution': -0.05}, 'resolution'),
     ({'resolution': '.nan'}, 'resolution'),
     ({'resolution': '.inf'}, 'resolution'),
-    ({'resolution': '"0.05"'}, 'resolution'),
+    ({'resolution': '"five cm"'}, 'resolution'),
     ({'resolution': 'true'}, 'resolution'),
     ({'origin': None}, 'origin'),
     ({'origin': '[0.0, 0.0]'}, 'origin'),

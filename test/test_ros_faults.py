@@ -157,17 +157,18 @@ def test_global_planner_survives_malformed_maps_and_goals(children, rclpy_contex
         pub_goal.publish(goal(23.0, 25.0))           # no usable map yet: no plan
         spin(executor, 2.0, child=gp)
         assert not plans
-        pub_map.publish(good)
-        spin(executor, 3.0, child=gp)
+        pub_map.publish(good)                        # the waiting goal is planned on it
+
+        def planned(n):
+            return [i for i in infos if i.get('status') == 'planned' and i['plan_id'] >= n]
+        assert spin(executor, 60.0, lambda: bool(planned(1)), gp), children.log_tail(gp, 30)
         # not normalised: a warning, and the yaw of its rotation (90 deg), not of its numbers
         pub_goal.publish(goal(23.0, 25.0, (0.0, 0.0, 0.5, 0.5)))
-        assert spin(executor, 60.0, lambda: bool(plans), gp), children.log_tail(gp, 30)
-        assert spin(executor, 10.0, lambda: any(i.get('status') == 'planned' for i in infos))
-        planned = [i for i in infos if i.get('status') == 'planned'][-1]
-        assert math.degrees(planned['goal_yaw']) == pytest.approx(90.0, abs=1e-6)
+        assert spin(executor, 60.0, lambda: bool(planned(2)), gp), children.log_tail(gp, 30)
+        assert math.degrees(planned(2)[-1]['goal_yaw']) == pytest.approx(90.0, abs=1e-6)
         log = children.log_tail(gp, 200)
         assert 'Traceback' not in log, log
-        assert log.lower().count('warn') >= 4 and 'unit quaternion' in log, log
+        assert log.count('map ignored') == 3 and log.count('unit quaternion') == 1, log
     finally:
         executor.shutdown()
         node.destroy_node()

@@ -272,11 +272,11 @@ def test_sim_base_builds_the_world_of_build_world():
     p.update(map_yaml=str(MAPS / PAPER[0]), preset='paper', initial_pose=[*PAPER[1], 1.57],
              obstacle_goal=list(PAPER[2]), random_obstacles=3, random_moving=2, seed=4,
              obstacle_size=0.0)
-    sim = SimBase._make_simulator(None, p)          # no rclpy context, no node
+    sim = SimBase._make_fleet(None, p)          # no rclpy context, no node
     expected = build(PAPER, ScenarioSpec(obstacles=3, moving=2), 4).world.describe()
     assert sim.world.describe() == expected
     p.update(random_obstacles=0, random_moving=0, boxes=[10.0, 10.0, 11.0, 11.0])
-    assert SimBase._make_simulator(None, p).world.describe()['boxes'] == [[10.0, 10.0, 11.0, 11.0]]
+    assert SimBase._make_fleet(None, p).world.describe()['boxes'] == [[10.0, 10.0, 11.0, 11.0]]
     p.update(random_obstacles=1)
     with pytest.raises(ConfigError, match='exclude each other'):
-        SimBase._make_simulator(None, p)
+        SimBase._make_fleet(None, p)

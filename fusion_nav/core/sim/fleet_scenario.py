@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..maps.grid import GridMap
-from .scenario import ScenarioSpec, build_world
+from .scenario import ScenarioSpec, build_world, check_robot_fits
 from .world import ScenarioError, World
 
 MAX_ROBOTS = 16
@@ -102,14 +102,8 @@ def validate_fleet(grid: GridMap, starts, goals, robot_radius: float,
         raise ScenarioError(f'robots = {n} needs {n} goals, got {len(goals)}')
     truth = world if world is not None else World(grid)
     for name, pts in (('start', starts[:, :2]), ('goal', goals)):
-        d = truth.distance(pts)
         for k, p in enumerate(pts):
-            where = f'{name} of robot {k + 1} ({p[0]:g}, {p[1]:g})'
-            if not truth.contains_point(p):
-                raise ScenarioError(f'{where} is off the map')
-            if d[k] <= robot_radius:
-                raise ScenarioError(f'{where} is inside or touching an obstacle: {d[k]:.3f} m '
-                                    f'clearance for robot_radius {robot_radius:g} m')
+            check_robot_fits(truth, f'{name} of robot {k + 1}', p, robot_radius)
         need = 2.0 * robot_radius + START_GAP
         for i in range(n):
             for j in range(i + 1, n):

@@ -251,4 +251,19 @@ def build_world(grid: GridMap, start_xy, goal_xy, spec: ScenarioSpec, seed: int,
                 clear_radius=spec.end_clearance, world=World(grid, circles, boxes),
                 start_xy=start, goal_xy=goal, robot_radius=robot_radius,
                 margin=MOVING_GAP, end_margin=max(spec.passage_margin, MOVING_GAP))
-    return Scenario(World(grid, circles, boxes, movers), path, spec, seed, robot_radius)
+    world = World(grid, circles, boxes, movers)
+    check_robot_fits(world, 'start', start, robot_radius)
+    return Scenario(world, path, spec, seed, robot_radius)
+
+
+def check_robot_fits(world: World, where: str, xy, robot_radius: float) -> None:
+    """ScenarioError naming ``where`` when a robot disc of ``robot_radius`` [m] at ``xy`` is
+    off the map or inside or touching a static obstacle (the map's walls and edges included,
+    as the simulator counts contacts)."""
+    p = np.asarray(xy, float).reshape(2)
+    if not world.contains_point(p):
+        raise ScenarioError(f'{where} ({p[0]:g}, {p[1]:g}) is off the map')
+    d = float(world.distance(p[None])[0])
+    if d <= robot_radius:
+        raise ScenarioError(f'{where} ({p[0]:g}, {p[1]:g}) is inside or touching an obstacle: '
+                            f'{d:.3f} m clearance for robot_radius {robot_radius:g} m')
