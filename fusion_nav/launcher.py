@@ -28,9 +28,13 @@ import sys
 import time
 
 from fusion_nav import stack as stack_description
+from fusion_nav.cli.args import StrictParser
 from fusion_nav.stack import NODES, default_params_file  # noqa: F401 - part of this API
 
 EXIT_REACHED, EXIT_NOT_REACHED, EXIT_BAD_INPUT, EXIT_CRASH = 0, 1, 2, 3
+PROG = 'launch'               # the first word of every line the launcher prints
+MAX_RTF = 1000.0              # real-time factor cap: beyond it the nodes cannot keep up
+MAX_SIM_TIME = 86400.0        # [s] simulated: one day
 
 
 def child_env(base: dict | None = None) -> dict:
@@ -500,20 +504,22 @@ def format_summary(m: dict) -> str:
 
 
 def build_parser():
-    import argparse
-    p = argparse.ArgumentParser(prog='launch.py', description=(
+    from fusion_nav.cli.args import count, finite, positive, seed
+    from fusion_nav.core.sim.fleet_scenario import MAX_ROBOTS
+    p = StrictParser(prog=PROG, description=(
         'Start the fusion_nav nodes (map_loader, sim_base, global_planner, local_planner) and '
         'drive the simulated XQ-5 to a goal. Without --goal the stack runs until Ctrl-C.'))
     p.add_argument('--map', default='maps/paper_30x30.yaml', help='Nav2 map YAML of the planner')
     p.add_argument('--world', default=None, help='world map of the simulator (default: --map)')
     p.add_argument('--params', default=None,
                    help='ROS params file (default: config/fusion_nav.yaml)')
-    p.add_argument('--start', nargs=3, type=float, action='append', default=None,
+    p.add_argument('--start', nargs=3, type=finite, action='append', default=None,
                    metavar=('X', 'Y', 'YAW'),
                    help='initial pose (default 5 2 1.57); once per robot with --robots')
-    p.add_argument('--goal', nargs='+', type=float, action='append', default=None,
+    p.add_argument('--goal', nargs='+', type=finite, action='append', default=None,
                    metavar='X Y [YAW]', help='goal; once per robot with --robots')
-    p.add_argument('--robots', type=int, default=None, metavar='N',
+    p.add_argument('--robots', type=count(1, MAX_ROBOTS, 'robots in one world'), default=None,
+                   metavar='N',
                    help='N robots in one world: one sim_base, one planner pair per namespace '
                         '/robot1../robotN')
     p.add_argument('--scenario', default=None, metavar='FILE',
@@ -521,12 +527,13 @@ def build_parser():
     p.add_argument('--exchange', choices=('circle', 'corridor'), default=None,
                    help='generated multi-robot scenario: --robots robots swap positions '
                         '(--seed turns and jitters it)')
-    p.add_argument('--obstacles', type=int, default=0, help='random unknown obstacles on the path')
-    p.add_argument('--moving', type=int, default=0, help='random moving obstacles')
-    p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--rtf', type=float, default=None,
+    p.add_argument('--obstacles', type=count(0), default=0,
+                   help='random unknown obstacles on the path')
+    p.add_argument('--moving', type=count(0), default=0, help='random moving obstacles')
+    p.add_argument('--seed', type=seed, default=0)
+    p.add_argument('--rtf', type=positive(MAX_RTF), default=None,
                    help='real-time factor of the simulation (default 4 with --goal, 1 without)')
-    p.add_argument('--timeout', type=float, default=300.0,
+    p.add_argument('--timeout', type=positive(MAX_SIM_TIME, 's'), default=300.0,
                    help='simulated seconds to reach the goal')
     p.add_argument('--metrics', default=None, help='write the metrics JSON here')
     p.add_argument('--plot', default=None, help='write a PNG of the run here')
@@ -540,7 +547,8 @@ def build_parser():
                    help='simulated time driven by sim_base (default true)')
     p.add_argument('--record', default=None, metavar='PATH',
                    help='record the run to this new rosbag2 (MCAP) directory')
-    p.add_argument('--foxglove', nargs='?', type=int, const=8765, default=None, metavar='PORT',
+    p.add_argument('--foxglove', nargs='?', type=count(1, 65535, 'for a TCP port'), const=8765,
+                   default=None, metavar='PORT',
                    help='live view: a Foxglove WebSocket server on PORT (default 8765)')
     p.add_argument('--foxglove-host', default='127.0.0.1', metavar='HOST',
                    help='address of the Foxglove view (default 127.0.0.1; 0.0.0.0: all)')
@@ -548,56 +556,39 @@ def build_parser():
 
 
 def main(argv: list[str] | None = None) -> int:
+    from fusion_nav.cli.args import fail
     args = build_parser().parse_args(argv)
     fleet = args.robots is not None or bool(args.scenario or args.exchange) or \
         len(args.start or ()) > 1 or len(args.goal or ()) > 1
     if any(len(g) not in (2, 3) for g in args.goal or ()):
-        print('launch: --goal takes X Y [YAW]', file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return fail(PROG, '--goal takes X Y [YAW]')
     if not fleet:
         args.start = _first(args.start) or (5.0, 2.0, 1.57)
         args.goal = _first(args.goal)
-    if args.goal is not None and not fleet and len(args.goal) not in (2, 3):
-        print('launch: --goal takes X Y [YAW]', file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if args.rtf is not None and not args.rtf > 0.0:
-        print(f'launch: --rtf must be > 0, got {args.rtf}', file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if args.obstacles < 0 or args.moving < 0 or not args.timeout > 0.0:
-        print('launch: --obstacles and --moving must be >= 0, --timeout > 0', file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if args.seed < 0:
-        print(f'launch: --seed must be an integer >= 0, got {args.seed}', file=sys.stderr)
-        return EXIT_BAD_INPUT
     from fusion_nav.core.errors import ConfigError
     from fusion_nav.core.sim.scenario import ScenarioSpec
     try:                                   # the scenario's own limits, before any node starts
         ScenarioSpec(obstacles=args.obstacles, moving=args.moving)
     except ConfigError as exc:
-        print(f'launch: {exc}', file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return fail(PROG, exc)
     if fleet:
         if args.record or args.foxglove:
-            print('launch: --record and --foxglove take one robot; with --robots, record or '
-                  'view each namespace from a separate process', file=sys.stderr)
-            return EXIT_BAD_INPUT
-        from fusion_nav.fleet_launch import fleet_options, run_fleet
+            return fail(PROG, '--record and --foxglove take one robot; with --robots, record '
+                              'or view each namespace from a separate process')
+        from fusion_nav.fleet_launch import check_fleet, fleet_options, run_fleet
         base = options_from_args(args, single=False)
         try:
             opts = fleet_options(args, base)
-            from fusion_nav.fleet_launch import check_fleet
             check_fleet(opts)
         except LaunchError as exc:
-            print(f'launch: {exc}', file=sys.stderr)
-            return exc.code
+            return fail(PROG, exc, exc.code)
         install_signal_handlers()
         return run_fleet(opts)
     opts = options_from_args(args)
     try:
         check_outputs(opts)
     except LaunchError as exc:
-        print(f'launch: {exc}', file=sys.stderr)
-        return exc.code
+        return fail(PROG, exc, exc.code)
     install_signal_handlers()
     return run(opts)
 
