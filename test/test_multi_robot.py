@@ -161,7 +161,7 @@ def test_two_robots_swap_places_in_a_room(ros_env, tmp_path):
 
 
 @pytest.mark.parametrize('args, words', [
-    (['--robots', '0', '--exchange', 'circle'], 'robots must be an integer in 1..16, got 0'),
+    (['--robots', '0', '--exchange', 'circle'], '--robots: 0 must be >= 1'),
     (['--robots', '2', '--start', '2', '2', '0', '--start', '2.2', '2', '0', '--goal', '8', '8',
       '--goal', '8', '2'], 'start overlapping'),
     (['--robots', '2', '--start', '0.1', '2', '0', '--start', '4', '4', '0', '--goal', '8', '8',
