@@ -97,7 +97,7 @@ def measure_latency(name: str, repeats: int, log_dir: Path, algorithm: str | Non
                     return True
             return False
 
-        def send():
+        def send(timeout=30.0):
             msg = PoseStamped()
             msg.header.frame_id = 'map'
             msg.pose.position.x, msg.pose.position.y = goal
@@ -105,16 +105,20 @@ def measure_latency(name: str, repeats: int, log_dir: Path, algorithm: str | Non
             t0 = time.perf_counter()
             n = len(arrivals)
             pub.publish(msg)
-            if not spin_until(lambda: len(arrivals) > n, 30.0):
-                raise RuntimeError('no /plan within 30 s')
+            if not spin_until(lambda: len(arrivals) > n, timeout):
+                raise RuntimeError(f'no /plan within {timeout:g} s')
             return arrivals[n] - t0
 
         if not spin_until(lambda: pub.get_subscription_count() > 0, 60.0):
             raise RuntimeError('global_planner did not subscribe to /goal_pose')
         spin_until(lambda: False, 3.0)          # let /map, /odom and the numba cache settle
-        for _ in range(3):                      # warm-up (numba compile or cache load)
-            send()
+        # the first goal waits for the map's preparation (inflation, alt's landmark tables:
+        # tens of seconds on a big map and a loaded machine), then two more warm-up goals
+        first = send(timeout=600.0)
+        for _ in range(2):
             spin_until(lambda: False, 0.3)
+            send()
+        spin_until(lambda: False, 0.3)
         lat = []
         for _ in range(repeats):
             lat.append(send())
@@ -127,6 +131,8 @@ def measure_latency(name: str, repeats: int, log_dir: Path, algorithm: str | Non
     med = statistics.median(lat)
     return {'map': name, 'algorithm': algorithm, 'median_ms': 1e3 * med,
             'max_ms': 1e3 * max(lat), 'min_ms': 1e3 * min(lat),
+            'p90_ms': 1e3 * statistics.quantiles(lat, n=10)[-1] if len(lat) > 1 else 1e3 * med,
+            'first_goal_ms': 1e3 * first,
             'repeats': repeats, 'target_ms': target, 'ok': 1e3 * med < target}
 
 
@@ -171,9 +177,10 @@ def main(argv=None) -> int:
             bar.update()
             out['latency'].append(r)
             print(f"  {name:10s} {r['algorithm']:9s} median {r['median_ms']:7.1f} ms  "
-                  f"min {r['min_ms']:7.1f}  "
+                  f"min {r['min_ms']:7.1f}  p90 {r['p90_ms']:7.1f}  "
                   f"max {r['max_ms']:7.1f}  (target < {r['target_ms']:.0f} ms: "
-                  f"{'ok' if r['ok'] else 'MISSED'})", flush=True)
+                  f"{'ok' if r['ok'] else 'MISSED'}; first goal, waiting for any map preparation left: "
+                  f"{r['first_goal_ms'] / 1e3:.1f} s)", flush=True)
     if not args.skip_rtf:
         print('full stack, paper map (5, 2) -> (23, 25), XQ-5 preset')
         for rtf in args.rtf:
