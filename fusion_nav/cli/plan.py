@@ -43,8 +43,9 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help='goal in world coordinates [m]')
     p.add_argument('--algorithm', choices=ALGORITHMS, default='adaptive',
                    help='adaptive-weight A* (paper, default), traditional A*, jump point '
-                        'search (jps: the optimal length of astar, fast on open maps) or '
-                        'adaptive_jps')
+                        'search (jps: the optimal length of astar, fast on open maps), '
+                        'adaptive_jps, or alt (A* with landmarks: the optimal length, fast '
+                        'on big maps; its tables are built on every call here)')
     p.add_argument('--heuristic', choices=('euclidean', 'octile'), default='euclidean')
     p.add_argument('--corner-cutting', action='store_true',
                    help='allow a diagonal step past a blocked orthogonal neighbour')
