@@ -320,9 +320,10 @@ def format_scaling(rows: list[dict]) -> str:
     return '\n'.join(lines)
 
 
-def plot_scaling(rows: list[dict], path: str) -> None:
+def plot_scaling(rows: list[dict], path: str):
     """Median time against cells (log-log), one panel per map kind: random pairs solid, the
-    far-corner pair dashed, one colour per algorithm."""
+    far-corner pair dashed, one colour per algorithm, a legend in each panel; written to
+    ``path`` and returned (a matplotlib Figure)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -341,10 +342,13 @@ def plot_scaling(rows: list[dict], path: str) -> None:
         ax.set_xlabel('cells')
         ax.grid(True, which='both', alpha=0.3)
     axes[0].set_ylabel('search + path extraction [ms]')
-    axes[0].legend()
+    for ax in axes:                          # each panel names the searches it draws
+        if ax.get_legend_handles_labels()[1]:
+            ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return fig
 
 
 def scaling_main(args) -> int:

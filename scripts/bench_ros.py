@@ -179,8 +179,8 @@ def main(argv=None) -> int:
             print(f"  {name:10s} {r['algorithm']:9s} median {r['median_ms']:7.1f} ms  "
                   f"min {r['min_ms']:7.1f}  p90 {r['p90_ms']:7.1f}  "
                   f"max {r['max_ms']:7.1f}  (target < {r['target_ms']:.0f} ms: "
-                  f"{'ok' if r['ok'] else 'MISSED'}; first goal, waiting for any map preparation left: "
-                  f"{r['first_goal_ms'] / 1e3:.1f} s)", flush=True)
+                  f"{'ok' if r['ok'] else 'MISSED'}; first goal, waiting for any map "
+                  f"preparation left: {r['first_goal_ms'] / 1e3:.1f} s)", flush=True)
     if not args.skip_rtf:
         print('full stack, paper map (5, 2) -> (23, 25), XQ-5 preset')
         for rtf in args.rtf:

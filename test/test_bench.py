@@ -74,3 +74,24 @@ def test_scaling_maps_and_far_corner_pair():
         assert a[0] + a[1] == cells.sum(axis=1).min()
         assert label[a[1], a[0]] == label[b[1], b[0]] == np.argmax(sizes)
         assert (size - 1 - b[0]) + (size - 1 - b[1]) == (2 * (size - 1) - cells.sum(axis=1)).min()
+
+
+def test_scaling_plot_names_every_search_in_its_panel(tmp_path):
+    """A search drawn only on the office maps (jps here) is named in that panel's legend."""
+    import importlib.util
+    from pathlib import Path
+    script = Path(__file__).resolve().parents[1] / 'scripts' / 'bench_planners.py'
+    spec = importlib.util.spec_from_file_location('bench_planners_script', script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    drawn = {'random': ('alt', 'astar', 'tcod'), 'office': ('alt', 'jps', 'astar', 'tcod')}
+    rows = [{'map': kind, 'pairs': pairs, 'algorithm': a, 'cells': size * size,
+             'median_ms': float(size + k)}
+            for kind, names in drawn.items() for k, a in enumerate(names)
+            for pairs in ('random pairs', 'far corner') for size in (500, 1000)]
+    fig = module.plot_scaling(rows, str(tmp_path / 'scaling.png'))
+    assert (tmp_path / 'scaling.png').stat().st_size > 0
+    for ax, kind in zip(fig.axes, ('random', 'office')):
+        legend = ax.get_legend()
+        assert legend is not None
+        assert sorted(t.get_text() for t in legend.get_texts()) == sorted(drawn[kind])
