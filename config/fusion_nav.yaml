@@ -57,6 +57,8 @@
   ros__parameters:
     preset: "xq5"                      # the robot radius comes from the preset (XQ-5: 0.25 m)
     algorithm: "adaptive"              # adaptive (the paper's A*, eq. 3-5) | astar (eq. 1-2)
+                                       # | alt (optimal, fast on big maps, docs/scaling.md)
+                                       # | jps (optimal, fast on open maps) | adaptive_jps
     pose_topic: "odom"                 # robot pose source (the local planner uses the same)
     pose_type: "odometry"              # odometry | pose_with_covariance (e.g. amcl_pose)
 
