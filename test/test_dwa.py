@@ -9,7 +9,7 @@ import pytest
 
 from fusion_nav.core.control import dwa as D
 from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner
-from fusion_nav.core.control.predictive import MovingObstacles, last_line
+from fusion_nav.core.control.predictive import MovingObstacles
 from fusion_nav.core.control.presets import load_preset
 from fusion_nav.core.control.robot import RobotConfig, step
 from fusion_nav.core.errors import ConfigError
@@ -378,21 +378,6 @@ def test_moving_points_count_only_for_the_start_pose():
     wall = planner.compute([0, 0, 0], [0.3, 0.0], [4.0, 0.0], pts)
     assert r.valid.sum() > wall.valid.sum()
     assert r.clearance.max() <= 0.9 - 0.3 - planner.r_sum + 1e-9
-
-
-def test_last_line_backs_away_from_a_disc_coming_head_on():
-    robot, cfg = load_preset('xq5')
-    planner = DWAPlanner(robot, cfg)
-    moving = MovingObstacles(np.array([[1.0, 0.0, -0.6, 0.0, 0.3, 0.02, 0.05]]), ids=(7,))
-    r = planner.compute([0, 0, 0], [0.0, 0.0], [4.0, 0.0], np.zeros((0, 2)), moving=moving)
-    assert not r.admissible
-    v, w, why = last_line(robot, np.zeros(3), np.zeros(2), moving, np.zeros((0, 2)),
-                          planner.dt, planner.steps, planner.r_sum)
-    assert v < 0.0 and why.startswith('emergency: backing away from moving obstacle 7')
-    wall = np.array([[-planner.r_sum - 0.02, y] for y in np.linspace(-1, 1, 41)])   # behind
-    v, w, why = last_line(robot, np.zeros(3), np.zeros(2), moving, wall,
-                          planner.dt, planner.steps, planner.r_sum)
-    assert v == 0.0 and why.startswith('emergency stop')
 
 
 def test_track_clearance_reference_agrees_with_the_kernel():

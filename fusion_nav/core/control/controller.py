@@ -27,7 +27,8 @@ import numpy as np
 
 from ..errors import ConfigError
 from .dwa import DWAConfig, DWAPlanner, DWAResult
-from .predictive import MovingObstacles, last_line, speed_limit
+from .escape import GuardDecision, guard
+from .predictive import MovingObstacles, speed_limit
 from .robot import RobotConfig, _check_number, wrap_angle
 
 _MODES = ('keypoints', 'lookahead')
@@ -357,8 +358,9 @@ class FusionController:
         """One control step at time t [s] with the robot pose (x, y, yaw), its velocity
         (v, w) and the sensed obstacle points (N, 2) in the world frame. ``moving``: tracked
         moving obstacles (their points not among ``obstacles``), which the DWA checks at
-        their predicted positions; when every arc would meet one, the last line brakes or
-        backs away (reason 'emergency ...')."""
+        their predicted positions; every command while they are near passes the escape guard,
+        which replaces a command that would leave the robot in a disc's way (reason
+        'emergency ...')."""
         try:
             t = _check_number('t', t)
             p = np.asarray(pose, dtype=np.float64).reshape(-1)
@@ -374,6 +376,30 @@ class FusionController:
             obs = np.ascontiguousarray(obs[np.isfinite(obs).all(axis=1)])
         except (ConfigError, TypeError, ValueError) as exc:
             return ControlOutput(0.0, 0.0, NavStatus.FAILED, f'bad input: {exc}')
+        out = self._step(t, p, vel, obs, moving)
+        if out.status is not NavStatus.FOLLOWING or moving is None or not len(moving):
+            return out
+        dec = self.guard(p, vel, (out.v, out.w), obs, moving, out.dwa)
+        if not dec.replaced:
+            return out
+        self.reason = dec.reason
+        return ControlOutput(dec.v, dec.w, out.status, dec.reason, out.local_goal, out.dwa)
+
+    def guard(self, pose: np.ndarray, vel: np.ndarray, command: tuple[float, float],
+              obstacles: np.ndarray, moving: MovingObstacles | None,
+              res: DWAResult | None = None, alternatives: int = 8) -> GuardDecision:
+        """The escape guard (``core.control.escape``) on ``command``, with the best
+        ``alternatives`` admissible samples of the DWA result ``res`` to yield with."""
+        alt = None
+        if res is not None and res.valid.any():
+            order = np.argsort(-np.where(res.valid, res.scores, -np.inf), kind='stable')
+            alt = res.samples[order[:min(alternatives, int(res.valid.sum()))]]
+        return guard(self.robot, pose, vel, command, moving, obstacles, self.r_sum, alt,
+                     self.dwa.dt)
+
+    def _step(self, t: float, p: np.ndarray, vel: np.ndarray, obs: np.ndarray,
+              moving: MovingObstacles | None) -> ControlOutput:
+        """The control step on checked input (``update`` without the guard)."""
         if self.status != NavStatus.FOLLOWING:
             w = self._brake_w(vel) if self.status is not NavStatus.IDLE else 0.0
             return ControlOutput(0.0, w, self.status, self.reason)
@@ -408,10 +434,6 @@ class FusionController:
         if math.isfinite(slow):
             max_speed = slow if max_speed is None else min(max_speed, slow)
         res = self.dwa.compute(p, vel, local, obs, max_speed=max_speed, moving=moving)
-        emergency = None
-        if not res.admissible and moving is not None and len(moving):
-            emergency = last_line(self.robot, p, vel, moving, obs, self.dwa.dt,
-                                  self.dwa.steps, self.r_sum, (res.samples, res.first_contact))
 
         if res.admissible:
             self._no_adm_since = None
@@ -434,10 +456,6 @@ class FusionController:
             self.status = NavStatus.BLOCKED
             self.reason = f'blocked: {stuck}'
             return ControlOutput(0.0, self._brake_w(vel), self.status, self.reason)
-        if emergency is not None:
-            self.reason = emergency[2]
-            return ControlOutput(emergency[0], emergency[1], NavStatus.FOLLOWING, self.reason,
-                                 np.array(local), res)
         reason = why or ('following path' if res.admissible else 'no admissible velocity: stop')
         self.reason = reason
         return ControlOutput(res.v, res.w, NavStatus.FOLLOWING, reason, np.array(local), res)

@@ -9,10 +9,14 @@ sqrt(sigma_pos^2 + (tau * sigma_vel)^2), at most ``max_margin``, up to ``horizon
 ahead. The disc's own points are left out of the static points (they would be a still wall
 in the obstacle's past position) but still count for the clearance of the start pose.
 
-When every arc collides, ``last_line`` is the collision-monitor-like fallback: of braking,
-backing away (straight or curving) and the DWA arcs whose contact comes latest, it picks the
-motion whose first contact (with the bare discs, at the base's acceleration limits) comes
-last, braking on a tie. ``track_clearance`` is the numpy reference of the compiled check.
+The predicted centres are straight lines unless ``paths`` is given: centres (K, N, 2) at
+times j * ``path_dt`` [s] (``predict_paths``: a disc keeps its velocity and bounces off the
+static obstacles the way the simulated discs do, one axis at a time), and ``spread`` (K, N)
+[m], extra margin from a predicted bounce on (its timing and direction are the least sure
+part of a prediction).
+
+``track_clearance`` is the numpy reference of the compiled check; the escape guard
+(``core.control.escape``) uses the same predictions over its longer horizon.
 """
 from __future__ import annotations
 
@@ -22,7 +26,6 @@ import math
 import numpy as np
 
 from ..errors import ConfigError
-from .robot import RobotConfig
 
 N_COLUMNS = 7
 
@@ -37,19 +40,45 @@ class MovingObstacles:
     horizon: float = 2.0
     margin_sigmas: float = 2.0
     max_margin: float = 0.4
-    backup_speed: float = 0.2
     slow_distance: float = 0.0
     slow_speed: float = math.inf
+    paths: np.ndarray | None = None
+    spread: np.ndarray | None = None
+    path_dt: float = 0.1
+    guard_horizon: float = 4.0
+    guard_margin: float = 0.05
+    guard_sigmas: float = 1.0
 
     def __post_init__(self) -> None:
         rows = np.asarray(self.rows, float).reshape(-1, N_COLUMNS)
-        rows = rows[np.isfinite(rows).all(axis=1)]
+        finite = np.isfinite(rows).all(axis=1)
+        rows = rows[finite]
         if (rows[:, 4:] < 0.0).any():
             raise ConfigError('moving obstacles: radius and sigmas must be >= 0')
+        if self.paths is not None:
+            paths = np.asarray(self.paths, float)
+            if paths.ndim != 3 or paths.shape[0] != len(finite) or paths.shape[2] != 2 \
+                    or paths.shape[1] < 1:
+                raise ConfigError(f'MovingObstacles.paths must have shape ({len(finite)}, N, 2), '
+                                  f'got {paths.shape}')
+            spread = np.zeros(paths.shape[:2]) if self.spread is None \
+                else np.asarray(self.spread, float).reshape(paths.shape[:2])
+            paths, spread = paths[finite], spread[finite]
+            if not (np.isfinite(paths).all() and np.isfinite(spread).all()):
+                raise ConfigError('MovingObstacles.paths and spread must be finite')
+            object.__setattr__(self, 'paths', np.ascontiguousarray(paths))
+            object.__setattr__(self, 'spread', np.ascontiguousarray(spread))
+        elif self.spread is not None:
+            raise ConfigError('MovingObstacles.spread needs paths')
+        if not (isinstance(self.path_dt, (int, float)) and math.isfinite(self.path_dt)
+                and self.path_dt > 0.0):
+            raise ConfigError(f'MovingObstacles.path_dt must be a finite number > 0, '
+                              f'got {self.path_dt!r}')
         pts = np.asarray(self.points, float).reshape(-1, 2)
         object.__setattr__(self, 'rows', np.ascontiguousarray(rows))
         object.__setattr__(self, 'points', np.ascontiguousarray(pts[np.isfinite(pts).all(axis=1)]))
-        for name in ('horizon', 'margin_sigmas', 'max_margin', 'backup_speed', 'slow_distance'):
+        for name in ('horizon', 'margin_sigmas', 'max_margin', 'slow_distance', 'guard_horizon',
+                     'guard_margin', 'guard_sigmas'):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ConfigError(f'MovingObstacles.{name} must be a finite number >= 0, '
@@ -59,6 +88,69 @@ class MovingObstacles:
 
     def __len__(self) -> int:
         return len(self.rows)
+
+    def centres(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted centres (K, T, 2) [m] at times ``tau`` (T,) [s] and the extra margin
+        (K, T) [m] of predicted bounces: along ``paths`` (linear between its samples, straight
+        on with the last velocity beyond them), else straight lines."""
+        tau = np.asarray(tau, float)
+        rows = self.rows
+        if self.paths is None:
+            c = rows[:, None, :2] + rows[:, None, 2:4] * tau[None, :, None]
+            return c, np.zeros(c.shape[:2])
+        n = self.paths.shape[1]
+        u = tau / self.path_dt
+        i = np.clip(np.floor(u + 1e-9).astype(np.int64), 0, n - 1)
+        j = np.minimum(i + 1, n - 1)
+        f = np.clip(u - i, 0.0, 1.0)[None, :, None]
+        c = self.paths[:, i] * (1.0 - f) + self.paths[:, j] * f
+        if n > 1:
+            beyond = np.maximum(u - (n - 1), 0.0)[None, :, None] * self.path_dt
+            last_v = (self.paths[:, -1] - self.paths[:, -2]) / self.path_dt
+            c = c + last_v[:, None, :] * beyond
+        return c, self.spread[:, i]
+
+    def margins(self, tau: np.ndarray, sigmas: float, cap: float) -> np.ndarray:
+        """``sigmas`` standard deviations of each predicted position at times ``tau`` [s],
+        sqrt(sigma_pos^2 + (tau sigma_vel)^2), at most ``cap`` [m]: (K, T)."""
+        tau = np.asarray(tau, float)
+        r = self.rows
+        return np.minimum(sigmas * np.sqrt(r[:, 5:6] ** 2 + (tau[None] * r[:, 6:7]) ** 2), cap)
+
+
+def predict_paths(rows: np.ndarray, static_distance, dt: float, steps: int,
+                  bounce_margin: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (K, steps + 1, 2) [m] of discs ``rows`` (K, >= 5: x, y, vx, vy, radius) at
+    times k * dt [s], each keeping its velocity and bouncing off the static obstacles as the
+    simulated discs do: a move along one axis that would bring the centre nearer than the
+    radius to an obstacle (``static_distance(points (N, 2)) -> (N,)`` [m], None: nothing to
+    bounce off) is not made and that axis' velocity is reversed; a disc that already touches
+    one moves freely. Returns the centres and the extra margin (K, steps + 1): 0 before a
+    disc's first predicted bounce, ``bounce_margin`` [m] from it on."""
+    rows = np.asarray(rows, float).reshape(-1, N_COLUMNS)
+    k = len(rows)
+    pos, vel, rad = rows[:, :2].copy(), rows[:, 2:4].copy(), rows[:, 4]
+    out = np.empty((k, steps + 1, 2))
+    spread = np.zeros((k, steps + 1))
+    out[:, 0] = pos
+    bounced = np.zeros(k, bool)
+    for s in range(1, steps + 1):
+        if static_distance is None or not k:
+            pos = pos + vel * dt
+        else:
+            tx, ty = pos.copy(), pos.copy()
+            tx[:, 0] += vel[:, 0] * dt
+            ty[:, 1] += vel[:, 1] * dt
+            d = np.asarray(static_distance(np.concatenate((pos, tx, ty))), float)
+            free = d[:k] >= rad
+            for axis, trial, da in ((0, tx, d[k:2 * k]), (1, ty, d[2 * k:])):
+                hit = (da < rad) & free
+                pos[~hit, axis] = trial[~hit, axis]
+                vel[hit, axis] *= -1.0
+                bounced |= hit
+        out[:, s] = pos
+        spread[:, s] = np.where(bounced, bounce_margin, 0.0)
+    return out, spread
 
 
 def speed_limit(moving: MovingObstacles | None, xy: np.ndarray) -> float:
@@ -83,11 +175,11 @@ def track_clearance(trajs: np.ndarray, moving: MovingObstacles, dt: float,
     out = np.full((s, t), np.inf)
     tau = np.arange(t) * dt
     live = tau <= moving.horizon + 1e-9
-    for x, y, vx, vy, r, sp, sv in moving.rows:
-        margin = np.minimum(moving.margin_sigmas * np.sqrt(sp * sp + (tau * sv) ** 2),
-                            moving.max_margin)
-        d = np.hypot(trajs[..., 0] - (x + vx * tau), trajs[..., 1] - (y + vy * tau))
-        out = np.minimum(out, np.where(live, d - (r + r_sum + margin), np.inf))
+    centres, spread = moving.centres(tau)
+    margin = moving.margins(tau, moving.margin_sigmas, moving.max_margin) + spread
+    for c, r, m in zip(centres, moving.rows[:, 4], margin):
+        d = np.hypot(trajs[..., 0] - c[:, 0], trajs[..., 1] - c[:, 1])
+        out = np.minimum(out, np.where(live, d - (r + r_sum + m), np.inf))
     return out
 
 
@@ -100,79 +192,15 @@ def track_points(moving: MovingObstacles | None, t: int, dt: float, r_sum: float
     tau = np.arange(t) * dt
     rows = moving.rows
     out = np.empty((len(rows), t, 3))
-    out[..., 0] = rows[:, 0:1] + rows[:, 2:3] * tau
-    out[..., 1] = rows[:, 1:2] + rows[:, 3:4] * tau
+    if moving.paths is None:
+        out[..., 0] = rows[:, 0:1] + rows[:, 2:3] * tau
+        out[..., 1] = rows[:, 1:2] + rows[:, 3:4] * tau
+        spread = 0.0
+    else:
+        centres, spread = moving.centres(tau)
+        out[..., :2] = centres
     margin = np.minimum(moving.margin_sigmas * np.sqrt(rows[:, 5:6] ** 2
                                                        + (tau * rows[:, 6:7]) ** 2),
-                        moving.max_margin)
+                        moving.max_margin) + spread
     out[..., 2] = np.where(tau <= moving.horizon + 1e-9, rows[:, 4:5] + r_sum + margin, -1.0)
     return out
-
-
-def _profile_rollout(pose: np.ndarray, v0: float, w0: float, v_target: float, w_target: float,
-                     robot: RobotConfig, dt: float, steps: int) -> np.ndarray:
-    """Poses (steps + 1, 3) of a base that accelerates from (v0, w0) toward the target
-    velocities at its acceleration limits."""
-    out = np.empty((steps + 1, 3))
-    out[0] = pose
-    x, y, th, v, w = float(pose[0]), float(pose[1]), float(pose[2]), v0, w0
-    for k in range(1, steps + 1):
-        v += float(np.clip(v_target - v, -robot.acc_v_max * dt, robot.acc_v_max * dt))
-        w += float(np.clip(w_target - w, -robot.acc_w_max * dt, robot.acc_w_max * dt))
-        x += v * dt * math.cos(th)
-        y += v * dt * math.sin(th)
-        th += w * dt
-        out[k] = (x, y, th)
-    return out
-
-
-def _first_contact(traj: np.ndarray, moving: MovingObstacles, static: np.ndarray, dt: float,
-                   r_sum: float) -> tuple[float, float]:
-    """Time [s] of the first pose of ``traj`` (T, 3) within reach of a moving disc (without
-    margin) or a static point (inf when none), and the least clearance [m] on the way."""
-    bare = MovingObstacles(moving.rows * [1, 1, 1, 1, 1, 0, 0], horizon=moving.horizon)
-    clear = track_clearance(traj[None], bare, dt, r_sum)[0]
-    if static.shape[0]:
-        d = np.sqrt(((traj[:, None, :2] - static[None]) ** 2).sum(-1)).min(axis=1)
-        clear = np.minimum(clear, d - r_sum)
-    hit = np.flatnonzero(clear[1:] <= 0.0)
-    return (float((hit[0] + 1) * dt) if hit.size else math.inf), float(clear[1:].min())
-
-
-def last_line(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, moving: MovingObstacles,
-              static: np.ndarray, dt: float, steps: int, r_sum: float,
-              arcs: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[float, float, str]:
-    """Every arc collides: brake, back away, or drive the DWA arc (``arcs``: samples (S, 2)
-    and their first contact times (S,) [s]) whose contact comes latest, whichever puts the
-    first contact latest. Returns (v, w, reason)."""
-    v0, w0 = float(vel[0]), float(vel[1])
-    near = static[((static - pose[:2]) ** 2).sum(axis=1) <= 4.0] if static.shape[0] else static
-    vb = min(moving.backup_speed, robot.v_max)
-    options = [(0.0, 0.0, 'brake')]
-    if vb > 0.0:
-        wb = min(robot.w_max, 0.5)
-        options += [(-vb, 0.0, 'back'), (-vb, wb, 'back'), (-vb, -wb, 'back')]
-    if arcs is not None and len(arcs[0]):
-        samples, t_first = arcs
-        for i in np.argsort(-t_first, kind='stable')[:3]:
-            if samples[i, 0] > 0.0:
-                options.append((float(samples[i, 0]), float(samples[i, 1]), 'evade'))
-    best, best_key, best_t = options[0], (-1.0, -math.inf), -1.0
-    for v, w, kind in options:
-        traj = _profile_rollout(pose, v0, w0, v, w, robot, dt, steps)
-        t_hit, least = _first_contact(traj, moving, near, dt, r_sum)
-        key = (t_hit, least)          # contact latest, then the shallowest
-        if key[0] > best_key[0] + 1e-9 or (abs(key[0] - best_key[0]) <= 1e-9
-                                           and key[1] > best_key[1] + 1e-9):
-            best, best_key, best_t = (v, w, kind), key, t_hit
-    rel = moving.rows[:, :2] - pose[:2]
-    k = int(np.argmin(np.hypot(*rel.T))) if len(moving) else 0
-    who = f'moving obstacle {moving.ids[k]}' if len(moving) else 'an obstacle'
-    when = 'no contact ahead' if math.isinf(best_t) else f'first contact in {best_t:.1f} s'
-    if best[2] == 'brake':
-        v0_abs, dv = abs(v0), robot.acc_v_max * robot.dt
-        w = w0 * (v0_abs - dv) / v0_abs if v0_abs > dv else 0.0
-        return 0.0, float(w), f'emergency stop: every arc meets {who} ({when})'
-    if best[2] == 'evade':
-        return best[0], best[1], f'emergency: evading {who} ({when})'
-    return best[0], best[1], f'emergency: backing away from {who} ({when})'

@@ -226,17 +226,24 @@ class TrackerConfig:
                                     'of the robot in the horizon, drive at most slow_speed '
                                     '[m]; 0: never')
     slow_speed: float = doc(0.25, 'that speed [m/s]')
-    backup_speed: float = doc(0.2, 'when every arc collides, the robot may back away at '
-                                   'this speed if that puts the first contact later [m/s]')
+    bounces: bool = doc(True, 'predict moving obstacles bouncing off the static map and '
+                              'points (else straight lines)')
+    bounce_margin: float = doc(0.1, 'extra margin from a predicted bounce on [m]')
+    guard_horizon: float = doc(4.0, 'the escape guard keeps a way out of every predicted '
+                                    'moving obstacle this long [s]')
+    guard_margin: float = doc(0.05, "the escape guard's margin around a moving obstacle [m]")
+    guard_sigmas: float = doc(1.0, 'plus this many standard deviations of its predicted '
+                                   'position')
 
     def __post_init__(self) -> None:
-        check_fields(self, flags=('enabled',), integers=('min_points', 'confirm_hits'),
+        check_fields(self, flags=('enabled', 'bounces'),
+                     integers=('min_points', 'confirm_hits'),
                      positive=('max_range', 'cluster_gap', 'max_extent', 'meas_std',
                                'accel_std', 'gate', 'maneuver_gate', 'max_speed',
-                               'max_missed_time', 'min_radius', 'horizon'),
+                               'max_missed_time', 'min_radius', 'horizon', 'guard_horizon'),
                      non_negative=('static_tolerance', 'moving_speed', 'coast_time',
-                                   'margin_sigmas', 'max_margin', 'backup_speed',
-                                   'slow_distance', 'slow_speed'))
+                                   'margin_sigmas', 'max_margin', 'slow_distance', 'slow_speed',
+                                   'bounce_margin', 'guard_margin', 'guard_sigmas'))
         if self.confirm_hits < 1 or self.min_points < 1:
             raise ConfigError('TrackerConfig.confirm_hits and min_points must be >= 1, got '
                               f'{self.confirm_hits!r}, {self.min_points!r}')

@@ -23,10 +23,11 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..control.controller import ControllerConfig, FusionController, NavStatus, segment_clear
 from ..control.dwa import DWAConfig, DWAResult
-from ..control.predictive import MovingObstacles
+from ..control.predictive import MovingObstacles, predict_paths
 from ..control.robot import RobotConfig, wrap_angle
 from ..maps.grid import GridMap
 from .config import SupervisorConfig, TrackerConfig
@@ -204,9 +205,9 @@ class LocalSupervisor:
             if t - self._phase_t > self.cfg.plan_wait:
                 self.ctrl.resume()
                 self._fail(t, f'no plan within {self.cfg.plan_wait:g} s')
-            return self._brake(vel)
+            return self._guarded(self._brake(vel), pose, vel, static)
         if self.phase in ('backup', 'rotate', 'wait'):
-            return self._recover(t, pose, vel, pts)
+            return self._guarded(self._recover(t, pose, vel, pts), pose, vel, static)
         out = self.ctrl.update(t, pose, vel, static, self.moving)
         if out.status is NavStatus.REACHED:
             self._end('reached', out.reason)
@@ -224,9 +225,18 @@ class LocalSupervisor:
                 self._rung = 0
         if why:
             self._fail(t, why)
-            return self._brake(vel)
+            return self._guarded(self._brake(vel), pose, vel, static)
         self._set('following', out.reason)
         return Command(out.v, out.w, 'following', out.reason, out.dwa)
+
+    def _guarded(self, cmd: Command, pose: np.ndarray, vel: np.ndarray,
+                 static: np.ndarray) -> Command:
+        """A recovery's or a stop's command through the controller's escape guard: out of
+        the way of the moving obstacles first."""
+        if self.moving is None or not len(self.moving):
+            return cmd
+        dec = self.ctrl.guard(pose, vel, (cmd.v, cmd.w), static, self.moving)
+        return Command(dec.v, dec.w, cmd.status, dec.reason, cmd.dwa) if dec.replaced else cmd
 
     def _track(self, t: float, pose: np.ndarray, pts: np.ndarray) -> np.ndarray:
         """Feed the tracker the newest scan (once per scan) and set ``moving``; returns the
@@ -243,13 +253,40 @@ class LocalSupervisor:
         if len(mask) != len(pts):
             mask = np.zeros(len(pts), bool)
         ids = tuple(tr.id for tr in self.tracker.moving())
-        self.moving = MovingObstacles(self.tracker.predicted(t), pts[mask], ids,
+        rows = self.tracker.predicted(t)
+        static = pts[~mask]
+        paths = spread = None
+        dt = self.ctrl.dwa.dt
+        if tcfg.bounces and len(rows):
+            steps = int(math.ceil(max(tcfg.horizon, tcfg.guard_horizon) / dt)) + 4
+            paths, spread = predict_paths(rows, self._static_distance(static, rows, steps * dt),
+                                          dt, steps, tcfg.bounce_margin)
+        self.moving = MovingObstacles(rows, pts[mask], ids,
                                       horizon=tcfg.horizon, margin_sigmas=tcfg.margin_sigmas,
                                       max_margin=tcfg.max_margin,
-                                      backup_speed=tcfg.backup_speed,
                                       slow_distance=tcfg.slow_distance,
-                                      slow_speed=tcfg.slow_speed)
-        return pts[~mask]
+                                      slow_speed=tcfg.slow_speed, paths=paths, spread=spread,
+                                      path_dt=dt, guard_horizon=tcfg.guard_horizon,
+                                      guard_margin=tcfg.guard_margin,
+                                      guard_sigmas=tcfg.guard_sigmas)
+        return static
+
+    def _static_distance(self, static: np.ndarray, rows: np.ndarray, horizon: float):
+        """Distance function [m] to what the moving obstacles bounce off: the static map
+        and the static scan points within their reach in ``horizon`` [s]."""
+        reach = np.hypot(rows[:, 2], rows[:, 3]) * horizon + rows[:, 4] + 0.5
+        if static.shape[0]:
+            d2 = ((static[:, None, :] - rows[None, :, :2]) ** 2).sum(-1)
+            static = static[(d2 <= reach[None] ** 2).any(axis=1)]
+        tree = cKDTree(static) if static.shape[0] else None
+        tracker = self.tracker
+
+        def distance(points: np.ndarray) -> np.ndarray:
+            d = tracker.map_distance(points)
+            if tree is not None:
+                d = np.minimum(d, tree.query(points, k=1)[0])
+            return d
+        return distance
 
     # ------------------------------------------------------------------ recovery
     def _fail(self, t: float, why: str) -> None:

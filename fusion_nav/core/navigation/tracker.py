@@ -119,6 +119,7 @@ class ObstacleTracker:
         self._static: np.ndarray | None = None
         self._occ: np.ndarray | None = None
         self._grid: GridMap | None = None
+        self._dist: np.ndarray | None = None
         self.t: float | None = None
 
     def configure(self, cfg: TrackerConfig) -> None:
@@ -138,11 +139,28 @@ class ObstacleTracker:
             return
         occ = grid.occupied_mask()
         self._occ = occ
+        # distance [m] from each cell centre to the nearest occupied cell's square, the map's
+        # edge counted as a wall (the border ring of the padded transform)
+        pad = np.pad(occ, 1, constant_values=True)
+        field = ndimage.distance_transform_edt(~pad, sampling=grid.resolution)[1:-1, 1:-1]
+        self._dist = np.maximum(field - 0.5 * grid.resolution, 0.0)
         if occ.any():
             d = ndimage.distance_transform_edt(~occ, sampling=grid.resolution)
             self._static = d <= self.cfg.static_tolerance + 0.71 * grid.resolution
         else:
             self._static = occ
+
+    def map_distance(self, points: np.ndarray) -> np.ndarray:
+        """Distance [m] from world points (N, 2) to the static map's occupied cells and its
+        edge, to the cell (0 off the map); inf without a map."""
+        pts = np.asarray(points, float).reshape(-1, 2)
+        if self._grid is None:
+            return np.full(len(pts), np.inf)
+        ij = self._grid.world_to_cell(pts)
+        inside = self._grid.in_bounds(ij)
+        out = np.zeros(len(pts))
+        out[inside] = self._dist[ij[inside, 1], ij[inside, 0]]
+        return out
 
     # ------------------------------------------------------------------ the update
     def _candidates(self, pose: np.ndarray, pts: np.ndarray) -> np.ndarray:

@@ -1,0 +1,183 @@
+"""The escape guard: no command that leaves the robot where a predicted moving disc runs into it.
+
+The DWA looks ``MovingObstacles.horizon`` ahead along arcs of constant (v, w); a robot that
+brakes, creeps or turns in place inside a faster disc's future path is safe for that arc and
+still gets hit later, when nothing it can do in time gets it out of the way. The guard
+judges a command the way an inevitable-collision-state check does: a command is *safe* when,
+after one control period of it, some escape manoeuvre keeps the robot clear of every
+predicted moving disc and of the static points for the rest of ``guard_horizon`` [s]. The
+escape manoeuvres are the targets (v, w) of ``escape_targets`` - forward and reverse at full
+and half speed, straight and turning at full rate either way, and standing still - reached
+at the base's acceleration limits and then held; the robot's state is integrated as the base
+does (the command of each control period reached at once within acc * dt, then held for the
+period, eq. 6 in sub-steps of ``sub_dt``).
+
+``guard`` keeps the controller's command when it is safe; otherwise it takes the best-scoring
+safe DWA sample (slowing down or swerving before the disc's line), else the safe escape
+target with most clearance, and when none is safe the one whose first contact comes last
+(then the shallowest). The disc margin is ``guard_margin`` plus ``guard_sigmas`` standard
+deviations of the predicted position (at most ``max_margin``) plus the bounce spread of the
+prediction. Static points count as contact at the robot radius + obstacle radius (when the
+robot is already closer, only going closer counts). ``first_contacts`` is the rollout and the
+check for any set of (first command, escape target) pairs.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from .dwa import point_clearance
+from .predictive import MovingObstacles
+from .robot import RobotConfig
+
+
+@dataclass(frozen=True)
+class GuardDecision:
+    """The guard's command, whether it replaced the controller's, and why."""
+
+    v: float
+    w: float
+    replaced: bool
+    reason: str
+    t_contact: float          # [s] first predicted contact of the chosen plan, inf: none
+    clearance: float          # [m] least predicted clearance of the chosen plan
+
+
+def escape_targets(robot: RobotConfig) -> np.ndarray:
+    """(E, 2) escape targets (v [m/s], w [rad/s]): v in {-v_max, -v_max/2, 0, v_max/2,
+    v_max} x w in {-w_max, 0, w_max}."""
+    vs = np.array([-1.0, -0.5, 0.0, 0.5, 1.0]) * robot.v_max
+    ws = np.array([-1.0, 0.0, 1.0]) * robot.w_max
+    return np.stack(np.meshgrid(vs, ws, indexing='ij'), axis=-1).reshape(-1, 2)
+
+
+def _limit(robot: RobotConfig, v0: np.ndarray, w0: np.ndarray, vt: np.ndarray, wt: np.ndarray,
+           period: float) -> tuple[np.ndarray, np.ndarray]:
+    """The velocity the base reaches in one control period toward the targets (the
+    simulator's rule: |v| <= v_max, |w| <= w_max, changes within acc * period)."""
+    dv, dw = robot.acc_v_max * period, robot.acc_w_max * period
+    vt = np.clip(vt, -robot.v_max, robot.v_max)
+    wt = np.clip(wt, -robot.w_max, robot.w_max)
+    return np.clip(vt, v0 - dv, v0 + dv), np.clip(wt, w0 - dw, w0 + dw)
+
+
+def rollout_plans(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, first: np.ndarray,
+                  targets: np.ndarray, horizon: float, sub_dt: float = 0.1) -> np.ndarray:
+    """Poses (C, E, S + 1, 3) of plans 'command ``first[c]`` for one control period, then
+    head for ``targets[e]``' from ``pose`` at velocity ``vel``, at times s * h (h: the
+    period split into sub-steps of at most ``sub_dt``), S * h >= ``horizon``."""
+    period = robot.dt
+    n_sub = max(1, int(math.ceil(period / sub_dt - 1e-9)))
+    h = period / n_sub
+    n_per = max(1, int(math.ceil(horizon / period - 1e-9)))
+    c, e = len(first), len(targets)
+    shape = (c, e)
+    x = np.full(shape, float(pose[0]))
+    y = np.full(shape, float(pose[1]))
+    th = np.full(shape, float(pose[2]))
+    v = np.full(shape, float(vel[0]))
+    w = np.full(shape, float(vel[1]))
+    out = np.empty((c, e, n_per * n_sub + 1, 3))
+    out[:, :, 0] = pose
+    k = 1
+    for p in range(n_per):
+        if p == 0:
+            vt, wt = first[:, 0:1] + 0.0 * v, first[:, 1:2] + 0.0 * w
+        else:
+            vt, wt = targets[None, :, 0] + 0.0 * v, targets[None, :, 1] + 0.0 * w
+        v, w = _limit(robot, v, w, vt, wt, period)
+        for _ in range(n_sub):
+            x = x + v * h * np.cos(th)
+            y = y + v * h * np.sin(th)
+            th = th + w * h
+            out[:, :, k, 0], out[:, :, k, 1], out[:, :, k, 2] = x, y, th
+            k += 1
+    return out
+
+
+def first_contacts(plans: np.ndarray, h: float, moving: MovingObstacles, static: np.ndarray,
+                   robot_radius: float, r_sum: float) -> tuple[np.ndarray, np.ndarray]:
+    """Time [s] of the first pose of each plan (..., S + 1, 3), pose s at s * h [s], that
+    meets a predicted moving disc (its radius + ``robot_radius`` + the guard margin) or a
+    static point (``r_sum``; when the start is already nearer, going nearer), inf when none;
+    and the least clearance [m] of poses 1.. . Returns two arrays of shape (...)."""
+    lead = plans.shape[:-2]
+    s1 = plans.shape[-2]
+    xy = plans[..., 1:, :2].reshape(-1, s1 - 1, 2)
+    tau = np.arange(1, s1) * h
+    clear = np.full(xy.shape[:2], np.inf)
+    if len(moving):
+        centres, spread = moving.centres(tau)
+        reach = (moving.rows[:, 4:5] + robot_radius + moving.guard_margin + spread
+                 + moving.margins(tau, moving.guard_sigmas, moving.max_margin))
+        for cen, rc in zip(centres, reach):
+            d = np.hypot(xy[..., 0] - cen[None, :, 0], xy[..., 1] - cen[None, :, 1]) - rc[None]
+            np.minimum(clear, d, out=clear)
+    hit = clear <= 0.0
+    if static.shape[0]:
+        start = float(point_clearance(plans.reshape(-1, s1, 3)[0, 0, None, :2], static,
+                                      r_sum + 1.0, 'brute')[0]) - r_sum
+        upper = r_sum + 0.5
+        ds = point_clearance(xy, static, upper, 'grid', exact_below=r_sum + 0.15) - r_sum
+        np.minimum(clear, ds, out=clear)
+        hit |= ds <= 0.0 if start > 0.0 else ds < start - 1e-9
+    first = np.where(hit.any(axis=1), (hit.argmax(axis=1) + 1) * h, np.inf)
+    return first.reshape(lead), clear.min(axis=1).reshape(lead)
+
+
+def guard(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, command: tuple[float, float],
+          moving: MovingObstacles | None, static: np.ndarray, r_sum: float,
+          alternatives: np.ndarray | None = None, sub_dt: float = 0.1) -> GuardDecision:
+    """See the module docstring. ``command``: the controller's (v, w); ``alternatives``:
+    other admissible DWA samples (M, 2), best score first."""
+    v_c, w_c = float(command[0]), float(command[1])
+    if moving is None or not len(moving):
+        return GuardDecision(v_c, w_c, False, '', math.inf, math.inf)
+    pose = np.asarray(pose, float)
+    vel = np.asarray(vel, float)
+    horizon = moving.guard_horizon
+    reach = robot.v_max * (horizon + robot.dt) + r_sum + 0.6
+    near = static[((static - pose[:2]) ** 2).sum(axis=1) <= reach * reach] \
+        if static.shape[0] else static
+    rel = moving.rows[:, :2] - pose[:2]
+    relevant = np.hypot(*rel.T) - moving.rows[:, 4] <= reach + np.hypot(
+        *moving.rows[:, 2:4].T) * horizon
+    if not relevant.any():
+        return GuardDecision(v_c, w_c, False, '', math.inf, math.inf)
+    targets = escape_targets(robot)
+    alt = np.zeros((0, 2)) if alternatives is None else np.asarray(alternatives, float)
+    first = np.concatenate(([[v_c, w_c]], alt.reshape(-1, 2), targets))
+    plans = rollout_plans(robot, pose, vel, first, targets, horizon, sub_dt)
+    h = robot.dt / max(1, int(math.ceil(robot.dt / sub_dt - 1e-9)))
+    t_hit, least = first_contacts(plans, h, moving, near, robot.radius, r_sum)
+    # per first command: the escape whose contact comes last, then the shallowest
+    key = np.where(np.isinf(t_hit), 1e9, t_hit) + 1e-3 * np.tanh(least)
+    best_e = key.argmax(axis=1)
+    rows = np.arange(len(first))
+    t_best, c_best = t_hit[rows, best_e], least[rows, best_e]
+    safe = np.isinf(t_best)
+    k = len(moving)
+    rel_d = np.hypot(*rel.T) - moving.rows[:, 4]
+    who = f'moving obstacle {moving.ids[int(np.argmin(rel_d))]}' if k else 'an obstacle'
+    if safe[0]:
+        return GuardDecision(v_c, w_c, False, '', math.inf, float(c_best[0]))
+    n_alt = len(alt.reshape(-1, 2))
+    if n_alt and safe[1:1 + n_alt].any():
+        i = 1 + int(np.flatnonzero(safe[1:1 + n_alt])[0])
+        why = f'yielding to {who}'
+    elif safe[1 + n_alt:].any():
+        idx = 1 + n_alt + np.flatnonzero(safe[1 + n_alt:])
+        score = np.minimum(c_best[idx], 0.3) - 0.05 * np.hypot(
+            (first[idx, 0] - v_c) / robot.v_max, (first[idx, 1] - w_c) / robot.w_max)
+        i = int(idx[int(np.argmax(score))])
+        why = f'escaping from {who}'
+    else:
+        kk = np.where(np.isinf(t_best), 1e9, t_best) + 1e-3 * np.tanh(c_best)
+        i = int(np.argmax(kk))
+        why = f'escaping from {who} (first contact in {t_best[i]:.1f} s)'
+    v1, w1 = _limit(robot, np.array([vel[0]]), np.array([vel[1]]), first[i:i + 1, 0],
+                    first[i:i + 1, 1], robot.dt)
+    return GuardDecision(float(v1[0]), float(w1[0]), True, f'emergency: {why}',
+                         float(t_best[i]), float(c_best[i]))
