@@ -203,6 +203,10 @@ class TrackerConfig:
     min_points: int = doc(3, 'clusters with fewer points are ignored')
     max_extent: float = doc(1.2, 'clusters wider than this (walls, large boxes) are not '
                                  'tracked [m]')
+    split_extent: float = doc(0.7, 'clusters wider than this are split where touching '
+                                   'obstacles meet [m]')
+    split_depth: float = doc(0.03, 'at a point this much farther from the robot than the '
+                                   'cluster on both sides of it [m]')
     meas_std: float = doc(0.05, 'standard deviation of a cluster centre [m]')
     accel_std: float = doc(0.3, 'process noise: standard deviation of the acceleration '
                                 '[m/s^2]')
@@ -217,6 +221,8 @@ class TrackerConfig:
     coast_time: float = doc(0.4, 'a moving track not seen for this long is no longer handed '
                                  'to the DWA (it is kept for re-association) [s]')
     moving_speed: float = doc(0.15, 'a confirmed track faster than this is moving [m/s]')
+    moving_hold: float = doc(1.0, 'a moving track stays moving this long while its velocity '
+                                  'is unsure (after a turn or a bounce) [s]')
     min_radius: float = doc(0.1, 'smallest radius given to a tracked obstacle [m]')
     margin_sigmas: float = doc(2.0, 'the DWA keeps this many standard deviations of the '
                                     'predicted position as an extra margin')
@@ -226,8 +232,8 @@ class TrackerConfig:
                                     'of the robot in the horizon, drive at most slow_speed '
                                     '[m]; 0: never')
     slow_speed: float = doc(0.25, 'that speed [m/s]')
-    bounces: bool = doc(True, 'predict moving obstacles bouncing off the static map and '
-                              'points (else straight lines)')
+    bounces: bool = doc(True, 'moving obstacles bounce off the static map (in the tracking '
+                              'model) and off the static points too (in the predictions)')
     bounce_margin: float = doc(0.1, 'extra margin from a predicted bounce on [m]')
     guard_horizon: float = doc(4.0, 'the escape guard keeps a way out of every predicted '
                                     'moving obstacle this long [s]')
@@ -238,10 +244,12 @@ class TrackerConfig:
     def __post_init__(self) -> None:
         check_fields(self, flags=('enabled', 'bounces'),
                      integers=('min_points', 'confirm_hits'),
-                     positive=('max_range', 'cluster_gap', 'max_extent', 'meas_std',
+                     positive=('max_range', 'cluster_gap', 'max_extent', 'split_extent',
+                               'split_depth', 'meas_std',
                                'accel_std', 'gate', 'maneuver_gate', 'max_speed',
                                'max_missed_time', 'min_radius', 'horizon', 'guard_horizon'),
-                     non_negative=('static_tolerance', 'moving_speed', 'coast_time',
+                     non_negative=('static_tolerance', 'moving_speed', 'moving_hold',
+                                   'coast_time',
                                    'margin_sigmas', 'max_margin', 'slow_distance', 'slow_speed',
                                    'bounce_margin', 'guard_margin', 'guard_sigmas'))
         if self.confirm_hits < 1 or self.min_points < 1:

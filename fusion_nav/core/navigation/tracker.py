@@ -6,8 +6,11 @@
 1. points off the map or within ``static_tolerance`` of an occupied cell of the static map
    (``set_map``), non-finite ones and those beyond ``max_range`` are dropped;
 2. the rest are split into clusters wherever neighbouring points (in scan order, the last
-   and the first included) are farther apart than ``cluster_gap``; clusters of fewer than
-   ``min_points`` points or wider than ``max_extent`` (walls, large boxes) are not tracked;
+   and the first included) are farther apart than ``cluster_gap``; a cluster wider than
+   ``split_extent`` is split where its range from the robot peaks by more than
+   ``split_depth`` (the concave seam between touching discs, ``split_cluster``); clusters of
+   fewer than ``min_points`` points or wider than ``max_extent`` (walls, large boxes) are
+   not tracked;
 3. each cluster gives a centre and a radius: an algebraic circle fit (Kasa) when it has at
    least four points, a plausible radius, a residual below meas_std / 2 and a centre beyond
    the points as seen from the robot (the lidar sees the near side of a disc), else the
@@ -55,6 +58,7 @@ class Track:
     last_seen: float = 0.0
     confirmed: bool = False
     history: list = field(default_factory=list)
+    moving_at: float | None = None          # [s] last update at which it was moving
 
     @property
     def speed(self) -> float:
@@ -85,6 +89,35 @@ def cluster_scan(points: np.ndarray, gap: float) -> list[np.ndarray]:
     if len(groups) > 1 and math.hypot(*(points[0] - points[-1])) <= gap:
         groups[0] = np.concatenate((groups.pop(), groups[0]))
     return groups
+
+
+def split_cluster(points: np.ndarray, origin: np.ndarray, extent: float, depth: float,
+                  min_points: int) -> list[np.ndarray]:
+    """Indices of the pieces of one cluster (N, 2), in scan order, seen from ``origin``:
+    while a piece is wider than ``extent`` [m], it is cut at the interior point whose range
+    exceeds the least range on either side of it by the most, if that is more than ``depth``
+    [m] (each side keeping ``min_points`` points): touching convex shapes meet at such a
+    seam, a straight or convex outline has none."""
+    out, todo = [], [np.arange(len(points))]
+    while todo:
+        idx = todo.pop()
+        pts = points[idx]
+        n = len(idx)
+        if n < 2 * min_points + 1 or \
+                float(np.hypot(*(pts.max(axis=0) - pts.min(axis=0)))) <= extent:
+            out.append(idx)
+            continue
+        rng = np.hypot(*(pts - origin).T)
+        left = np.minimum.accumulate(rng)
+        right = np.minimum.accumulate(rng[::-1])[::-1]
+        k = np.arange(min_points, n - min_points)
+        peak = rng[k] - np.maximum(left[k - 1], right[k + 1])
+        if not k.size or peak.max() <= depth:
+            out.append(idx)
+            continue
+        cut = int(k[np.argmax(peak)])
+        todo += [idx[cut + 1:], idx[:cut]]
+    return sorted(out, key=lambda a: int(a[0]))
 
 
 def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float, float] | None:
@@ -230,11 +263,15 @@ class ObstacleTracker:
         self._predict_all(t)
         keep = np.flatnonzero(self._candidates(pose, pts))
         groups, meas = [], []
-        for g in cluster_scan(pts[keep], cfg.cluster_gap):
-            m = self._measure(pose, pts[keep[g]])
-            if m is not None:
-                groups.append(keep[g])
-                meas.append(m)
+        kept = pts[keep]
+        for c in cluster_scan(kept, cfg.cluster_gap):
+            for piece in split_cluster(kept[c], pose[:2], cfg.split_extent, cfg.split_depth,
+                                       cfg.min_points):
+                g = c[piece]
+                m = self._measure(pose, pts[keep[g]])
+                if m is not None:
+                    groups.append(keep[g])
+                    meas.append(m)
         assigned = self._associate(meas)
         for j, (c, r, R) in enumerate(meas):
             k = assigned.get(j)
@@ -254,9 +291,35 @@ class ObstacleTracker:
             dt = t - tr.t
             if dt > 0.0:
                 F, Q = cv_matrices(dt, self.cfg.accel_std)
+                if self.cfg.bounces and self._grid is not None:
+                    F = self._bounce_transition(tr, dt)
                 tr.x = F @ tr.x
                 tr.P = F @ tr.P @ F.T + Q
                 tr.t = t
+
+    def _bounce_transition(self, tr: Track, dt: float, sub: float = 0.1) -> np.ndarray:
+        """The transition over ``dt`` [s] of a track that bounces off the static map as the
+        simulated discs do (in sub-steps of at most ``sub`` [s], a move along one axis that
+        would bring the centre nearer than the radius to the map is not made and that
+        axis' velocity is reversed); the constant-velocity F when nothing is hit."""
+        n = max(1, int(math.ceil(dt / sub - 1e-9)))
+        h = dt / n
+        F = np.eye(4)
+        x = tr.x.copy()
+        if self.map_distance(x[None, :2])[0] < tr.radius:
+            return cv_matrices(dt, self.cfg.accel_std)[0]     # touching already: moves freely
+        for _ in range(n):
+            Fk = np.eye(4)
+            trial = np.array([[x[0] + x[2] * h, x[1]], [x[0], x[1] + x[3] * h]])
+            hit = self.map_distance(trial) < tr.radius
+            for a in (0, 1):
+                if hit[a]:
+                    Fk[2 + a, 2 + a] = -1.0
+                else:
+                    Fk[a, 2 + a] = h
+            x = Fk @ x
+            F = Fk @ F
+        return F
 
     def _associate(self, meas: list) -> dict[int, int]:
         """Measurement index -> track index (Hungarian over gated Mahalanobis distances)."""
@@ -329,11 +392,16 @@ class ObstacleTracker:
     # ------------------------------------------------------------------ outputs
     def is_moving(self, tr: Track) -> bool:
         """Confirmed, faster than moving_speed, and the speed is significant (more than two
-        standard deviations of the velocity estimate)."""
+        standard deviations of the velocity estimate) - or it was so within ``moving_hold``
+        [s] of its last update (a turn or a bounce makes the velocity unsure for a while; the
+        obstacle still moves)."""
         if not tr.confirmed:
             return False
         sv = math.sqrt(max(0.5 * (tr.P[2, 2] + tr.P[3, 3]), 0.0))
-        return tr.speed > self.cfg.moving_speed and tr.speed > 2.0 * sv
+        if tr.speed > self.cfg.moving_speed and tr.speed > 2.0 * sv:
+            tr.moving_at = tr.t
+            return True
+        return tr.moving_at is not None and tr.t - tr.moving_at <= self.cfg.moving_hold
 
     def moving(self) -> list[Track]:
         """The moving tracks seen within coast_time of the last scan."""
