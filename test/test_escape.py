@@ -1,0 +1,173 @@
+"""The escape guard and the bounce predictions, judged by the simulator's ground truth and by
+geometry computed here."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fusion_nav.core.control.escape import first_contacts, guard, rollout_plans
+from fusion_nav.core.control.predictive import MovingObstacles, predict_paths
+from fusion_nav.core.control.presets import load_preset
+from fusion_nav.core.maps.grid import GridMap
+from fusion_nav.core.navigation.config import TrackerConfig
+from fusion_nav.core.sim.lidar import LidarConfig
+from fusion_nav.core.sim.simulator import Simulator
+from fusion_nav.core.sim.world import MovingObstacle, World
+
+ROBOT, DWA = load_preset('xq5')
+DISC_R = 0.3
+
+
+def _grid(width_m: float, height_m: float, res: float = 0.1) -> GridMap:
+    """A walled room: a ring of occupied cells around free space."""
+    data = np.zeros((int(round(height_m / res)), int(round(width_m / res))), np.int8)
+    data[0, :] = data[-1, :] = 100
+    data[:, 0] = data[:, -1] = 100
+    return GridMap(data, res)
+
+
+def test_plans_follow_the_simulated_base():
+    """Oracle: the simulator's base (limits, acceleration window, eq. 6 in sub-steps) given
+    the same command each control period."""
+    first = np.array([[0.4, 0.3], [-0.4, 0.0], [0.0, -0.5]])
+    targets = np.array([[-0.4, 0.5], [0.2, -0.5], [0.0, 0.0]])
+    pose, vel = np.array([1.0, 2.0, 0.4]), np.array([0.25, -0.2])
+    plans = rollout_plans(ROBOT, pose, vel, first, targets, horizon=2.1)
+    world = World(_grid(40.0, 40.0))
+    for c in range(len(first)):
+        for e in range(len(targets)):
+            sim = Simulator(world, ROBOT, LidarConfig(beams=8), initial_pose=pose)
+            sim._vel = vel.copy()
+            k = 0
+            for p in range(7):
+                cmd = first[c] if p == 0 else targets[e]
+                sim.begin_step(cmd[0], cmd[1], ROBOT.dt)
+                for _ in range(3):
+                    sim.move(0.1)
+                    k += 1
+                    assert np.allclose(plans[c, e, k, :2], sim.pose[:2], atol=1e-9)
+                sim.end_step(ROBOT.dt)
+
+
+def test_first_contact_is_the_first_pose_within_reach():
+    """Oracle: distances of every pose to every predicted disc centre and static point."""
+    rng = np.random.default_rng(5)
+    plans = np.cumsum(rng.normal(0.0, 0.05, (4, 6, 31, 3)), axis=2)
+    rows = np.column_stack((rng.uniform(-1, 1, (3, 2)), rng.uniform(-0.5, 0.5, (3, 2)),
+                            np.full(3, DISC_R), np.full(3, 0.02), np.full(3, 0.05)))
+    moving = MovingObstacles(rows, guard_margin=0.05, guard_sigmas=1.0, max_margin=0.4)
+    static = rng.uniform(-1.5, 1.5, (20, 2))
+    h, rr, r_sum = 0.1, 0.25, 0.3
+    t_hit, least = first_contacts(plans, h, moving, static, rr, r_sum)
+    tau = np.arange(1, 31) * h
+    for c in range(4):
+        for e in range(6):
+            xy = plans[c, e, 1:, :2]
+            clear = np.full(30, np.inf)
+            for x, y, vx, vy, r, sp, sv in rows:
+                m = 0.05 + np.minimum(np.sqrt(sp ** 2 + (tau * sv) ** 2), 0.4)
+                d = np.hypot(xy[:, 0] - x - vx * tau, xy[:, 1] - y - vy * tau) - r - rr - m
+                clear = np.minimum(clear, d)
+            hit = clear <= 0.0
+            ds = np.sqrt(((xy[:, None] - static[None]) ** 2).sum(-1)).min(axis=1) - r_sum
+            d0 = np.sqrt(((plans[c, e, 0, :2] - static) ** 2).sum(-1)).min() - r_sum
+            hit |= ds <= 0.0 if d0 > 0.0 else ds < d0 - 1e-9
+            want = (np.argmax(hit) + 1) * h if hit.any() else math.inf
+            assert t_hit[c, e] == pytest.approx(want)
+            assert least[c, e] == pytest.approx(min(clear.min(), ds.min()), abs=0.02)
+
+
+def test_predicted_paths_bounce_like_the_simulated_discs():
+    """Oracle: the simulator's world moving its discs; with its own static distance the
+    prediction is exact, with the tracker's map distance within a few centimetres."""
+    from fusion_nav.core.navigation.tracker import ObstacleTracker
+    grid = _grid(6.0, 4.0)
+    specs = [MovingObstacle(1.0, 2.0, DISC_R, -0.5, 0.3), MovingObstacle(4.5, 1.0, DISC_R, 0.6, -0.4)]
+    world = World(grid, moving=specs)
+    rows = np.array([[m.x, m.y, m.vx, m.vy, m.r, 0.0, 0.0] for m in specs])
+    truth = [world.moving[:, :2].copy()]
+    for _ in range(60):
+        world.advance(0.1)
+        truth.append(world.moving[:, :2].copy())
+    truth = np.stack(truth, axis=1)
+    paths, spread = predict_paths(rows, world.static_distance, 0.1, 60, bounce_margin=0.1)
+    assert np.allclose(paths, truth, atol=1e-12)
+    assert (spread[:, -1] == 0.1).all() and (spread[:, 0] == 0.0).all()
+    trk = ObstacleTracker()
+    trk.set_map(grid)
+    approx, _ = predict_paths(rows, trk.map_distance, 0.1, 60)
+    assert np.abs(approx - truth).max() <= 0.12
+    straight, _ = predict_paths(rows, None, 0.1, 60)
+    assert np.abs(straight - truth).max() > 1.0            # the bounces matter
+
+
+def _disc(x, y, vx, vy, sp=0.02, sv=0.03, **kw):
+    return MovingObstacles(np.array([[x, y, vx, vy, DISC_R, sp, sv]]), **kw)
+
+
+def test_guard_replaces_a_standstill_in_a_discs_way_and_keeps_it_out_of_one():
+    """A disc 1.4 m ahead closing at 0.6 m/s meets a robot that stays put after
+    (1.4 - 0.3 - 0.25 - 0.05 - ~0.03) / 0.6 = ~1.3 s. A 0.4 m/s base cannot outrun it and
+    turns at pi/6 rad/s, but reversing while turning swings it out of the line: standing still
+    is replaced by backing away, with no contact ahead; the same disc heading away leaves the
+    standstill alone; with a wall right behind the robot does not reverse into it."""
+    pose, vel, r_sum = np.zeros(3), np.zeros(2), ROBOT.radius + DWA.obstacle_radius
+    none = np.zeros((0, 2))
+    dec = guard(ROBOT, pose, vel, (0.0, 0.0), _disc(1.4, 0.0, -0.6, 0.0), none, r_sum)
+    assert dec.replaced and dec.reason.startswith('emergency: escaping from moving obstacle')
+    assert dec.v < 0.0 and math.isinf(dec.t_contact)
+    kept = guard(ROBOT, pose, vel, (0.0, 0.0), _disc(1.4, 0.0, 0.6, 0.0), none, r_sum)
+    assert not kept.replaced and (kept.v, kept.w) == (0.0, 0.0)
+    wall = np.array([[-r_sum - 0.02, y] for y in np.linspace(-2, 2, 81)])
+    dec = guard(ROBOT, pose, vel, (0.0, 0.0), _disc(1.4, 0.0, -0.6, 0.0), wall, r_sum)
+    assert dec.v >= 0.0 and dec.t_contact < 1.5
+
+
+def _min_gap(res) -> float:
+    """Least distance [m] between the robot's disc and any moving disc, ground truth."""
+    mt = np.asarray(res.moving_track)
+    d = np.linalg.norm(mt - res.track[:, None, :2], axis=2) - DISC_R - ROBOT.radius
+    return float(d.min())
+
+
+def _run(start, goal, discs, grid, tracker=None):
+    from fusion_nav.core.sim.run import run_navigation
+    from fusion_nav.core.sim.scenario import ScenarioSpec
+    return run_navigation(grid, start, goal, preset='xq5', global_path=[start[:2], goal],
+                          seed=0, scenario=ScenarioSpec(moving=tuple(discs)),
+                          tracker_cfg=tracker or TrackerConfig())
+
+
+def test_robot_in_a_corridor_leaves_the_line_of_a_disc_coming_head_on():
+    """A 3 m corridor; the disc drives down its middle at 0.6 m/s, 1.5 times the robot's top
+    speed, straight at the robot coming the other way. The robot gets out of the disc's line
+    (at the moment the disc passes it, their centres are at least the two radii apart
+    across the corridor) and the discs never touch (exact distances of the ground truth)."""
+    grid = _grid(16.0, 3.0)
+    res = _run((2.0, 1.5, 0.0), (8.0, 1.5), [MovingObstacle(9.0, 1.5, DISC_R, -0.6, 0.0)],
+               grid)
+    assert res.reached and res.collisions == 0
+    assert _min_gap(res) > 0.0
+    mt = np.asarray(res.moving_track)[:, 0]
+    k = int(np.flatnonzero(mt[:, 0] <= res.track[:, 0])[0])     # the disc passes the robot
+    assert abs(mt[k, 1] - res.track[k, 1]) >= DISC_R + ROBOT.radius
+    assert any('emergency' in e[2] for e in res.events)
+
+
+def test_robot_waits_outside_the_line_of_a_crossing_disc():
+    """The disc crosses the path 2.5 m ahead at 0.5 m/s so that both would reach the
+    crossing together. The robot never touches it and never stands inside the disc's line
+    (the band of half-width disc + robot radius around it) while the disc comes toward it."""
+    grid = _grid(12.0, 8.0)
+    x0, y0, vy = 5.5, 1.2, 0.5
+    res = _run((3.0, 4.0, 0.0), (10.0, 4.0), [MovingObstacle(x0, y0, DISC_R, 0.0, vy)], grid)
+    assert res.reached and res.collisions == 0 and _min_gap(res) > 0.0
+    mt = np.asarray(res.moving_track)[:, 0]
+    band = DISC_R + ROBOT.radius
+    inside = np.abs(res.track[:, 0] - mt[:, 0]) < band
+    coming = (mt[:, 1] < res.track[:, 1]) & (res.track[:, 1] - mt[:, 1] < 2.0)
+    still = np.abs(res.velocities[:, 0]) < 0.02
+    assert not (inside & coming & still).any()
+    assert (np.abs(res.track[:, 0] - x0) < band).any()       # it does cross the line
