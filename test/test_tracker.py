@@ -236,3 +236,18 @@ def test_a_bounce_keeps_the_track_and_is_followed_within_1_2_s():
     (tr,) = trk.moving()
     assert ids == {tr.id}
     assert math.hypot(tr.x[2], tr.x[3] + 0.5) <= 0.1
+
+
+def test_touching_discs_moving_together_are_two_tracks():
+    """Two discs 0.55 m apart (they overlap in the scan: one cluster 1.1 m wide) cross at
+    0.5 m/s side by side: the cluster is split at their seam and each gets its own moving
+    track with the true velocity (the exact synthetic scan's discs)."""
+    trk = ObstacleTracker()
+    for k in range(8):
+        t = 0.3 * k
+        y = -1.0 + 0.5 * t
+        trk.update(t, (0.0, 0.0, 0.0), cast((0.0, 0.0), [(3.0, y, 0.3), (3.3, y + 0.47, 0.3)]))
+    moving = trk.moving()
+    assert len(moving) == 2
+    for tr in moving:
+        assert math.hypot(tr.x[2], tr.x[3] - 0.5) <= 0.1
