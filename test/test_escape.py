@@ -84,7 +84,8 @@ def test_predicted_paths_bounce_like_the_simulated_discs():
     prediction is exact, with the tracker's map distance within a few centimetres."""
     from fusion_nav.core.navigation.tracker import ObstacleTracker
     grid = _grid(6.0, 4.0)
-    specs = [MovingObstacle(1.0, 2.0, DISC_R, -0.5, 0.3), MovingObstacle(4.5, 1.0, DISC_R, 0.6, -0.4)]
+    specs = [MovingObstacle(1.0, 2.0, DISC_R, -0.5, 0.3),
+             MovingObstacle(4.5, 1.0, DISC_R, 0.6, -0.4)]
     world = World(grid, moving=specs)
     rows = np.array([[m.x, m.y, m.vx, m.vy, m.r, 0.0, 0.0] for m in specs])
     truth = [world.moving[:, :2].copy()]
