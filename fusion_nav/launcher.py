@@ -28,13 +28,11 @@ import sys
 import time
 
 from fusion_nav import stack as stack_description
-from fusion_nav.cli.args import StrictParser
+from fusion_nav.cli.args import MAX_RTF, MAX_SIM_TIME, StrictParser
 from fusion_nav.stack import NODES, default_params_file  # noqa: F401 - part of this API
 
 EXIT_REACHED, EXIT_NOT_REACHED, EXIT_BAD_INPUT, EXIT_CRASH = 0, 1, 2, 3
 PROG = 'launch'               # the first word of every line the launcher prints
-MAX_RTF = 1000.0              # real-time factor cap: beyond it the nodes cannot keep up
-MAX_SIM_TIME = 86400.0        # [s] simulated: one day
 
 
 def child_env(base: dict | None = None) -> dict:
@@ -504,7 +502,7 @@ def format_summary(m: dict) -> str:
 
 
 def build_parser():
-    from fusion_nav.cli.args import count, finite, positive, seed
+    from fusion_nav.cli.args import count, finite, port, positive, seed
     from fusion_nav.core.sim.fleet_scenario import MAX_ROBOTS
     p = StrictParser(prog=PROG, description=(
         'Start the fusion_nav nodes (map_loader, sim_base, global_planner, local_planner) and '
@@ -547,7 +545,7 @@ def build_parser():
                    help='simulated time driven by sim_base (default true)')
     p.add_argument('--record', default=None, metavar='PATH',
                    help='record the run to this new rosbag2 (MCAP) directory')
-    p.add_argument('--foxglove', nargs='?', type=count(1, 65535, 'for a TCP port'), const=8765,
+    p.add_argument('--foxglove', nargs='?', type=port, const=8765,
                    default=None, metavar='PORT',
                    help='live view: a Foxglove WebSocket server on PORT (default 8765)')
     p.add_argument('--foxglove-host', default='127.0.0.1', metavar='HOST',

@@ -9,11 +9,16 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from typing import Callable, NoReturn
 
 EXIT_BAD_INPUT = 2
 SEED_MAX = 2 ** 32 - 1
+MAX_RTF = 1000.0              # real-time factor cap: beyond it the nodes cannot keep up
+MAX_SIM_TIME = 86400.0        # [s] simulated: one day, far beyond any building
+MAX_WORKERS = max(2, os.cpu_count() or 1)   # parallel processes: one per core (2 at least)
+MAX_PORT = 65535
 
 
 def fail(prog: str, message: object, status: int = EXIT_BAD_INPUT) -> int:
@@ -94,6 +99,12 @@ def count(lo: int = 0, hi: int | None = None, what: str = '') -> Callable[[str],
 
 seed = count(0, SEED_MAX, 'for a seed (32-bit)')
 """A random seed: an integer in [0, 2**32 - 1]."""
+
+workers = count(1, MAX_WORKERS, 'workers (one per CPU core of this machine)')
+"""A number of parallel worker processes: 1 to the machine's cores (2 at least)."""
+
+port = count(1, MAX_PORT, 'for a TCP port')
+"""A TCP port: an integer in [1, 65535]."""
 
 
 def run_main(prog: str, main: Callable[[], int]) -> int:

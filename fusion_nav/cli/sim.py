@@ -13,10 +13,9 @@ import json
 import sys
 
 from ..core.errors import ConfigError, FusionNavError, InvalidEndpointError, MapError, NoPathError
-from .args import bounded, count, fail, finite, positive, seed
+from .args import MAX_SIM_TIME, bounded, count, fail, finite, positive, seed
 
 PROG = 'fusion_nav sim'
-MAX_SIM_TIME = 86400.0       # [s] simulated: one day, far beyond any building
 
 
 def _fail(message: object) -> int:
