@@ -11,23 +11,28 @@ Exit status: the launcher's (0 only when the goal was reached without collision)
 """
 from __future__ import annotations
 
-import argparse
 import os
 from pathlib import Path
 import subprocess
 import sys
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from fusion_nav.cli.args import StrictParser, count, run_main  # noqa: E402
+
+PROG = 'demo.py'
+MAX_REPEATS = 10000
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = StrictParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument('--out', type=Path, default=ROOT / 'out', help='output folder')
-    parser.add_argument('--repeats', type=int, default=50, help='timed runs per Table 1 row')
+    parser.add_argument('--repeats', type=count(1, MAX_REPEATS, 'timed runs per Table 1 row'),
+                        default=50, help='timed runs per Table 1 row')
     parser.add_argument('--skip-ros', action='store_true', help='only print Table 1')
     args = parser.parse_args(argv)
 
-    sys.path.insert(0, str(ROOT))
     from fusion_nav.bench import DEFAULT_MAP, format_table1, table1
     print(format_table1(table1(DEFAULT_MAP, repeats=args.repeats)))
     if args.skip_ros:
@@ -50,4 +55,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_main(PROG, main))

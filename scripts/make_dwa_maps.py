@@ -12,15 +12,19 @@ Usage: python scripts/make_dwa_maps.py [--out-dir maps]
 """
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from fusion_nav.core.maps.grid import GridMap  # noqa: E402
-from fusion_nav.core.maps.map_io import save_map  # noqa: E402
+from fusion_nav.cli.args import StrictParser  # noqa: E402
+
+if TYPE_CHECKING:
+    from fusion_nav.core.maps.grid import GridMap
+
+PROG = 'make_dwa_maps.py'
 
 RESOLUTION = 0.1
 ORIGIN = (-2.0, -3.0, 0.0)
@@ -40,6 +44,7 @@ MAPS = {
 
 def build(goal: tuple[float, float], squares) -> GridMap:
     """The grid: free inside a border wall, each square's cells occupied."""
+    from fusion_nav.core.maps.grid import GridMap
     w, h = round(SIZE_M[0] / RESOLUTION), round(SIZE_M[1] / RESOLUTION)
     data = np.zeros((h, w), np.int8)
     data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
@@ -57,9 +62,10 @@ def build(goal: tuple[float, float], squares) -> GridMap:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = StrictParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument('--out-dir', default=str(Path(__file__).resolve().parents[1] / 'maps'))
     args = parser.parse_args(argv)
+    from fusion_nav.core.maps.map_io import save_map
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for name, spec in MAPS.items():

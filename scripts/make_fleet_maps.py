@@ -9,15 +9,19 @@ Usage: python scripts/make_fleet_maps.py [--out-dir maps]
 """
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from fusion_nav.core.maps.grid import GridMap  # noqa: E402
-from fusion_nav.core.maps.map_io import save_map  # noqa: E402
+from fusion_nav.cli.args import StrictParser  # noqa: E402
+
+if TYPE_CHECKING:
+    from fusion_nav.core.maps.grid import GridMap
+
+PROG = 'make_fleet_maps.py'
 
 RESOLUTION = 0.05
 MAPS = {'room_10x10': (10.0, 10.0, 'an empty 10 m x 10 m room'),
@@ -26,6 +30,7 @@ MAPS = {'room_10x10': (10.0, 10.0, 'an empty 10 m x 10 m room'),
 
 def build(width_m: float, height_m: float) -> GridMap:
     """Free cells inside a one-cell border wall."""
+    from fusion_nav.core.maps.grid import GridMap
     w, h = round(width_m / RESOLUTION), round(height_m / RESOLUTION)
     data = np.zeros((h, w), np.int8)
     data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
@@ -33,9 +38,10 @@ def build(width_m: float, height_m: float) -> GridMap:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = StrictParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument('--out-dir', default=str(Path(__file__).resolve().parents[1] / 'maps'))
     args = parser.parse_args(argv)
+    from fusion_nav.core.maps.map_io import save_map
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for name, (w, h, text) in MAPS.items():

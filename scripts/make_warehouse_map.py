@@ -24,15 +24,19 @@ Usage: python scripts/make_warehouse_map.py [--out maps/warehouse.yaml]
 """
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import ndimage
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from fusion_nav.core import GridMap, save_map  # noqa: E402
+from fusion_nav.cli.args import StrictParser, run_main  # noqa: E402
+
+if TYPE_CHECKING:
+    from fusion_nav.core import GridMap
+
+PROG = 'make_warehouse_map.py'
 
 RESOLUTION = 0.05           # [m/cell]
 WIDTH_M, HEIGHT_M = 100.0, 60.0
@@ -111,6 +115,7 @@ def build() -> np.ndarray:
 
 
 def check_connected(grid: GridMap) -> None:
+    from scipy import ndimage
     free = ~grid.blocked_mask(robot_radius=ROBOT_RADIUS)
     labels, _ = ndimage.label(free, structure=np.ones((3, 3)))
     (si, sj), (gi, gj) = grid.world_to_cell(np.array([START, GOAL]))
@@ -118,11 +123,12 @@ def check_connected(grid: GridMap) -> None:
         raise SystemExit('warehouse map: start and goal are not connected')
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    parser = StrictParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument('--out', default=str(Path(__file__).resolve().parents[1] / 'maps'
                                              / 'warehouse.yaml'))
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
+    from fusion_nav.core import GridMap, save_map
     grid = GridMap(build(), RESOLUTION, (0.0, 0.0, 0.0))
     check_connected(grid)
     comment = (f'100 m x 60 m warehouse at {RESOLUTION} m/cell (2000 x 1200 cells), seed {SEED}.\n'
@@ -138,4 +144,4 @@ def main() -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_main(PROG, main))
