@@ -35,6 +35,17 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 from scipy import ndimage
 
+from fusion_nav.cli.args import (
+    MAX_RTF,
+    MAX_SIM_TIME,
+    StrictParser,
+    bounded,
+    count,
+    positive,
+    seed,
+    workers,
+)
+
 PROG = 'campaign'
 ROOT = Path(__file__).resolve().parents[1]
 EXTRA_CLEARANCE = 0.15            # [m] added to the robot radius for start and goal cells
@@ -690,36 +701,41 @@ def save_sheet(path: str | Path, rows: Sequence[dict], grids: dict[str, Any],
 
 
 # ============================================================================ the command line
-class _Parser(argparse.ArgumentParser):
+class _Parser(StrictParser):
     def error(self, message: str) -> None:              # one line, exit 2
         raise CampaignError(message)
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from fusion_nav.core.sim.scenario import MAX_MOVING, MAX_OBSTACLES
     p = _Parser(prog='campaign.py', description=(
         'Many seeded start/goal scenarios on many maps through the ROS-free simulation '
         '(--mode sim), the ROS 2 stack (--mode ros) or both; one line per run, then a '
         'summary. Exit 0 when the campaign ran, 2 on bad input.'))
     p.add_argument('--mode', choices=('sim', 'ros', 'both'), default='sim')
-    p.add_argument('--runs', type=int, default=60, help='runs per mode (default 60)')
-    p.add_argument('--seed', type=int, default=0, help='campaign seed (>= 0)')
+    p.add_argument('--runs', type=count(1, 100000, 'runs per mode'), default=60,
+                   help='runs per mode (default 60)')
+    p.add_argument('--seed', type=seed, default=0, help='campaign seed (>= 0)')
     p.add_argument('--maps', nargs='+', default=None, metavar='YAML',
                    help='map YAMLs (default: maps/*.yaml and ../shared/benchmarks/rosmaps/*/)')
-    p.add_argument('--workers', type=int, default=2, help='parallel runs (default 2)')
+    p.add_argument('--workers', type=workers, default=2, help='parallel runs (default 2)')
     p.add_argument('--preset', default='xq5', help='robot preset: xq5, paper or a YAML file')
-    p.add_argument('--obstacles', type=int, nargs='+', default=[0, 2, 4], metavar='N',
+    p.add_argument('--obstacles', type=count(0, MAX_OBSTACLES, 'random boxes per run'),
+                   nargs='+', default=[0, 2, 4], metavar='N',
                    help='unknown box counts to cycle over (default 0 2 4)')
-    p.add_argument('--moving', type=int, nargs='+', default=[0, 2], metavar='N',
+    p.add_argument('--moving', type=count(0, MAX_MOVING, 'moving discs per run'), nargs='+',
+                   default=[0, 2], metavar='N',
                    help='moving disc counts to cycle over (default 0 2; 0 for none)')
-    p.add_argument('--moving-speed', type=float, nargs=2, default=[0.3, 0.6],
+    p.add_argument('--moving-speed', type=bounded(0.0, 10.0, unit='m/s'), nargs=2,
+                   default=[0.3, 0.6],
                    metavar=('LO', 'HI'), help='moving disc speed drawn per run in [LO, HI] '
                    "m/s (default 0.3 0.6; sim mode; ROS runs use sim_base's moving_speed)")
     p.add_argument('--static-dwa', action='store_true',
                    help='sim mode: no moving-obstacle tracking (the DWA treats every scan '
                    'point as a still wall), for comparison')
-    p.add_argument('--timeout', type=float, default=None,
+    p.add_argument('--timeout', type=positive(MAX_SIM_TIME, 's'), default=None,
                    help='simulated seconds per run (default 3 x distance / v_max + 60 s)')
-    p.add_argument('--rtf', type=float, default=4.0,
+    p.add_argument('--rtf', type=positive(MAX_RTF), default=4.0,
                    help='real-time factor of ROS runs (default 4)')
     p.add_argument('--json', default=None, metavar='OUT', help='write every run and the summary')
     p.add_argument('--sheet', default=None, metavar='OUT.png', help='PNG of the failed runs')
@@ -763,39 +779,13 @@ def _check_out(path: str | None, what: str, suffix: str | None = None) -> None:
         raise CampaignError(f'{what}: {p.parent} is not writable')
 
 
-def _cap(name: str) -> int | None:
-    """The scenario builder's cap on a random obstacle count, where it has one."""
-    try:
-        from fusion_nav.core.sim import scenario
-    except ImportError:
-        return None
-    value = getattr(scenario, name, None)
-    return int(value) if isinstance(value, int) else None
-
-
 def parse_settings(argv: Sequence[str] | None) -> Settings:
     """Parse and check everything (maps loaded, preset read) before any run."""
     from fusion_nav.core import FusionNavError, load_preset
     args = build_parser().parse_args(argv)
-    if args.runs < 1:
-        raise CampaignError(f'--runs must be >= 1, got {args.runs}')
-    if args.workers < 1:
-        raise CampaignError(f'--workers must be >= 1, got {args.workers}')
-    if args.seed < 0:
-        raise CampaignError(f'--seed must be >= 0, got {args.seed}')
-    for name, cap in (('obstacles', _cap('MAX_OBSTACLES')), ('moving', _cap('MAX_MOVING'))):
-        bad = [n for n in getattr(args, name) if n < 0 or (cap is not None and n > cap)]
-        if bad:
-            top = '' if cap is None else f' and <= {cap}'
-            raise CampaignError(f'--{name} counts must be >= 0{top}, got {bad[0]}')
-    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0.0):
-        raise CampaignError(
-            f'--timeout must be a finite number of seconds > 0, got {args.timeout}')
     lo, hi = args.moving_speed
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi):
+    if not lo <= hi:
         raise CampaignError(f'--moving-speed needs 0 <= LO <= HI, got {lo} {hi}')
-    if not (math.isfinite(args.rtf) and args.rtf > 0.0):
-        raise CampaignError(f'--rtf must be a finite number > 0, got {args.rtf}')
     try:
         robot, _ = load_preset(args.preset)
     except (FusionNavError, OSError) as exc:

@@ -23,9 +23,22 @@ import sys
 import tempfile
 import threading
 import time
-from typing import Sequence
+from typing import NoReturn, Sequence
+
+from fusion_nav.cli.args import (
+    MAX_RTF,
+    MAX_SIM_TIME,
+    SEED_MAX,
+    StrictParser,
+    count,
+    fail,
+    positive,
+    seed,
+)
 
 PROG = 'campaign'
+MAX_RUNS = 10000                  # runs per robot count
+RUN_SEED_STEP = 1000              # run i of campaign seed s has the seed 1000 s + i
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_MAP = ROOT / 'maps' / 'room_10x10.yaml'
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 2, 130
@@ -75,8 +88,8 @@ def make_runs(counts: Sequence[int], runs: int, seed: int, map_path: str, layout
     """``runs`` scenarios per robot count, interleaved."""
     out = []
     for i in range(runs * len(counts)):
-        out.append(FleetRun(i, counts[i % len(counts)], 1000 * seed + i, map_path, layout,
-                            timeout_s))
+        out.append(FleetRun(i, counts[i % len(counts)], RUN_SEED_STEP * seed + i, map_path,
+                            layout, timeout_s))
     return out
 
 
@@ -265,38 +278,44 @@ def format_summary(mode: str, s: dict) -> list[str]:
     return lines
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:              # one line, exit 2
-        print(f'{PROG}: error: {message}', file=sys.stderr)
-        sys.exit(EXIT_BAD_INPUT)
+class _Parser(StrictParser):
+    def error(self, message: str) -> NoReturn:          # one line under PROG, exit 2
+        sys.exit(fail(PROG, message, EXIT_BAD_INPUT))
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog='campaign.py --robots', description=(
         'Multi-robot campaign: robots exchanging positions, seeded, in the sim and/or the '
         'ROS stack; the rate of runs in which every robot reached without contact.'))
-    p.add_argument('--robots', type=int, nargs='+', required=True, metavar='N',
+    # the cap on a robot count is the core's check_robot_count, after parsing (it imports numba)
+    p.add_argument('--robots', type=count(1), nargs='+', required=True, metavar='N',
                    help='robot counts, cycled over the runs (e.g. 2 3 4)')
     p.add_argument('--mode', choices=('sim', 'ros', 'both'), default='sim')
-    p.add_argument('--runs', type=int, default=30, help='runs per robot count (default 30)')
-    p.add_argument('--seed', type=int, default=0, help='campaign seed (>= 0)')
+    p.add_argument('--runs', type=count(1, MAX_RUNS, 'runs per robot count'), default=30,
+                   help='runs per robot count (default 30)')
+    p.add_argument('--seed', type=seed, default=0, help='campaign seed (>= 0)')
     p.add_argument('--map', default=str(DEFAULT_MAP), help='map YAML (default room_10x10)')
     p.add_argument('--layout', choices=('circle', 'corridor'), default='circle')
-    p.add_argument('--workers', type=int, default=2, help='parallel runs (default 2, max 2)')
-    p.add_argument('--timeout', type=float, default=None, help='simulated seconds per robot')
-    p.add_argument('--rtf', type=float, default=4.0, help='ROS: real-time factor')
+    p.add_argument('--workers', type=count(1, 2, 'parallel runs'), default=2,
+                   help='parallel runs (default 2, max 2)')
+    p.add_argument('--timeout', type=positive(MAX_SIM_TIME, 's'), default=None,
+                   help='simulated seconds per robot')
+    p.add_argument('--rtf', type=positive(MAX_RTF), default=4.0, help='ROS: real-time factor')
     p.add_argument('--json', default=None, metavar='OUT', help='write every run and the summary')
     return p
 
 
 def main(argv: Sequence[str] | None = None, out=sys.stdout) -> int:
-    args = build_parser().parse_args(argv)
-    from fusion_nav.core.errors import ConfigError, FusionNavError
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    last_seed = RUN_SEED_STEP * args.seed + args.runs * len(args.robots) - 1
+    if last_seed > SEED_MAX:
+        parser.error(f'--seed {args.seed} with {args.runs * len(args.robots)} runs gives run '
+                     f'seeds ({RUN_SEED_STEP} x seed + run) beyond the 32-bit cap {SEED_MAX}')
+    from fusion_nav.core.errors import FusionNavError
     from fusion_nav.core.maps.map_io import load_map
     from fusion_nav.core.sim.fleet_scenario import check_robot_count, exchange_positions
     try:
-        if args.runs < 1 or args.seed < 0 or not 1 <= args.workers <= 2 or not args.rtf > 0:
-            raise ConfigError('--runs >= 1, --seed >= 0, --workers 1..2 and --rtf > 0')
         grid = load_map(args.map)
         for n in args.robots:
             check_robot_count(n)

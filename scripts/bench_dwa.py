@@ -9,7 +9,6 @@ simulated laser scan of a room with round obstacles. Example:
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from pathlib import Path
@@ -17,15 +16,19 @@ import platform
 import statistics
 import sys
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner  # noqa: E402
-from fusion_nav.core.control.predictive import MovingObstacles  # noqa: E402
-from fusion_nav.core.control.robot import RobotConfig  # noqa: E402
-from fusion_nav.core.control.scan import scan_to_points  # noqa: E402
+from fusion_nav.cli.args import StrictParser, count, run_main  # noqa: E402
+
+if TYPE_CHECKING:
+    from fusion_nav.core.control.predictive import MovingObstacles
+    from fusion_nav.core.control.robot import RobotConfig
+
+PROG = 'bench_dwa.py'
 
 ROOM = (-4.0, 8.0, -4.0, 4.0)                     # x_min, x_max, y_min, y_max [m]
 CIRCLES = np.array([[2.0, 0.6, 0.4], [1.5, -1.5, 0.3], [3.0, 1.8, 0.5], [-1.0, 1.2, 0.3],
@@ -52,6 +55,7 @@ def synthetic_scan(pose: np.ndarray, beams: int, range_max: float = 12.0) -> np.
 
 def moving_discs(count: int, seed: int = 0) -> MovingObstacles | None:
     """``count`` moving discs (r 0.3 m, 0.3-0.6 m/s) 1-4 m around the robot, heading anywhere."""
+    from fusion_nav.core.control.predictive import MovingObstacles
     if count == 0:
         return None
     rng = np.random.default_rng(seed)
@@ -65,6 +69,7 @@ def moving_discs(count: int, seed: int = 0) -> MovingObstacles | None:
 
 def make_robot(trajectories: int, steps: int) -> RobotConfig:
     """A robot whose dynamic window holds about ``trajectories`` samples, horizon steps-1."""
+    from fusion_nav.core.control.robot import RobotConfig
     nw = max(2, int(round(math.sqrt(trajectories * 1.5))))
     nv = max(2, int(round(trajectories / nw)))
     dt = 0.1
@@ -77,22 +82,23 @@ def make_robot(trajectories: int, steps: int) -> RobotConfig:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--trajectories', type=int, default=400, help='about this many (v, w) samples')
-    ap.add_argument('--steps', type=int, default=31, help='poses per trajectory (start included)')
-    ap.add_argument('--beams', type=int, default=360, help='laser beams (obstacle points)')
-    ap.add_argument('--repeats', type=int, default=200, help='timed steps')
+    ap = StrictParser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument('--trajectories', type=count(4, 20000, '(v, w) samples per step'),
+                    default=400, help='about this many (v, w) samples')
+    ap.add_argument('--steps', type=count(2, 1000, 'poses per trajectory'), default=31,
+                    help='poses per trajectory (start included)')
+    ap.add_argument('--beams', type=count(1, 10000, 'laser beams'), default=360,
+                    help='laser beams (obstacle points)')
+    ap.add_argument('--repeats', type=count(1, 100000, 'timed steps'), default=200,
+                    help='timed steps')
     ap.add_argument('--method', default='grid', choices=('grid', 'kdtree'),
                     help='clearance method')
-    ap.add_argument('--tracks', type=int, default=0,
+    ap.add_argument('--tracks', type=count(0, 1000, 'moving discs'), default=0,
                     help='moving discs checked at their predicted positions (default 0)')
     ap.add_argument('--json', action='store_true', help='print one JSON object')
     args = ap.parse_args(argv)
-    if args.trajectories < 4 or args.steps < 2 or args.beams < 1 or args.repeats < 1 \
-            or args.tracks < 0:
-        print('error: need --trajectories >= 4, --steps >= 2, --beams >= 1, --repeats >= 1, '
-              '--tracks >= 0', file=sys.stderr)
-        return 2
+    from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner
+    from fusion_nav.core.control.scan import scan_to_points
 
     robot = make_robot(args.trajectories, args.steps)
     planner = DWAPlanner(robot, DWAConfig(clearance_method=args.method, max_turn=None))
@@ -140,4 +146,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_main(PROG, main))

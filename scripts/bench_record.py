@@ -10,7 +10,6 @@ recorder's own dropped counts, and its CPU time over the run as a share of one c
 """
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 import sys
@@ -21,13 +20,22 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from fusion_nav.bag.writer import read_stats, typestore  # noqa: E402
-from fusion_nav.launcher import DomainLock, LaunchOptions, Stack  # noqa: E402
+from fusion_nav.cli.args import (  # noqa: E402
+    MAX_RTF,
+    MAX_SIM_TIME,
+    StrictParser,
+    positive,
+    run_main,
+)
+
+PROG = 'bench_record.py'
 
 
 def stamps(bag: Path, topic: str) -> np.ndarray:
     """Header stamps [s] of a stamped topic."""
     from rosbags.rosbag2 import Reader
+
+    from fusion_nav.bag.writer import typestore
     ts = typestore()
     out = []
     with Reader(bag) as reader:
@@ -41,6 +49,8 @@ def stamps(bag: Path, topic: str) -> np.ndarray:
 def commands(bag: Path) -> list[tuple[float, float]]:
     """(v, w) of every /cmd_vel in the bag, in order."""
     from rosbags.rosbag2 import Reader
+
+    from fusion_nav.bag.writer import typestore
     ts = typestore()
     with Reader(bag) as reader:
         conns = [c for c in reader.connections if c.topic == '/cmd_vel']
@@ -50,12 +60,14 @@ def commands(bag: Path) -> list[tuple[float, float]]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--rtf', type=float, default=4.0)
-    ap.add_argument('--timeout', type=float, default=150.0,
+    ap = StrictParser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument('--rtf', type=positive(MAX_RTF), default=4.0)
+    ap.add_argument('--timeout', type=positive(MAX_SIM_TIME, 's'), default=150.0,
                     help='simulated seconds to reach the goal (about 90 s at the XQ-5 speed)')
     ap.add_argument('--json', default=None)
     args = ap.parse_args(argv)
+    from fusion_nav.bag.writer import read_stats
+    from fusion_nav.launcher import DomainLock, LaunchOptions, Stack
     work = Path(tempfile.mkdtemp(prefix='bench_record_'))
     bag = work / 'run'
     lock = DomainLock()
@@ -122,4 +134,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_main(PROG, main))

@@ -3,23 +3,25 @@
 
     python scripts/plot_bag.py BAG OUT.png [--at SECONDS]
 """
-import argparse
 from pathlib import Path
 import sys
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from fusion_nav.cli.args import StrictParser, bounded, fail, run_main  # noqa: E402
+
+PROG = 'plot_bag.py'
+
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog='plot_bag.py', description=__doc__.splitlines()[0])
+    ap = StrictParser(prog=PROG, description=__doc__.splitlines()[0])
     ap.add_argument('bag')
     ap.add_argument('out')
-    ap.add_argument('--at', type=float, default=None, help='simulated time [s] (default: middle)')
+    ap.add_argument('--at', type=bounded(0.0, unit='s'), default=None,
+                    help='simulated time [s] (default: middle)')
     args = ap.parse_args(argv)
     if not (Path(args.bag) / 'metadata.yaml').is_file():
-        print(f'plot_bag.py: {args.bag} is not a rosbag2 directory (no metadata.yaml)',
-              file=sys.stderr)
-        return 2
+        return fail(PROG, f'{args.bag} is not a rosbag2 directory (no metadata.yaml)')
     from fusion_nav.bag.view import render
     s = render(args.bag, args.out, args.at)
     print(f'wrote {args.out} (t = {s["t"]:.1f} s)')
@@ -27,4 +29,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_main(PROG, main))

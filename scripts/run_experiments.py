@@ -33,7 +33,7 @@ Usage: python scripts/run_experiments.py [--out results/] [--seeds N] [--quick] 
 """
 from __future__ import annotations
 
-import argparse
+import importlib
 import json
 import math
 import multiprocessing as mp
@@ -46,11 +46,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from fusion_nav.core.control.presets import load_preset  # noqa: E402
-from fusion_nav.core.maps.map_io import load_map  # noqa: E402
-from fusion_nav.core.navigation.config import TrackerConfig  # noqa: E402
-from fusion_nav.core.sim.run import run_navigation  # noqa: E402
-from fusion_nav.core.sim.scenario import ScenarioError, ScenarioSpec, build_world  # noqa: E402
+from fusion_nav.cli.args import StrictParser, count, run_main  # noqa: E402
+
+PROG = 'run_experiments.py'
 
 DWA_MAPS = {'map1': ('maps/dwa_map1.yaml', (10.0, 8.0)),
             'map2': ('maps/dwa_map2.yaml', (10.0, 4.0))}
@@ -61,6 +59,7 @@ _GRIDS: dict = {}
 
 
 def grid(path: str):
+    from fusion_nav.core.maps.map_io import load_map
     if path not in _GRIDS:
         _GRIDS[path] = load_map(ROOT / path)
     return _GRIDS[path]
@@ -69,6 +68,10 @@ def grid(path: str):
 def job(spec: dict) -> dict:
     """One run (in a worker process): spec -> summary + track/plans for the figures."""
     from dataclasses import replace
+
+    from fusion_nav.core.control.presets import load_preset
+    from fusion_nav.core.navigation.config import TrackerConfig
+    from fusion_nav.core.sim.run import run_navigation
     robot, dwa = load_preset('paper')
     dwa = replace(dwa, **spec.get('weights', {}), theta=spec['theta'])
     start, goal = spec['start'], spec['goal']
@@ -98,6 +101,7 @@ def job(spec: dict) -> dict:
 def run_all(specs: list[dict], workers: int) -> list[dict]:
     """Every spec's result, in order; a progress bar on a terminal."""
     from fusion_nav.progress import progress
+    importlib.import_module('fusion_nav.core.sim.run')   # once, before the workers fork
     if workers <= 1:
         return [job(s) for s in progress(specs, total=len(specs), desc='runs', unit='run')]
     with mp.get_context('fork').Pool(workers) as pool:
@@ -118,6 +122,8 @@ def table2_specs(thetas) -> list[dict]:
 
 def table4_obstacles(n: int, seed: int) -> list[list[float]]:
     """The unknown squares of one Table 4 row and seed, the same for both algorithms."""
+    from fusion_nav.core.control.presets import load_preset
+    from fusion_nav.core.sim.scenario import ScenarioSpec, build_world
     robot, _ = load_preset('paper')
     spec = ScenarioSpec(obstacles=n, obstacle_size=1.0, snap=True, lateral=0.0, wall_gap=1.0,
                         end_clearance=2.5)
@@ -126,6 +132,7 @@ def table4_obstacles(n: int, seed: int) -> list[list[float]]:
 
 
 def table4_specs(counts, seeds: int) -> list[dict]:
+    from fusion_nav.core.sim.scenario import ScenarioError
     specs = []
     for n in counts:
         for seed in range(seeds):
@@ -145,6 +152,8 @@ def table4_specs(counts, seeds: int) -> list[dict]:
 
 def moving_specs(counts, seeds: int) -> list[dict]:
     """Moving discs (r 0.3 m, 0.3 m/s) crossing the reference path; not in the paper."""
+    from fusion_nav.core.control.presets import load_preset
+    from fusion_nav.core.sim.scenario import ScenarioError, ScenarioSpec, build_world
     robot, _ = load_preset('paper')
     specs = []
     for n in counts:
@@ -168,6 +177,8 @@ def moving_specs(counts, seeds: int) -> list[dict]:
 
 def predictive_specs(rows, seeds: int) -> list[dict]:
     """The same moving worlds for the static and the predictive DWA: rows (discs, speed)."""
+    from fusion_nav.core.control.presets import load_preset
+    from fusion_nav.core.sim.scenario import ScenarioError, ScenarioSpec, build_world
     robot, _ = load_preset('paper')
     specs = []
     for n, speed in rows:
@@ -507,22 +518,21 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = StrictParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument('--out', default=str(ROOT / 'results'))
-    parser.add_argument('--seeds', type=int, default=5,
+    parser.add_argument('--seeds', type=count(1, 1000, 'random draws per Table 4 row'), default=5,
                         help='random obstacle draws per Table 4 row')
     parser.add_argument('--quick', action='store_true',
                         help='2 seeds, obstacle counts 1 and 4 only')
     parser.add_argument('--sweep', action='store_true', help='add the Figs 9-10 parameter sweeps')
-    parser.add_argument('--workers', type=int, default=2, help='processes (at most 2)')
+    parser.add_argument('--workers', type=count(1, 2, 'processes'), default=2,
+                        help='processes (at most 2)')
     parser.add_argument('--only', choices=('predictive',), default=None,
                         help='run only section 5 (into PREDICTIVE.md and predictive.json)')
     args = parser.parse_args(argv)
-    if args.seeds < 1:
-        parser.error('--seeds must be >= 1')
     seeds = 2 if args.quick else args.seeds
     counts = (1, 4) if args.quick else (1, 2, 3, 4)
-    workers = max(1, min(args.workers, 2))
+    workers = args.workers
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -565,4 +575,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_main(PROG, main))
