@@ -39,7 +39,6 @@ Usage: python scripts/bench_planners.py [--repeats N] [--json FILE]
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -58,6 +57,7 @@ from fusion_nav.bench import (  # noqa: E402
     reductions,
     table1,
 )
+from fusion_nav.cli.args import StrictParser, count  # noqa: E402
 from fusion_nav.core import GridMap, load_map, plan_path  # noqa: E402
 
 RANDOM_SIZE, RANDOM_DENSITY, RANDOM_SEED = 512, 0.25, 2024
@@ -396,17 +396,21 @@ def versions() -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description='Table 1 and the tcod speed comparison.')
-    parser.add_argument('--repeats', type=int, default=50,
+    parser = StrictParser(prog='bench_planners.py',
+                          description='Table 1 and the tcod speed comparison.')
+    parser.add_argument('--repeats', type=count(1, 10000, 'timed runs per measurement'),
+                        default=50,
                         help='timed runs per measurement (Table 1 uses 10x as many; default 50)')
     parser.add_argument('--json', metavar='FILE', help='write every number to FILE')
     parser.add_argument('--map', default=str(ROOT / 'maps' / 'paper_30x30.yaml'),
                         help='Table 1 map (default maps/paper_30x30.yaml)')
     parser.add_argument('--scaling', action='store_true',
                         help='run the scaling benchmark (map sizes, random and office maps)')
-    parser.add_argument('--sizes', type=int, nargs='+', default=[500, 1000, 2000, 4000])
-    parser.add_argument('--pairs', type=int, default=100, help='random pairs per map')
-    parser.add_argument('--big-pairs', type=int, default=10,
+    parser.add_argument('--sizes', type=count(8, 10000, 'cells a side of a generated map'),
+                        nargs='+', default=[500, 1000, 2000, 4000])
+    parser.add_argument('--pairs', type=count(1, 100000, 'random pairs per map'), default=100,
+                        help='random pairs per map')
+    parser.add_argument('--big-pairs', type=count(1, 100000, 'random pairs per map'), default=10,
                         help='random pairs per map above 2000 x 2000 (default 10)')
     parser.add_argument('--maps', nargs='+', choices=('random', 'office'),
                         default=['random', 'office'])
@@ -422,11 +426,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--plot', metavar='FILE.png', help='--scaling: time against cells')
     args = parser.parse_args(argv)
     if args.scaling:
-        if args.pairs < 1 or args.big_pairs < 1 or min(args.sizes) < 8:
-            parser.error('--pairs and --big-pairs must be >= 1, --sizes >= 8')
         return scaling_main(args)
-    if args.repeats < 1:
-        parser.error(f'--repeats must be >= 1, got {args.repeats}')
 
     rows = table1(args.map, repeats=10 * args.repeats)
     print(format_table1(rows))

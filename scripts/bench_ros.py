@@ -19,7 +19,6 @@ Runs on ROS_DOMAIN_ID if set, else on a free one it reserves; LOCALHOST discover
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 from pathlib import Path
@@ -31,6 +30,7 @@ import time
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from fusion_nav.cli.args import MAX_RTF, StrictParser, count, positive  # noqa: E402
 from fusion_nav.launcher import (  # noqa: E402
     ChildProcesses,
     DomainLock,
@@ -145,9 +145,9 @@ def run_rtf(rtf: float, log_dir: Path) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    ap.add_argument('--repeats', type=int, default=15)
-    ap.add_argument('--rtf', type=float, nargs='+', default=[1.0, 5.0])
+    ap = StrictParser(prog='bench_ros.py', description=__doc__.split('\n')[0])
+    ap.add_argument('--repeats', type=count(1, 1000, 'goals per latency case'), default=15)
+    ap.add_argument('--rtf', type=positive(MAX_RTF), nargs='+', default=[1.0, 5.0])
     ap.add_argument('--skip-latency', action='store_true')
     ap.add_argument('--skip-rtf', action='store_true')
     ap.add_argument('--json', default=None)
