@@ -37,6 +37,7 @@
     real_time_factor: 1.0              # simulated seconds per wall second
     publish_clock: true                # drive /clock; false: wall time at factor 1
     cmd_timeout: 0.5                   # stop when no /cmd_vel for this long [s]
+    scan_dropout: [0.0, 0.0]           # fault injection: no /scan for [t_start, duration] simulated s (0: off)
     cmd_vel_stamped: false             # geometry_msgs/TwistStamped on /cmd_vel instead of Twist
     truth_rate: 5.0                    # /sim/obstacles MarkerArray [Hz]
     odom_frame: "odom"

@@ -13,7 +13,8 @@ SUBNET, to let RViz on another machine see the stack) and the caller's ``ROS_DOM
 Children die with the launcher: Ctrl-C, SIGTERM, a crashed child or the end of the run stop
 every group (SIGINT, then SIGTERM, then SIGKILL), an atexit hook does it on any other exit,
 and on Linux every child also gets PR_SET_PDEATHSIG so even a SIGKILLed launcher leaves no
-orphan.
+orphan. With ``--respawn N`` a node that dies (not sim_base: a new simulator would reset the
+world) is instead restarted with the same argv, at most N times, one line each time.
 """
 from __future__ import annotations
 
@@ -89,6 +90,8 @@ class Child:
     proc: subprocess.Popen
     log_path: Path | None
     expected_exit: bool = False
+    argv: list[str] = field(default_factory=list)
+    cwd: str | os.PathLike | None = None
 
 
 @dataclass
@@ -120,9 +123,19 @@ class ChildProcesses:
         finally:
             if out is not None:
                 out.close()
-        child = Child(name, proc, log_path)
+        child = Child(name, proc, log_path, argv=list(argv), cwd=cwd)
         self.children.append(child)
         return child
+
+    def restart(self, child: Child) -> Child:
+        """Start a child that exited again, with the same argv (its log is appended to);
+        the new child takes the old one's place."""
+        index = self.children.index(child)
+        self.children.remove(child)
+        new = self.start(child.name, child.argv, child.cwd)
+        self.children.remove(new)
+        self.children.insert(index, new)
+        return new
 
     def crashed(self) -> Child | None:
         """The first child that exited on its own (not expected to), if any."""
@@ -240,6 +253,7 @@ class LaunchOptions:
     plot: str | None = None
     log_dir: str | None = None
     verbose: bool = False
+    respawn: int = 0                          # restarts per dead node (not sim_base); 0: none
     extra: dict = field(default_factory=dict)  # {node: {param: value}} overrides
 
     @property
@@ -256,7 +270,8 @@ def launch_values(opts: LaunchOptions) -> dict:
             'obstacle_goal': [float(v) for v in opts.goal[:2]] if opts.goal else [],
             'obstacles': int(opts.obstacles), 'moving': int(opts.moving),
             'seed': int(opts.seed), 'rtf': opts.real_time_factor, 'record': opts.record or '',
-            'foxglove': int(opts.foxglove or 0), 'foxglove_host': opts.foxglove_host}
+            'foxglove': int(opts.foxglove or 0), 'foxglove_host': opts.foxglove_host,
+            'respawn': int(opts.respawn)}
 
 
 def node_overrides(opts: LaunchOptions) -> dict[str, dict]:
@@ -299,11 +314,13 @@ def recording_summary(path: str) -> str:
 
 
 class LaunchError(Exception):
-    """The stack could not be started (bad input, a node died, nothing came up)."""
+    """The stack could not be started (bad input, a node died, nothing came up); ``node``:
+    the node that died, if one did."""
 
-    def __init__(self, message: str, code: int = EXIT_CRASH) -> None:
+    def __init__(self, message: str, code: int = EXIT_CRASH, node: str | None = None) -> None:
         super().__init__(message)
         self.code = code
+        self.node = node
 
 
 class Stack:
@@ -314,8 +331,11 @@ class Stack:
     ends the monitor and every child.
     """
 
-    def __init__(self, opts: LaunchOptions, env: dict | None = None) -> None:
+    def __init__(self, opts: LaunchOptions, env: dict | None = None, out=None) -> None:
         self.opts = opts
+        self.out = out                       # launcher lines (a restarted node); None: stdout
+        self.restarts: dict[str, int] = {}   # node -> times restarted
+        self._respawn: dict[str, int] = {}   # node -> restarts allowed
         log_dir = opts.log_dir
         if log_dir is None and not opts.verbose:
             import tempfile
@@ -347,7 +367,9 @@ class Stack:
             raise LaunchError(f'params file {params} not found', EXIT_BAD_INPUT)
         check_outputs(self.opts)
         namespace = stack_description.node_namespace(values)
-        for name, over in node_overrides(self.opts).items():
+        overrides = node_overrides(self.opts)
+        self._respawn = stack_description.respawn_limits(values, overrides)
+        for name, over in overrides.items():
             self.children.start(name, node_command(name, params, over, namespace=namespace))
             self.started.append(name)
         self._start_monitor()
@@ -375,11 +397,23 @@ class Stack:
         self.executor.add_node(self.monitor)
 
     def check_children(self) -> None:
+        """A node that died is restarted while its ``respawn`` budget lasts (one line each
+        time); otherwise LaunchError naming it."""
         dead = self.children.crashed()
-        if dead is not None:
-            tail = self.children.log_tail(dead, 8)
-            raise LaunchError(f'{dead.name} exited with status {dead.proc.returncode}'
-                              + (f':\n{tail}' if tail else ''))
+        if dead is None:
+            return
+        done = self.restarts.get(dead.name, 0)
+        if done < self._respawn.get(dead.name, 0):
+            self.restarts[dead.name] = done + 1
+            print(f'{PROG}: {dead.name} exited with status {dead.proc.returncode}, restarting '
+                  f'it ({done + 1}/{self._respawn[dead.name]})',
+                  file=self.out or sys.stdout, flush=True)
+            self.children.restart(dead)
+            return
+        tail = self.children.log_tail(dead, 8)
+        again = f' (restarted {done} times before)' if done else ''
+        raise LaunchError(f'{dead.name} exited with status {dead.proc.returncode}{again}'
+                          + (f':\n{tail}' if tail else ''), node=dead.name)
 
     def spin(self, wall_seconds: float, until=None) -> bool:
         """Spin the monitor up to ``wall_seconds``; True as soon as ``until()`` holds."""
@@ -441,9 +475,11 @@ class Stack:
 
 
 def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
-    """Start the stack, drive to ``opts.goal`` (or wait for Ctrl-C), report; the exit status."""
-    stack = Stack(opts, env)
+    """Start the stack, drive to ``opts.goal`` (or wait for Ctrl-C), report; the exit status.
+    When a node dies (and is not restarted) the last line names it."""
+    stack = Stack(opts, env, out)
     code = None
+    died = None
     try:
         print(f'starting {", ".join(NODES)} '
               f'(ROS_DOMAIN_ID={stack.children.env.get("ROS_DOMAIN_ID", "0")}, '
@@ -464,7 +500,7 @@ def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
         metrics = stack.metrics(outcome)
     except LaunchError as exc:
         print(f'launch: {exc}', file=sys.stderr, flush=True)
-        code = exc.code
+        code, died = exc.code, exc.node
     except KeyboardInterrupt:
         print('launch: interrupted, stopping the nodes', file=sys.stderr, flush=True)
         code = 130
@@ -472,6 +508,8 @@ def run(opts: LaunchOptions, env: dict | None = None, out=sys.stdout) -> int:
         stack.close()
     if stack.recording:                    # also after Ctrl-C: what was recorded, what dropped
         print(recording_summary(opts.record), file=out, flush=True)
+    if died is not None:
+        print(f'launch: every node stopped because {died} died', file=sys.stderr, flush=True)
     if code is not None:
         return code
     print(format_summary(metrics), file=out, flush=True)
@@ -539,6 +577,12 @@ def build_parser():
     p.add_argument('--plot', default=None, help='write a PNG of the run here')
     p.add_argument('--log-dir', default=None, help='node logs (default: a temporary directory)')
     p.add_argument('--verbose', action='store_true', help='node logs on this terminal')
+    respawns = stack_description.DEFAULT_RESPAWNS
+    p.add_argument('--respawn', nargs='?', type=count(0), const=respawns, default=0,
+                   metavar='N',
+                   help=f'restart a node that dies, with the same arguments, at most N times '
+                        f'(default {respawns}); never sim_base, whose restart would reset the '
+                        f'world and the run (its death ends the run as without --respawn)')
     p.add_argument('--lockstep', action='store_true',
                    help='the simulation waits for the controllers (a loaded machine slows the '
                         'run down instead of changing it)')
@@ -613,5 +657,5 @@ def options_from_args(args, single: bool = True) -> LaunchOptions:
                          plot=args.plot, log_dir=args.log_dir, verbose=args.verbose,
                          namespace=args.namespace, use_sim_time=args.use_sim_time == 'true',
                          record=args.record, foxglove=args.foxglove,
-                         foxglove_host=args.foxglove_host,
+                         foxglove_host=args.foxglove_host, respawn=args.respawn,
                          extra={'sim_base': {'lockstep': True}} if args.lockstep else {})

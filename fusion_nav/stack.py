@@ -12,6 +12,10 @@ from pathlib import Path
 import sys
 
 NODES = ('map_loader', 'sim_base', 'global_planner', 'local_planner')
+# Never restarted: a new sim_base starts a new world (the robot back at its start, the clock
+# at 0), a new recorder would find its bag directory taken.
+NOT_RESPAWNED = ('sim_base', 'recorder')
+DEFAULT_RESPAWNS = 3           # restarts per node of a bare --respawn
 
 
 @dataclass(frozen=True)
@@ -69,6 +73,9 @@ ARGUMENTS = (
              'port of the live Foxglove view, ws://foxglove_host:port (0: no view)'),
     Argument('foxglove_host', '127.0.0.1', 'str', '--foxglove-host',
              'address the Foxglove view listens on (0.0.0.0: every interface)'),
+    Argument('respawn', '0', 'int', '--respawn',
+             'restart a node that dies at most this many times, with the same arguments (0: '
+             'never; never sim_base, whose restart would reset the world and the run)'),
 )
 ARGUMENT_NAMES = tuple(a.name for a in ARGUMENTS)
 
@@ -115,6 +122,16 @@ def node_namespace(values: dict) -> str:
     """The nodes' namespace ('' or '/name')."""
     ns = str(values.get('namespace') or '').strip('/')
     return f'/{ns}' if ns else ''
+
+
+def respawn_limits(values: dict, names) -> dict[str, int]:
+    """How many times each of the nodes ``names`` may be restarted after it dies (0: never;
+    ``NOT_RESPAWNED`` nodes never are)."""
+    n = int(dict(defaults(), **values)['respawn'])
+    if n < 0:
+        from fusion_nav.core.errors import ConfigError
+        raise ConfigError(f'launch argument respawn: expected a count >= 0, got {n}')
+    return {name: 0 if name in NOT_RESPAWNED else n for name in names}
 
 
 def node_parameters(values: dict) -> dict[str, dict]:

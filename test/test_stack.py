@@ -57,7 +57,7 @@ def _stub_launch(monkeypatch, configuration: dict[str, str]) -> None:
 
 def _run_launch_file(monkeypatch, configuration: dict[str, str]):
     """(declared arguments {name: (default, description)}, nodes [(executable, namespace,
-    params file, overrides)]) of the launch file."""
+    params file, overrides, respawn_max_retries or 0)]) of the launch file."""
     _stub_launch(monkeypatch, configuration)
     namespace: dict = {'__name__': 'fusion_nav_launch_file'}
     exec(compile(LAUNCH_FILE.read_text(), str(LAUNCH_FILE), 'exec'), namespace)
@@ -73,7 +73,9 @@ def _run_launch_file(monkeypatch, configuration: dict[str, str]):
         kw = node.kwargs
         assert kw['package'] == 'fusion_nav'
         params_file, overrides = kw['parameters']
-        out.append((kw['executable'], kw.get('namespace', ''), params_file, overrides))
+        assert bool(kw.get('respawn', False)) == ('respawn_max_retries' in kw)
+        out.append((kw['executable'], kw.get('namespace', ''), params_file, overrides,
+                    kw.get('respawn_max_retries', 0)))
     return declared, out
 
 
@@ -110,7 +112,7 @@ def test_every_argument_is_a_launcher_option():
     {'map': 'maps/warehouse.yaml', 'world': 'maps/paper_30x30.yaml', 'namespace': 'robot1',
      'obstacles': '3', 'moving': '1', 'seed': '7', 'rtf': '2.5', 'use_sim_time': 'false',
      'start': '[3.0, 3.0, 0.0]', 'obstacle_goal': '[96.0, 56.0]',
-     'params_file': 'config/fusion_nav.yaml'},
+     'params_file': 'config/fusion_nav.yaml', 'respawn': '2'},
 ])
 def test_launch_file_and_launcher_start_the_same_nodes(monkeypatch, args):
     """The same arguments given to ros2 launch (name:=value) and to scripts/launch.py give
@@ -140,7 +142,9 @@ def test_launch_file_and_launcher_start_the_same_nodes(monkeypatch, args):
     overrides = node_overrides(opts)
     ns = stack.node_namespace(values)
     assert [n[0] for n in nodes] == list(overrides)
-    for name, node_ns, params_file, params in nodes:
+    respawns = stack.respawn_limits(values, overrides)
+    for name, node_ns, params_file, params, retries in nodes:
+        assert retries == respawns[name] == (0 if name == 'sim_base' else opts.respawn), name
         assert node_ns == ns
         assert Path(params_file).resolve() == stack.params_file(values).resolve()
         assert params == overrides[name], name
@@ -150,7 +154,7 @@ def test_launch_file_and_launcher_start_the_same_nodes(monkeypatch, args):
         if ns:
             assert f'__ns:={ns}' in argv_node
     if args:
-        assert ns == '/robot1'
+        assert ns == '/robot1' and opts.respawn == 2
         sim = next(n[3] for n in nodes if n[0] == 'sim_base')
         assert sim['random_obstacles'] == 3 and sim['seed'] == 7 and sim['real_time_factor'] == 2.5
         assert sim['publish_clock'] is False and sim['obstacle_goal'] == [96.0, 56.0]
@@ -166,3 +170,22 @@ def test_bad_argument_values_are_refused_with_the_argument_name():
         stack.parse_arguments({'use_sim_time': 'maybe'})
     with pytest.raises(ConfigError, match='colour'):
         stack.parse_arguments({'colour': 'red'})
+
+
+def test_respawn_option_and_its_limits():
+    """A bare --respawn allows the default count of restarts, --respawn N N; sim_base and the
+    recorder are never restarted; without it no node is."""
+    from fusion_nav.launcher import build_parser, launch_values, options_from_args
+    names = ('recorder', 'map_loader', 'sim_base', 'global_planner', 'local_planner')
+
+    def limits(*argv):
+        opts = options_from_args(build_parser().parse_args(list(argv)))
+        return stack.respawn_limits(launch_values(opts), names)
+    assert limits() == dict.fromkeys(names, 0)
+    assert limits('--respawn') == {'recorder': 0, 'map_loader': 3, 'sim_base': 0,
+                                   'global_planner': 3, 'local_planner': 3}
+    assert limits('--respawn', '1')['local_planner'] == 1
+    assert limits('--respawn', '1')['sim_base'] == 0
+    with pytest.raises(SystemExit) as exc:
+        build_parser().parse_args(['--respawn', '-1'])
+    assert exc.value.code == 2

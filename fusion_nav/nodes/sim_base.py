@@ -17,6 +17,8 @@ keep up the
 simulation slows down instead of jumping. With ``lockstep`` it also waits for the controller:
 it never runs more than ``lockstep_horizon`` simulated seconds past the last command, so a
 starved controller slows the simulation down instead of driving blind (used by the tests).
+Fault injection: ``scan_dropout`` [t_start, duration] silences the lidar for that window of
+simulated time (also set at run time: ``ros2 param set /sim_base scan_dropout "[40.0, 2.0]"``).
 
 Several robots in one world (``robots`` = [robot1, robot2, ...] with ``initial_poses``): one
 ``core.sim.fleet.FleetSimulator``; each robot's topics carry its name as a prefix
@@ -37,7 +39,7 @@ import time
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -49,6 +51,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from fusion_nav.core.control.presets import load_preset
 from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.maps.map_io import load_map
+from fusion_nav.core.sim.faults import SensorDropout
 from fusion_nav.core.sim.fleet import FleetSimulator, robot_frames
 from fusion_nav.core.sim.fleet_scenario import build_fleet, check_robot_names
 from fusion_nav.core.sim.frames import Frames
@@ -90,6 +93,8 @@ PARAMS = {  # name: (default, description)
     'real_time_factor': (1.0, 'simulated seconds per wall second (with publish_clock)'),
     'publish_clock': (True, 'drive /clock (simulated time); false: wall time at factor 1'),
     'cmd_timeout': (0.5, 'stop when no /cmd_vel for this long [s]'),
+    'scan_dropout': ([0.0, 0.0], 'fault injection: no scan for [t_start, duration] simulated '
+                                 'seconds (duration 0: off); settable at run time'),
     'lockstep': (False, 'never run more than lockstep_horizon past the last /cmd_vel (waits for '
                         'the controller; falls back to free running after 1 s wall without one)'),
     'lockstep_horizon': (0.35, 'simulated seconds the physics may run ahead of the last command'),
@@ -161,7 +166,7 @@ class RobotIO:
         self.pub_odom.publish(state_to_odometry(sim.pose, sim.velocity, stamp,
                                                 self.frames.odom, self.frames.base))
         self.tf.publish(stamp, sim.pose)
-        if k % node._scan_every == 0:
+        if k % node._scan_every == 0 and not node.scan_silent():
             cfg = sim.lidar.cfg
             self.pub_scan.publish(arrays_to_laserscan(
                 sim.scan(), cfg.angle_min, cfg.increment, cfg.range_min, cfg.range_max,
@@ -212,6 +217,9 @@ class SimBase(Node):
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._cmd_event = threading.Event()
+        self._dropout = SensorDropout.from_list(p['scan_dropout'])
+        self._silent = False
+        self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.pub_clock = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
                           if p['publish_clock'] else None)
@@ -278,6 +286,33 @@ class SimBase(Node):
                             range_max=p['lidar_range_max'], rate_hz=p['scan_rate'],
                             noise_std=p['range_noise'], seed=int(p['seed']))
         return FleetSimulator(world, robot, starts, lidar, seed=int(p['seed']))
+
+    # ------------------------------------------------------------------ faults
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """A ``scan_dropout`` set at run time is validated and takes effect at once."""
+        for param in params:
+            if param.name != 'scan_dropout':
+                continue
+            try:
+                dropout = SensorDropout.from_list(param.value or [])
+            except ConfigError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+            self._dropout = dropout
+            if dropout.enabled:
+                self.get_logger().info(f'scan_dropout: no scan from t = {dropout.start:.2f} s '
+                                       f'for {dropout.duration:g} s (now {self.sim.time:.2f} s)')
+        return SetParametersResult(successful=True)
+
+    def scan_silent(self) -> bool:
+        """Whether the lidar is quiet now (``scan_dropout``); logs when it goes quiet and
+        when it is back."""
+        silent = self._dropout.silent(self.sim.time)
+        if silent != self._silent:
+            self._silent = silent
+            self.get_logger().warning(f'scan_dropout: lidar silent at t = {self.sim.time:.2f} s'
+                                      if silent else
+                                      f'scan_dropout: lidar back at t = {self.sim.time:.2f} s')
+        return silent
 
     # ------------------------------------------------------------------ ROS side
     def _stamp(self):
