@@ -184,7 +184,8 @@ def test_scan_dropout_stops_the_robot_then_it_resumes_and_arrives(make_stack):
     assert (np.abs(v[early]) > 0.1).all(), v[early]
     # ... then the command is zero within one control period: the base starts braking (at
     # most a few 20 ms physics steps of message latency later) ...
-    stopped = (t > last) & (np.abs(v) < 1e-6) & (np.abs(w) < 1e-6)
+    stopped = (t > last) & (t <= back) & (np.abs(v) < 1e-6) & (np.abs(w) < 1e-6)
+    assert stopped.any(), 'never at rest while the lidar was silent'
     k_stop = int(np.flatnonzero(stopped)[0])
     k = k_stop                               # back to where the speed last did not fall
     while k > 0 and v[k - 1] > v[k]:

@@ -240,6 +240,7 @@ def test_launcher_ends_every_node(ros_env, tmp_path, how):
         if how == 'child_crash':
             assert proc.returncode == 3, out
             assert 'sim_base exited' in out
+            assert 'sim_base died' in out.strip().splitlines()[-1], out   # the last line
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)

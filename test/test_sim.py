@@ -142,3 +142,15 @@ def test_reset_restarts_everything():
     np.testing.assert_allclose(sim.pose, [1.0, -1.0, 4.0 - 2 * math.pi])
     with pytest.raises(ConfigError, match='initial_pose'):
         sim.reset((1.0, 2.0))
+
+
+def test_sensor_dropout_window_and_bad_values():
+    from fusion_nav.core.sim.faults import SensorDropout
+    off = SensorDropout.from_list([])
+    assert not off.enabled and not off.silent(0.0)
+    d = SensorDropout.from_list([10.0, 2.0])
+    assert d.enabled
+    assert [d.silent(t) for t in (9.99, 10.0, 11.99, 12.0)] == [False, True, True, False]
+    for bad in ([1.0], [1.0, -2.0], [float('nan'), 1.0], [1.0, 2.0, 3.0]):
+        with pytest.raises(ConfigError, match='scan_dropout'):
+            SensorDropout.from_list(bad)
