@@ -259,3 +259,22 @@ def test_a_disc_coming_head_on_gives_an_emergency_in_the_status_and_bad_input_st
     assert any(r.startswith('emergency') for r in reasons), reasons
     cmd = sup.step(3.3 + 1.0)                   # odometry stopped 1 s ago
     assert (cmd.v, cmd.w) == (0.0, 0.0) and 'pose' in cmd.reason and 'stale' in cmd.reason
+
+
+def test_a_new_map_is_replanned_on_at_once_whenever_the_last_plan_was_made():
+    """A map replaced while a goal is active is planned on at the next step, also when the
+    current plan was made after the goal (the usual case: planning takes time)."""
+    data = np.zeros((40, 40), np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    nav = GlobalNavigator(ROBOT)
+    nav.set_map(GridMap(data, 0.25))
+    nav.set_pose(0.0, (2.0, 5.0, 0.0))
+    nav.set_goal(0.0, (8.0, 5.0))
+    assert nav.step(3.0).kind == 'planned'                          # 3 s after the goal
+    walled = data.copy()
+    walled[4:36, 20] = 100                                          # a wall across the room
+    nav.set_map(GridMap(walled, 0.25))
+    ev = nav.step(3.1)
+    assert ev is not None and ev.kind == 'planned' and ev.trigger == 'map'
+    cells = np.floor(np.asarray(ev.plan.path) / 0.25).astype(int)  # (col, row) of each point
+    assert not (walled[cells[:, 1], cells[:, 0]] == 100).any()

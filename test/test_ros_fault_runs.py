@@ -1,7 +1,7 @@
 """Faults during a full navigation run (fusion_nav.launcher.Stack on the paper map), each judged
 from the robot's outcome and the simulator's ground truth:
 
-- the lidar goes quiet for 2 s while driving (sim_base ``scan_dropout``): the robot stops
+- the lidar goes quiet for 3 s while driving (sim_base ``scan_dropout``): the robot stops
   within the local planner's scan timeout plus one control period (plus the braking time the
   base's acceleration limit needs), stays still, resumes and reaches the goal;
 - the local planner, then the global planner, is SIGKILLed mid-run with ``respawn``: each is
@@ -158,7 +158,9 @@ def test_scan_dropout_stops_the_robot_then_it_resumes_and_arrives(make_stack):
     robot, _ = load_preset(resolve_preset(lp['preset']))
     period = lp['control_period'] if lp['control_period'] > 0.0 else robot.dt
     scan_timeout = lp['scan_timeout']
-    dropout = 2.0
+    # silent for longer than it takes to stop (scan_timeout + period + braking ~2.1 s for the
+    # XQ-5), so the robot is at rest before the scans return
+    dropout = 3.0
 
     stack.send_goal(*GOAL)
     _moved(stack, 2.0)                     # driving at speed
@@ -174,7 +176,7 @@ def test_scan_dropout_stops_the_robot_then_it_resumes_and_arrives(make_stack):
     last, back = t_scan[gap[0]], t_scan[gap[0] + 1]
     scan_period = float(np.median(np.diff(t_scan)))
     assert t0 - scan_period - 1e-6 <= last < t0     # silent from t0 ...
-    assert t0 + dropout <= back <= t0 + dropout + scan_period + 1e-6   # ... for 2 s
+    assert t0 + dropout <= back <= t0 + dropout + scan_period + 1e-6   # ... for 3 s
     track = np.asarray(odom)
     t, v, w = track.T
     v_last = float(abs(v[t <= last][-1]))

@@ -142,7 +142,10 @@ class GlobalNavigator:
         with self._lock:
             self.layer = layer
             if self.goal is not None and self.plan is not None:
-                self._ask('map', 0.0, self.goal.get('t', 0.0), force=True)
+                # the plan was made on the old map: replan now, not rate-limited (a deferred
+                # replan waits for sensed obstacles on the path, which a map change is not)
+                self._request = {'trigger': 'map', 't': self.goal['t'],
+                                 'goal_id': self.goal['id']}
 
     def set_pose(self, t: float, pose) -> None:  # noqa: ARG002 - t kept for symmetry
         p = np.asarray(pose, float).reshape(-1)
