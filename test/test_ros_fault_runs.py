@@ -11,7 +11,7 @@ from the robot's outcome and the simulator's ground truth:
 
 Every run: no collision, no Traceback in any node's log, every child reaped. The simulator
 runs in lockstep, so a loaded machine slows the runs down instead of changing them; the goal
-(3, 16) is 14 m north of the start (5, 2), about 40 s simulated.
+(3, 12) is 10 m north of the start (5, 2), about 30 s simulated, at 8x real time.
 """
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ PAPER = str(REPO / 'maps' / 'paper_30x30.yaml')
 START = (5.0, 2.0, 1.57)
 GOAL = (3.0, 12.0)
 RTF = 8.0
-SIM_BUDGET = 150.0          # [s] simulated: ~14 m at 0.4 m/s is ~40 s, the faults add a few
+SIM_BUDGET = 150.0          # [s] simulated: ~10 m at 0.4 m/s is ~30 s, the faults add a few
 
 
 @pytest.fixture
@@ -175,8 +175,9 @@ def test_scan_dropout_stops_the_robot_then_it_resumes_and_arrives(make_stack):
     assert len(gap) == 1, [(t_scan[k], t_scan[k + 1]) for k in gap]  # the injected silence
     last, back = t_scan[gap[0]], t_scan[gap[0] + 1]
     scan_period = float(np.median(np.diff(t_scan)))
-    assert t0 - scan_period - 1e-6 <= last < t0     # silent from t0 ...
-    assert t0 + dropout <= back <= t0 + dropout + scan_period + 1e-6   # ... for 3 s
+    eps = 1e-6                                       # stamps are whole nanoseconds
+    assert t0 - scan_period - eps <= last <= t0 + eps   # silent from t0 ...
+    assert t0 + dropout - eps <= back <= t0 + dropout + scan_period + eps   # ... for 3 s
     track = np.asarray(odom)
     t, v, w = track.T
     v_last = float(abs(v[t <= last][-1]))
