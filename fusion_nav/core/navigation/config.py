@@ -222,7 +222,7 @@ class TrackerConfig:
     coast_time: float = doc(0.4, 'a moving track not seen for this long is no longer handed '
                                  'to the DWA (it is kept for re-association) [s]')
     moving_speed: float = doc(0.15, 'a confirmed track faster than this is moving [m/s]')
-    moving_hold: float = doc(1.0, 'a moving track stays moving this long while its velocity '
+    moving_hold: float = doc(0.5, 'a moving track stays moving this long while its velocity '
                                   'is unsure (after a turn or a bounce) [s]')
     min_radius: float = doc(0.1, 'smallest radius given to a tracked obstacle [m]')
     margin_sigmas: float = doc(2.0, 'the DWA keeps this many standard deviations of the '
