@@ -256,8 +256,9 @@ def predictive_section(by: dict, seeds: int, out: Path) -> list[str]:
              'sections 1-4 without tracking); predictive: the supervisor tracks what moves '
              '(constant-velocity Kalman filters on scan clusters the map does not explain) and '
              "the DWA checks each arc pose by pose against the discs' predicted positions at "
-             "the same time (margin growing with the prediction's uncertainty); when every arc "
-             'would meet one, it brakes, backs away or takes the arc whose contact comes last.',
+             "the same time (margin growing with the prediction's uncertainty, bounces off the "
+             'walls predicted); an escape guard keeps a command only if some escape manoeuvre '
+             'stays clear of the predicted discs for 4 s after it, else it yields or escapes.',
              '', md_table(['discs', 'speed (m/s)', 'DWA', 'reached', 'travel time median (s)',
                            'runs with contact', 'contacts (mean)',
                            'tracking velocity error median (m/s)', 'runs with an emergency'],
