@@ -92,12 +92,16 @@ def test_local_planner_survives_malformed_scans_and_odometry(children, rclpy_con
             'status': 'planned', 'stamp': 1.0, 'goal': [5.0, 0.0], 'goal_yaw': None,
             'plan_id': 1, 'trigger': 'goal'})))
         assert spin(executor, 30.0, moving, lp), children.log_tail(lp, 20)
+        # each fault: the message is dropped, so the last good one goes stale; the robot is
+        # commanded to rest within the staleness timeout (1 s) + a period + the XQ-5's 0.8 s
+        # of braking from 0.4 m/s, with slack for a loaded machine, and drives on at once
+        # when good messages come back (well before the 10 s no-progress monitor could act)
         for key, fault in (('scan', 'short'), ('scan', 'nan'), ('odom', 'nan')):
             feed[key] = fault
-            assert spin(executor, 15.0, stopped, lp), (fault, children.log_tail(lp, 20))
+            assert spin(executor, 4.0, stopped, lp), (fault, children.log_tail(lp, 20))
             assert lp.proc.poll() is None, children.log_tail(lp, 20)
             feed[key] = 'good'
-            assert spin(executor, 30.0, moving, lp), (fault, children.log_tail(lp, 20))
+            assert spin(executor, 4.0, moving, lp), (fault, children.log_tail(lp, 20))
         log = children.log_tail(lp, 200)
         assert 'Traceback' not in log, log
         assert log.lower().count('warn') >= 3, log

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from fusion_nav.core.control.scan import grid_points, scan_to_points
+from fusion_nav.core.control.scan import check_scan, grid_points, scan_to_points
 from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.maps.grid import GridMap
 
@@ -63,3 +63,24 @@ def test_grid_points_lists_occupied_cells_near_a_point():
     assert near == pytest.approx(np.array([[5.5, 5.5]]))
     assert grid_points(g, (5.0, 5.0), 20.0).shape == (2, 2)
     assert grid_points(g, (50.0, 50.0), 2.0).shape == (0, 2)
+
+
+@pytest.mark.parametrize('n, a0, a1, inc', [
+    (360, -math.pi, math.pi - 2 * math.pi / 360, 2 * math.pi / 360),   # the simulated lidar
+    (361, -math.pi, math.pi - 2 * math.pi / 360, 2 * math.pi / 360),   # a driver one beam off
+    (720, -math.pi, math.pi, 2 * math.pi / 719),
+])
+def test_scans_that_fit_their_geometry_pass(n, a0, a1, inc):
+    check_scan(np.full(n, np.inf), a0, a1, inc)          # all 'no return' is a valid scan
+    check_scan(np.r_[np.nan, np.ones(n - 1)], a0, a1, inc)
+
+
+@pytest.mark.parametrize('ranges, words', [
+    (np.ones(17), '17 ranges for a beam geometry of 360'),
+    (np.ones(358), '358 ranges'),
+    (np.full(360, np.nan), 'all 360 ranges are NaN'),
+])
+def test_scans_that_cannot_be_trusted_are_refused(ranges, words):
+    inc = 2 * math.pi / 360
+    with pytest.raises(ConfigError, match=words):
+        check_scan(ranges, -math.pi, math.pi - inc, inc)

@@ -14,6 +14,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
 from sensor_msgs.msg import LaserScan
 
+from fusion_nav.core.control.scan import check_scan
 from fusion_nav.core.errors import MapError
 from fusion_nav.core.maps.grid import FREE, OCCUPIED, UNKNOWN, GridMap
 from fusion_nav.core.sim.frames import path_yaws  # noqa: F401 - part of this module's API
@@ -225,7 +226,10 @@ def state_to_odometry(pose, velocity, stamp: Time, frame_id: str = 'odom',
 def laserscan_to_arrays(msg: LaserScan) -> dict:
     """sensor_msgs/LaserScan to the keyword arguments of ``core.scan.scan_to_points``:
     ``ranges`` (B,) [m] (inf/NaN kept), ``angle_min`` and ``angle_increment`` [rad],
-    ``range_min`` and ``range_max`` [m]. The pose is the caller's."""
+    ``range_min`` and ``range_max`` [m]. The pose is the caller's. ConfigError (from
+    ``core.control.scan.check_scan``) for ranges that do not fit the beam geometry or hold no
+    valid measurement."""
+    check_scan(msg.ranges, msg.angle_min, msg.angle_max, msg.angle_increment)
     return dict(ranges=np.asarray(msg.ranges, dtype=float), angle_min=float(msg.angle_min),
                 angle_increment=float(msg.angle_increment), range_min=float(msg.range_min),
                 range_max=float(msg.range_max))

@@ -197,9 +197,9 @@ class GlobalPlanner(Node):
                 if self._poses and self._poses[-1][0] < stamp:
                     self._pending_scan = msg
                 return
-        a = laserscan_to_arrays(msg)
-        angles = a['angle_min'] + a['angle_increment'] * np.arange(len(a['ranges']))
         try:
+            a = laserscan_to_arrays(msg)
+            angles = a['angle_min'] + a['angle_increment'] * np.arange(len(a['ranges']))
             if self.nav.update_scan(stamp, pose, a['ranges'], angles, a['range_min'],
                                     a['range_max']):
                 self._wake.set()

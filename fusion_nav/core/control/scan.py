@@ -35,6 +35,24 @@ def _vector(name: str, value: Any, n: int) -> np.ndarray:
     return arr
 
 
+def check_scan(ranges: Any, angle_min: float, angle_max: float,
+               angle_increment: float) -> None:
+    """ConfigError when a scan cannot be trusted: its number of ranges does not match its beam
+    geometry, (angle_max - angle_min) / angle_increment + 1 beams (one beam of slack, as
+    drivers round differently), or none of its ranges is a number (all NaN: REP 117's invalid
+    measurement, a blind sensor; inf is 'no return' and fine)."""
+    r = np.asarray(ranges, dtype=np.float64).reshape(-1)
+    a0, a1 = _finite('angle_min', angle_min), _finite('angle_max', angle_max)
+    da = _finite('angle_increment', angle_increment)
+    if da != 0.0:
+        expected = (a1 - a0) / da + 1.0
+        if abs(r.size - expected) > 1.0:
+            raise ConfigError(f'{r.size} ranges for a beam geometry of {expected:.0f} '
+                              f'(angle_min {a0:g}, angle_max {a1:g}, angle_increment {da:g})')
+    if r.size and np.isnan(r).all():
+        raise ConfigError(f'all {r.size} ranges are NaN (no valid measurement)')
+
+
 def scan_to_points(ranges: Any, angle_min: float, angle_increment: float, range_min: float,
                    range_max: float, pose: Any,
                    sensor_offset: Any = (0.0, 0.0, 0.0)) -> np.ndarray:
