@@ -418,6 +418,11 @@ class ObstacleTracker:
             x, P = F @ tr.x, F @ tr.P @ F.T + Q
             sp = math.sqrt(max(0.5 * (P[0, 0] + P[1, 1]), 0.0))
             sv = math.sqrt(max(0.5 * (P[2, 2] + P[3, 3]), 0.0))
+            if tr.moving_at != tr.t:
+                # held through a turn or a bounce: the velocity's uncertainty counts as if
+                # the speed were just significant (two standard deviations), so the margin
+                # grows with the look-ahead instead of taking its cap at once
+                sv = min(sv, 0.5 * max(tr.speed, self.cfg.moving_speed))
             out.append((x[0], x[1], x[2], x[3], tr.radius, sp, sv))
         return np.array(out, float).reshape(-1, len(TRACK_COLUMNS))
 
