@@ -172,3 +172,46 @@ def test_robot_waits_outside_the_line_of_a_crossing_disc():
     still = np.abs(res.velocities[:, 0]) < 0.02
     assert not (inside & coming & still).any()
     assert (np.abs(res.track[:, 0] - x0) < band).any()       # it does cross the line
+
+
+def test_escape_choice_prefers_clearance_then_the_command_then_no_turning():
+    """Oracle: the documented choice among the safe escape targets, computed here from the
+    plans and their contacts: clearance up to 0.3 m, minus 0.05 per unit of normalised
+    distance from the command, minus 0.1 per w_max of turning."""
+    from fusion_nav.core.control.escape import _limit, escape_targets
+    rng = np.random.default_rng(11)
+    r_sum = ROBOT.radius + DWA.obstacle_radius
+    none = np.zeros((0, 2))
+    targets = escape_targets(ROBOT)
+    checked = turned_down = 0
+    for _ in range(300):
+        ang = rng.uniform(-math.pi, math.pi)
+        d = rng.uniform(0.9, 2.0)
+        x, y = d * math.cos(ang), d * math.sin(ang)
+        head = math.atan2(-y, -x) + rng.normal(0.0, 0.4)
+        spd = rng.uniform(0.3, 0.6)
+        moving = _disc(x, y, spd * math.cos(head), spd * math.sin(head))
+        vel = np.array([rng.uniform(0.0, 0.4), rng.uniform(-0.3, 0.3)])
+        cmd = (0.4, float(rng.uniform(-0.5, 0.5)))
+        dec = guard(ROBOT, np.zeros(3), vel, cmd, moving, none, r_sum)
+        if not dec.replaced or 'first contact' in dec.reason:
+            continue
+        first = np.concatenate(([cmd], targets))
+        plans = rollout_plans(ROBOT, np.zeros(3), vel, first, targets, moving.guard_horizon)
+        t_hit, least = first_contacts(plans, 0.1, moving, none, ROBOT.radius, r_sum)
+        safe = np.isinf(t_hit[1:]).any(axis=1)
+        clear = np.where(np.isinf(t_hit[1:]), least[1:], -np.inf).max(axis=1)
+        score = np.minimum(clear, 0.3) - 0.05 * np.hypot(
+            (targets[:, 0] - cmd[0]) / ROBOT.v_max, (targets[:, 1] - cmd[1]) / ROBOT.w_max) \
+            - 0.1 * np.abs(targets[:, 1]) / ROBOT.w_max
+        score[~safe] = -np.inf
+        i = int(np.argmax(score))
+        want = _limit(ROBOT, vel[:1], vel[1:], targets[i:i + 1, 0], targets[i:i + 1, 1],
+                      ROBOT.dt)
+        assert (dec.v, dec.w) == pytest.approx((float(want[0][0]), float(want[1][0])))
+        checked += 1
+        plain = np.minimum(clear, 0.3) - 0.05 * np.hypot(
+            (targets[:, 0] - cmd[0]) / ROBOT.v_max, (targets[:, 1] - cmd[1]) / ROBOT.w_max)
+        plain[~safe] = -np.inf
+        turned_down += int(targets[int(np.argmax(plain)), 1] != targets[i, 1])
+    assert checked >= 10 and turned_down >= 1

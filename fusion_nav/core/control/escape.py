@@ -13,13 +13,15 @@ does (the command of each control period reached at once within acc * dt, then h
 period, eq. 6 in sub-steps of ``sub_dt``).
 
 ``guard`` keeps the controller's command when it is safe; otherwise it takes the best-scoring
-safe DWA sample (slowing down or swerving before the disc's line), else the safe escape
-target with most clearance, and when none is safe the one whose first contact comes last
-(then the shallowest). The disc margin is ``guard_margin`` plus ``guard_sigmas`` standard
-deviations of the predicted position (at most ``max_margin``) plus the bounce spread of the
-prediction. Static points count as contact at the robot radius + obstacle radius (when the
-robot is already closer, only going closer counts). ``first_contacts`` is the rollout and the
-check for any set of (first command, escape target) pairs.
+safe DWA sample (slowing down or swerving before the disc's line), else the safe escape target
+with most clearance (up to 0.3 m; nearest the command and, by 0.1 m per w_max, least turning,
+so that the robot stays on its path's heading), and when none is safe the one whose first
+contact comes last (then the shallowest). The disc margin is ``guard_margin`` plus
+``guard_sigmas`` standard deviations of the predicted position (at most ``max_margin``) plus
+the bounce spread of the prediction. Static points count as contact at the robot radius +
+obstacle radius (when the robot is already closer, only going closer counts).
+``first_contacts`` is the rollout and the check for any set of (first command, escape target)
+pairs.
 """
 from __future__ import annotations
 
@@ -170,7 +172,8 @@ def guard(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, command: tuple[
     elif safe[1 + n_alt:].any():
         idx = 1 + n_alt + np.flatnonzero(safe[1 + n_alt:])
         score = np.minimum(c_best[idx], 0.3) - 0.05 * np.hypot(
-            (first[idx, 0] - v_c) / robot.v_max, (first[idx, 1] - w_c) / robot.w_max)
+            (first[idx, 0] - v_c) / robot.v_max, (first[idx, 1] - w_c) / robot.w_max) \
+            - 0.1 * np.abs(first[idx, 1]) / robot.w_max
         i = int(idx[int(np.argmax(score))])
         why = f'escaping from {who}'
     else:
