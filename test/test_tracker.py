@@ -255,11 +255,13 @@ def test_touching_discs_moving_together_are_two_tracks():
 
 def test_a_held_track_reports_the_velocity_sigma_of_a_just_significant_speed():
     """After a bounce the velocity is unsure and the track is only held moving: its predicted
-    sigma_vel is at most half its speed (or of moving_speed), the bound a track meets when
-    its speed is significant, so its margin grows along the look-ahead, not at once."""
+    sigma_vel is at most half its speed (or of its last significant speed, or of
+    moving_speed), the bound a track meets when its speed is significant, so its margin grows
+    along the look-ahead, not at once."""
     cfg = TrackerConfig()
     trk = ObstacleTracker(cfg)
     held = 0
+    last = 0.0
     for k in range(16):
         t = 0.3 * k
         y = -1.5 + 0.5 * t if t <= 2.4 else -0.3 - 0.5 * (t - 2.4)
@@ -269,7 +271,8 @@ def test_a_held_track_reports_the_velocity_sigma_of_a_just_significant_speed():
             speed = math.hypot(row[2], row[3])
             if 2.0 * sv_filter >= speed:
                 held += 1
-                assert 2.0 * row[6] <= max(speed, cfg.moving_speed) + 1e-9
+                assert 2.0 * row[6] <= max(speed, last, cfg.moving_speed) + 1e-9
             else:
                 assert row[6] == pytest.approx(sv_filter)
+                last = speed
     assert held >= 1

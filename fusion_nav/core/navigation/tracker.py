@@ -59,6 +59,7 @@ class Track:
     confirmed: bool = False
     history: list = field(default_factory=list)
     moving_at: float | None = None          # [s] last update at which it was moving
+    moving_speed: float = 0.0               # [m/s] its speed then
 
     @property
     def speed(self) -> float:
@@ -399,7 +400,7 @@ class ObstacleTracker:
             return False
         sv = math.sqrt(max(0.5 * (tr.P[2, 2] + tr.P[3, 3]), 0.0))
         if tr.speed > self.cfg.moving_speed and tr.speed > 2.0 * sv:
-            tr.moving_at = tr.t
+            tr.moving_at, tr.moving_speed = tr.t, tr.speed
             return True
         return tr.moving_at is not None and tr.t - tr.moving_at <= self.cfg.moving_hold
 
@@ -420,9 +421,10 @@ class ObstacleTracker:
             sv = math.sqrt(max(0.5 * (P[2, 2] + P[3, 3]), 0.0))
             if tr.moving_at != tr.t:
                 # held through a turn or a bounce: the velocity's uncertainty counts as if
-                # the speed were just significant (two standard deviations), so the margin
-                # grows with the look-ahead instead of taking its cap at once
-                sv = min(sv, 0.5 * max(tr.speed, self.cfg.moving_speed))
+                # the speed it had when last moving were just significant (two standard
+                # deviations), so the margin grows with the look-ahead instead of taking
+                # its cap at once
+                sv = min(sv, 0.5 * max(tr.speed, tr.moving_speed, self.cfg.moving_speed))
             out.append((x[0], x[1], x[2], x[3], tr.radius, sp, sv))
         return np.array(out, float).reshape(-1, len(TRACK_COLUMNS))
 
