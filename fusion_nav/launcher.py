@@ -541,7 +541,7 @@ def format_summary(m: dict) -> str:
 
 def build_parser():
     from fusion_nav.cli.args import count, finite, port, positive, seed
-    from fusion_nav.core.sim.fleet_scenario import MAX_ROBOTS
+    from fusion_nav.cli.sim_fleet import add_fleet_arguments
     p = StrictParser(prog=PROG, description=(
         'Start the fusion_nav nodes (map_loader, sim_base, global_planner, local_planner) and '
         'drive the simulated XQ-5 to a goal. Without --goal the stack runs until Ctrl-C.'))
@@ -554,14 +554,9 @@ def build_parser():
                    help='initial pose (default 5 2 1.57); once per robot with --robots')
     p.add_argument('--goal', nargs='+', type=finite, action='append', default=None,
                    metavar='X Y [YAW]', help='goal; once per robot with --robots')
-    p.add_argument('--robots', type=count(1, MAX_ROBOTS, 'robots in one world'), default=None,
-                   metavar='N',
-                   help='N robots in one world: one sim_base, one planner pair per namespace '
-                        '/robot1../robotN')
-    p.add_argument('--scenario', default=None, metavar='FILE',
-                   help='multi-robot scenario file (YAML/JSON: robots: [{start, goal}, ...])')
-    p.add_argument('--exchange', choices=('circle', 'corridor'), default=None,
-                   help='generated multi-robot scenario: --robots robots swap positions '
+    add_fleet_arguments(p, 'N robots in one world: one sim_base, one planner pair per '
+                           'namespace /robot1../robotN',
+                        'generated multi-robot scenario: --robots robots swap positions '
                         '(--seed turns and jitters it)')
     p.add_argument('--obstacles', type=count(0), default=0,
                    help='random unknown obstacles on the path')
@@ -600,8 +595,8 @@ def build_parser():
 def main(argv: list[str] | None = None) -> int:
     from fusion_nav.cli.args import fail
     args = build_parser().parse_args(argv)
-    fleet = args.robots is not None or bool(args.scenario or args.exchange) or \
-        len(args.start or ()) > 1 or len(args.goal or ()) > 1
+    from fusion_nav.cli.sim_fleet import wants_fleet
+    fleet = wants_fleet(args)
     if any(len(g) not in (2, 3) for g in args.goal or ()):
         return fail(PROG, '--goal takes X Y [YAW]')
     if not fleet:

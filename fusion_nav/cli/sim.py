@@ -14,6 +14,7 @@ import sys
 
 from ..core.errors import ConfigError, FusionNavError, InvalidEndpointError, MapError, NoPathError
 from .args import MAX_SIM_TIME, bounded, count, fail, finite, positive, seed
+from .sim_fleet import add_fleet_arguments, run_fleet_cli, wants_fleet
 
 PROG = 'fusion_nav sim'
 
@@ -35,15 +36,9 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help='start pose [m m rad]; once per robot with --robots')
     p.add_argument('--goal', nargs=2, type=finite, action='append', metavar=('X', 'Y'),
                    help='goal position [m m]; once per robot with --robots')
-    from ..core.sim.fleet_scenario import MAX_ROBOTS
-    p.add_argument('--robots', type=count(1, MAX_ROBOTS, 'robots in one world'), default=None,
-                   metavar='N',
-                   help='N robots in one world (each sees the others; contacts between them '
-                        'count for both)')
-    p.add_argument('--scenario', default=None, metavar='FILE',
-                   help='multi-robot scenario file (YAML/JSON: robots: [{start, goal}, ...])')
-    p.add_argument('--exchange', choices=('circle', 'corridor'), default=None,
-                   help='generated multi-robot scenario: --robots robots swap positions on a '
+    add_fleet_arguments(p, 'N robots in one world (each sees the others; contacts between '
+                           'them count for both)',
+                        'generated multi-robot scenario: --robots robots swap positions on a '
                         'circle (or the 2 ends of a corridor); --seed turns and jitters it')
     from ..core.planning.astar import ALGORITHMS
     p.add_argument('--planner', choices=ALGORITHMS, default='adaptive',
@@ -83,9 +78,7 @@ def run(args: argparse.Namespace) -> int:
     from ..core.sim.lidar import LidarConfig
     from ..core.sim.run import run_navigation
 
-    if args.robots is not None or args.scenario or args.exchange or \
-            len(args.start or ()) > 1 or len(args.goal or ()) > 1:
-        from .sim_fleet import run_fleet_cli
+    if wants_fleet(args):
         return run_fleet_cli(args, _fail)
     if not args.start or not args.goal:
         return _fail('--start and --goal are required (or --robots with --exchange/--scenario)')

@@ -9,12 +9,32 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 
 from ..core.errors import ConfigError, FusionNavError, MapError, NoPathError
 
 PROG = 'fusion_nav sim'
+
+
+def add_fleet_arguments(p: argparse.ArgumentParser, robots_help: str,
+                        exchange_help: str) -> None:
+    """The multi-robot options shared by ``sim`` and the launcher: ``--robots``,
+    ``--scenario`` and ``--exchange`` (``--start``/``--goal`` are each command's own)."""
+    from ..core.sim.fleet_scenario import MAX_ROBOTS
+    from .args import count
+    p.add_argument('--robots', type=count(1, MAX_ROBOTS, 'robots in one world'), default=None,
+                   metavar='N', help=robots_help)
+    p.add_argument('--scenario', default=None, metavar='FILE',
+                   help='multi-robot scenario file (YAML/JSON: robots: [{start, goal}, ...])')
+    p.add_argument('--exchange', choices=('circle', 'corridor'), default=None,
+                   help=exchange_help)
+
+
+def wants_fleet(args: argparse.Namespace) -> bool:
+    """Whether parsed arguments ask for several robots: ``--robots``, ``--scenario``,
+    ``--exchange`` or ``--start``/``--goal`` given more than once."""
+    return (args.robots is not None or bool(args.scenario or args.exchange)
+            or len(args.start or ()) > 1 or len(args.goal or ()) > 1)
 
 
 def fleet_ends(args: argparse.Namespace, grid):
@@ -49,16 +69,6 @@ def run_fleet_cli(args: argparse.Namespace, fail) -> int:
     from ..core.maps.map_io import load_map
     from ..core.sim.fleet_run import fleet_summary, run_fleet
     from ..core.sim.lidar import LidarConfig
-    if args.obstacles < 0 or args.moving < 0:
-        return fail('--obstacles and --moving must be >= 0')
-    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
-        return fail(f'--timeout must be a positive number of seconds, got {args.timeout}')
-    if args.theta is not None and not (math.isfinite(args.theta) and args.theta >= 0):
-        return fail(f'--theta must be a finite number >= 0, got {args.theta}')
-    if not (math.isfinite(args.lidar_noise) and args.lidar_noise >= 0):
-        return fail(f'--lidar-noise must be a number >= 0 [m], got {args.lidar_noise}')
-    if args.seed < 0:
-        return fail(f'--seed must be an integer >= 0, got {args.seed}')
     try:
         grid = load_map(args.map)
     except (MapError, OSError) as exc:

@@ -169,13 +169,7 @@ def _reference_path(grid: GridMap, static: World, start: np.ndarray, goal: np.nd
     start and goal; ScenarioError when an end is unusable or there is no path."""
     from ..planning.planner import plan_path
     for name, p in (('start', start), ('goal', goal)):
-        where = f'{name} ({p[0]:g}, {p[1]:g})'
-        if not static.contains_point(p):
-            raise ScenarioError(f'{where} is off the map')
-        d = float(static.static_distance(p[None])[0])
-        if d <= robot_radius:
-            raise ScenarioError(f'{where} is inside or touching a wall: {d:.3f} m clearance for '
-                                f'robot_radius {robot_radius:g} m')
+        check_robot_fits(static, name, p, robot_radius)
     try:
         res = plan_path(grid, tuple(start), tuple(goal), algorithm='astar',
                         robot_radius=robot_radius, postprocess=False)
@@ -265,5 +259,6 @@ def check_robot_fits(world: World, where: str, xy, robot_radius: float) -> None:
         raise ScenarioError(f'{where} ({p[0]:g}, {p[1]:g}) is off the map')
     d = float(world.distance(p[None])[0])
     if d <= robot_radius:
-        raise ScenarioError(f'{where} ({p[0]:g}, {p[1]:g}) is inside or touching an obstacle: '
-                            f'{d:.3f} m clearance for robot_radius {robot_radius:g} m')
+        raise ScenarioError(f'{where} ({p[0]:g}, {p[1]:g}) is inside or touching a wall or '
+                            f'an obstacle: {d:.3f} m clearance for robot_radius '
+                            f'{robot_radius:g} m')
