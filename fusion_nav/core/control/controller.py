@@ -483,10 +483,6 @@ class FusionController:
     def _rolling(self, vel: np.ndarray) -> bool:
         return abs(float(vel[0])) > self.robot.acc_v_max * self.robot.dt
 
-    def _window_v(self, vel: np.ndarray, v: float) -> float:
-        dv = self.robot.acc_v_max * self.robot.dt
-        return float(np.clip(v, vel[0] - dv, vel[0] + dv))
-
     def _finish(self, p: np.ndarray, vel: np.ndarray) -> ControlOutput:
         self._at_goal = True
         if self._rolling(vel):
