@@ -70,18 +70,6 @@ def bspline_curve(ctrl, u, degree: int = DEGREE) -> np.ndarray:
     return spline(np.clip(u, 0.0, 1.0))
 
 
-def resample(polyline: np.ndarray, spacing: float) -> np.ndarray:
-    """Points along ``polyline`` (N, d) at equal arc length (in the first two columns) of about
-    ``spacing`` [m]; the ends are kept, inner vertices are not."""
-    seg = np.hypot(*np.diff(polyline[:, :2], axis=0).T)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] <= 0.0:
-        return polyline[:1].copy()
-    target = np.linspace(0.0, s[-1], max(int(math.ceil(s[-1] / spacing)), 1) + 1)
-    return np.stack([np.interp(target, s, polyline[:, c]) for c in range(polyline.shape[1])],
-                    axis=-1)
-
-
 def densify(polyline: np.ndarray, spacing: float) -> np.ndarray:
     """``polyline`` (N, 2) with every segment split into pieces of at most ``spacing`` [m];
     all vertices are kept, so the result traces exactly the same line."""
@@ -100,12 +88,12 @@ def _smooth_once(ctrl: np.ndarray, spacing: float, oversample: int) -> np.ndarra
     passes through it at a knot, so the sampled polyline keeps that vertex exactly.
     """
     poly_len = float(np.hypot(*np.diff(ctrl, axis=0).T).sum())
+    if poly_len <= 0.0:  # all control points equal: one point (evaluating would add noise)
+        return np.column_stack([ctrl[:1], [0.0]])
     u = np.linspace(0.0, 1.0,
                     max(int(math.ceil(poly_len / spacing)) * oversample, 2 * len(ctrl)) + 1)
     dense = bspline_curve(ctrl, u)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(dense, axis=0).T))])
-    if s[-1] <= 0.0:
-        return np.column_stack([dense[:1], [0.0]])
     deg = min(DEGREE, len(ctrl) - 1)
     knots = np.unique(clamped_uniform_knots(len(ctrl), deg))[1:-1]
     s_knot = np.interp(knots, u, s)
