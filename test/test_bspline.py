@@ -112,9 +112,12 @@ class OracleCurve:
 
 
 def arc_gaps(path, ctrl) -> tuple[np.ndarray, float]:
-    dist, _, s = OracleCurve(ctrl).locate(path)
-    assert dist.max() < 1e-3  # on the curve
-    return np.diff(s), float(OracleCurve(ctrl).s[-1])
+    """Arc length between consecutive points of ``path``, which must lie on the curve of
+    ``ctrl``, and the curve's length."""
+    curve = OracleCurve(ctrl)
+    dist, _, s = curve.locate(path)
+    assert dist.max() < 1e-6
+    return np.diff(s), float(curve.s[-1])
 
 
 # --- knot vector -------------------------------------------------------------------------
@@ -305,7 +308,7 @@ def test_a_curve_that_rests_at_its_start_still_reaches_the_end():
     assert smoothed is True
     assert np.allclose(path[[0, -1]], key[[0, -1]], rtol=0.0, atol=1e-12)
     dist, _, _ = OracleCurve(key).locate(path)
-    assert dist.max() < 1e-3 and len(path) >= 8
+    assert dist.max() < 1e-6 and len(path) >= 8
 
 
 # --- sampling by arc length --------------------------------------------------------------
@@ -320,6 +323,17 @@ def test_a_bezier_is_sampled_at_equal_arc_length(spacing):
     assert len(path) == count + 1  # no interior knot: the regular samples only
     assert np.allclose(gaps, length / count, rtol=0.005, atol=0.0)
     assert np.allclose(path[[0, -1]], key[[0, -1]], rtol=0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize('spacing', [2.6, 3.4, 6.0])
+def test_without_oversampling_the_table_keeps_two_samples_per_control_point(spacing):
+    # a line whose parameter speed varies 30-fold: x is the arc length; with a table of only
+    # ceil(length / spacing) samples the gaps would vary by 15-25 %, with 2 per control
+    # point by 3 % at most
+    key = np.array([[0.0, 0.0], [0.1, 0.0], [0.2, 0.0], [10.0, 0.0]])
+    path, _ = smooth_path(key, spacing, oversample=1)
+    gaps = np.diff(path[:, 0])
+    assert np.allclose(gaps, gaps.mean(), rtol=0.04, atol=0.0)
 
 
 @pytest.mark.parametrize('spacing, count', [(0.999, 4), (1.0, 3), (1.5, 2), (2.9, 2), (3.0, 1),
@@ -347,7 +361,7 @@ def test_every_knot_is_a_sample_and_no_other_sample_crowds_it(seed):
     for spacing in np.linspace(0.21, 0.93, 13):
         path, _ = smooth_path(key, spacing)
         dist, _, s = curve.locate(path)
-        assert dist.max() < 1e-3
+        assert dist.max() < 1e-6
         assert np.allclose(path[[0, -1]], key[[0, -1]], rtol=0.0, atol=1e-12)
         # every interior knot point is in the path, exactly
         is_knot = np.zeros(len(path), dtype=bool)
@@ -413,9 +427,10 @@ def expected_rounds(n_key: int, plan):
 
 
 class ScriptedCollision:
-    """A stand-in for GridCollision. In round r it reports one blocked piece well inside each
-    knot span of ``plan[r]``, located on the curve this test expects for that round; later
-    rounds are free. It records every path it is asked about."""
+    """A stand-in for GridCollision. In round r it reports one blocked piece (a sample segment
+    with both ends in the span) in each knot span of ``plan[r]``, located by parameter on the
+    curve this test expects for that round; later rounds are free. It records every path it
+    is asked about."""
 
     def __init__(self, key, plan) -> None:
         self.key = np.asarray(key, dtype=float)
