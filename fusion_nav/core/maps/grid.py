@@ -66,7 +66,9 @@ class GridMap:
         """(width, height) of the map [m]."""
         return self.width * self.resolution, self.height * self.resolution
 
-    def _to_map_frame(self, xy: np.ndarray) -> np.ndarray:
+    def to_map_frame(self, xy) -> np.ndarray:
+        """World points (..., 2) [m] to the map frame (..., 2) [m]: relative to the origin,
+        rotated by -yaw, so that cell (i, j) spans [i, i+1) x [j, j+1) times the resolution."""
         ox, oy, yaw = self.origin
         d = np.asarray(xy, dtype=float) - (ox, oy)
         if yaw == 0.0:
@@ -77,7 +79,7 @@ class GridMap:
     def world_to_cell(self, xy) -> np.ndarray:
         """World points (..., 2) [m] to integer cells (..., 2) as (col i, row j); no bounds
         check."""
-        return np.floor(self._to_map_frame(xy) / self.resolution).astype(np.int64)
+        return np.floor(self.to_map_frame(xy) / self.resolution).astype(np.int64)
 
     def cell_to_world(self, ij) -> np.ndarray:
         """Cells (..., 2) as (col i, row j) to the world coordinates of their centres [m]."""

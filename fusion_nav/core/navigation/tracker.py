@@ -210,7 +210,7 @@ class ObstacleTracker:
             on_map[inside] = ~self._static[ij[inside, 1], ij[inside, 0]]
             # a point on a coarse cell's face lies in the free neighbour: test the squares
             # of the occupied cells around it
-            local = g._to_map_frame(xy)
+            local = g.to_map_frame(xy)
             for di in (-1, 0, 1):
                 for dj in (-1, 0, 1):
                     nb = ij + (di, dj)

@@ -136,16 +136,12 @@ class GridCollision:
 
     def to_cells(self, xy) -> np.ndarray:
         """World points (N, 2) [m] to continuous cell coordinates (cell (i, j) spans [i, i+1))."""
-        ox, oy, yaw = self.grid.origin
-        d = np.asarray(xy, dtype=float).reshape(-1, 2) - (ox, oy)
-        if yaw != 0.0:
-            c, s = math.cos(yaw), math.sin(yaw)
-            d = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=-1)
-        return np.ascontiguousarray(d / self.grid.resolution)
+        local = self.grid.to_map_frame(np.asarray(xy, dtype=float).reshape(-1, 2))
+        return np.ascontiguousarray(local / self.grid.resolution)
 
     def segment_free(self, p, q) -> bool:
         """True when the straight segment p-q [m] crosses only free cells (with the clearance)."""
-        c = self.to_cells(np.stack([np.asarray(p, float), np.asarray(q, float)]))
+        c = self.to_cells([p, q])
         return bool(_segment_clear(self.blocked, c[0, 0], c[0, 1], c[1, 0], c[1, 1],
                                    self.corner_cutting, self.half))
 
@@ -155,10 +151,11 @@ class GridCollision:
 
     def path_free(self, path) -> bool:
         """True when the whole polyline (and, for a single point, its cell) is free."""
-        pts = np.asarray(path, dtype=float).reshape(-1, 2)
-        if len(pts) == 1:
-            return self.segment_free(pts[0], pts[0])
-        return bool(self.segments_free(pts).all())
+        c = self.to_cells(path)
+        if len(c) == 1:
+            return bool(_segment_clear(self.blocked, c[0, 0], c[0, 1], c[0, 0], c[0, 1],
+                                       self.corner_cutting, self.half))
+        return bool(_segments_free(self.blocked, c, self.corner_cutting, self.half).all())
 
 
 def point_segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
