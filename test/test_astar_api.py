@@ -1,0 +1,197 @@
+"""The search entry point around the compiled kernels: every algorithm's cost against a
+Dijkstra written here, the endpoint and option checks with their messages, the padded mask,
+and the landmark tables' checks."""
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+import pytest
+
+from fusion_nav.core.errors import ConfigError, NoPathError
+from fusion_nav.core.planning.astar import (
+    ALGORITHMS,
+    astar_search,
+    pad_blocked,
+    warm_up,
+)
+from fusion_nav.core.planning.landmarks import build_landmarks
+
+
+def dijkstra_cost(blocked: np.ndarray, start, goal, corner_cutting: bool) -> float:
+    """Shortest 8-connected path length [cells] between (col, row) cells; a diagonal step
+    costs sqrt 2 and, without corner cutting, needs both side cells free. inf if none."""
+    h, w = blocked.shape
+    dist = {tuple(start): 0.0}
+    heap = [(0.0, tuple(start))]
+    while heap:
+        d, (x, y) = heapq.heappop(heap)
+        if (x, y) == tuple(goal):
+            return d
+        if d > dist[(x, y)]:
+            continue
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                nx, ny = x + dx, y + dy
+                if (dx, dy) == (0, 0) or not (0 <= nx < w and 0 <= ny < h) or blocked[ny, nx]:
+                    continue
+                if dx and dy and not corner_cutting and (blocked[y, nx] or blocked[ny, x]):
+                    continue
+                nd = d + (math.sqrt(2.0) if dx and dy else 1.0)
+                if nd < dist.get((nx, ny), math.inf):
+                    dist[(nx, ny)] = nd
+                    heapq.heappush(heap, (nd, (nx, ny)))
+    return math.inf
+
+
+def path_cost(cells: np.ndarray) -> float:
+    steps = np.diff(cells, axis=0)
+    assert (np.abs(steps) <= 1).all() and (np.abs(steps).sum(axis=1) > 0).all()
+    return float(np.hypot(steps[:, 0], steps[:, 1]).sum())
+
+
+def grid(seed: int, shape=(14, 18), density: float = 0.25) -> np.ndarray:
+    blocked = np.random.default_rng(seed).random(shape) < density
+    blocked[1, 1] = blocked[-2, -2] = False
+    return blocked
+
+
+@pytest.mark.parametrize('corner_cutting', [False, True])
+@pytest.mark.parametrize('algorithm', ALGORITHMS)
+def test_every_algorithm_finds_a_valid_path_of_the_cost_it_reports(algorithm, corner_cutting):
+    found = 0
+    for seed in range(12):
+        blocked = grid(seed)
+        start, goal = (1, 1), (blocked.shape[1] - 2, blocked.shape[0] - 2)
+        best = dijkstra_cost(blocked, start, goal, corner_cutting)
+        if not math.isfinite(best):
+            with pytest.raises(NoPathError, match=r'no path from cell \(1, 1\) to cell'):
+                astar_search(blocked, start, goal, algorithm=algorithm,
+                             corner_cutting=corner_cutting)
+            continue
+        found += 1
+        r = astar_search(blocked, start, goal, algorithm=algorithm, heuristic='octile',
+                         corner_cutting=corner_cutting, resolution=0.05)
+        assert r.cells[0].tolist() == list(start) and r.cells[-1].tolist() == list(goal)
+        assert not blocked[r.cells[:, 1], r.cells[:, 0]].any()
+        if not corner_cutting:
+            d = np.diff(r.cells, axis=0)
+            diag = np.flatnonzero((d[:, 0] != 0) & (d[:, 1] != 0))
+            a = r.cells[diag]
+            assert not blocked[a[:, 1], a[:, 0] + d[diag, 0]].any()
+            assert not blocked[a[:, 1] + d[diag, 1], a[:, 0]].any()
+        assert r.cost_m == pytest.approx(0.05 * path_cost(r.cells), rel=1e-9)
+        if algorithm in ('astar', 'jps', 'alt'):
+            assert r.cost_m == pytest.approx(0.05 * best, rel=1e-9)
+        else:
+            assert r.cost_m >= 0.05 * best - 1e-9
+        assert r.expanded >= 1 and r.generated >= 1
+    assert found >= 6
+
+
+def test_the_heuristic_changes_the_search_but_not_the_optimal_cost():
+    blocked = grid(3, (30, 30), 0.2)
+    runs = {h: astar_search(blocked, (1, 1), (28, 28), heuristic=h) for h in
+            ('euclidean', 'octile')}
+    assert runs['euclidean'].cost_m == pytest.approx(runs['octile'].cost_m)
+    # the octile distance is the tighter bound on an 8-connected grid: fewer cells closed
+    assert runs['octile'].expanded < runs['euclidean'].expanded
+
+
+def test_start_equal_to_goal_and_the_grid_edges():
+    blocked = np.zeros((3, 4), dtype=bool)
+    r = astar_search(blocked, (3, 2), (3, 2))
+    assert r.cells.tolist() == [[3, 2]] and r.cost_m == 0.0
+    r = astar_search(blocked, (0, 0), (3, 2), resolution=2.0)
+    assert r.cost_m == pytest.approx(2.0 * (2 * math.sqrt(2.0) + 1.0))
+
+
+@pytest.mark.parametrize('cell, message', [
+    ((4, 0), r'start cell \(4, 0\) is outside the 4x3 grid'),
+    ((0, 3), r'start cell \(0, 3\) is outside the 4x3 grid'),
+    ((-1, 0), r'start cell \(-1, 0\) is outside the 4x3 grid'),
+    ((0, -1), r'start cell \(0, -1\) is outside the 4x3 grid'),
+    ((1, 2), r'start cell \(1, 2\) is blocked')])
+def test_bad_start_cells_are_refused(cell, message):
+    blocked = np.zeros((3, 4), dtype=bool)
+    blocked[2, 1] = True
+    with pytest.raises(ConfigError, match=message):
+        astar_search(blocked, cell, (0, 0))
+    with pytest.raises(ConfigError, match=message.replace('start', 'goal')):
+        astar_search(blocked, (0, 0), cell)
+
+
+@pytest.mark.parametrize('kwargs, message', [
+    ({'algorithm': 'dijkstra'}, r"algorithm must be one of .*'alt'\), got 'dijkstra'"),
+    ({'heuristic': 'manhattan'}, r"heuristic must be one of .*'octile'\), got 'manhattan'"),
+    ({'resolution': 0.0}, 'resolution must be a positive number of metres, got 0.0'),
+    ({'resolution': -1.0}, 'resolution must be a positive number of metres, got -1.0'),
+    ({'resolution': math.nan}, 'resolution must be a positive number of metres, got nan'),
+    ({'padded': np.zeros((4, 5), np.uint8)},
+     r'padded mask shape \(4, 5\) does not fit the grid \(3, 4\)')])
+def test_bad_options_are_refused(kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        astar_search(np.zeros((3, 4), dtype=bool), (0, 0), (3, 2), **kwargs)
+
+
+def test_a_given_padded_mask_is_used_as_it_is():
+    blocked = np.zeros((3, 5), dtype=bool)
+    padded = pad_blocked(blocked)
+    assert padded.dtype == np.uint8 and padded.shape == (5, 7)
+    assert padded[1:-1, 1:-1].sum() == 0 and padded.sum() == 5 * 7 - 3 * 5
+    # a wall in the padded copy only: the search must see it (it trusts ``padded``)
+    padded[1:4, 3] = 1
+    with pytest.raises(NoPathError):
+        astar_search(blocked, (0, 0), (4, 0), padded=padded)
+    # a bool or non-contiguous padded mask is converted, not misread
+    wall = padded.astype(bool)
+    with pytest.raises(NoPathError):
+        astar_search(blocked, (0, 0), (4, 0), padded=wall)
+    wide = np.zeros((5, 14), dtype=np.uint8)
+    wide[:, ::2] = padded
+    with pytest.raises(NoPathError):
+        astar_search(blocked, (0, 0), (4, 0), padded=wide[:, ::2])
+    assert astar_search(blocked, (0, 0), (4, 0)).cost_m == pytest.approx(4.0)
+
+
+@pytest.mark.parametrize('mask', [np.zeros((0, 3)), np.zeros(4), np.zeros((2, 2, 2))])
+def test_pad_refuses_masks_that_are_not_grids(mask):
+    with pytest.raises(ConfigError, match='blocked mask must be a non-empty 2-D array'):
+        pad_blocked(mask)
+
+
+def test_landmarks_must_fit_the_grid_and_the_corner_rule():
+    blocked = grid(5, (12, 12), 0.2)
+    flat = pad_blocked(blocked).reshape(-1)
+    lm = build_landmarks(flat, 14, False)
+    r = astar_search(blocked, (1, 1), (10, 10), algorithm='alt', landmarks=lm)
+    assert r.cost_m == pytest.approx(dijkstra_cost(blocked, (1, 1), (10, 10), False))
+    with pytest.raises(ConfigError, match='landmarks built with corner_cutting=False used '
+                                          'with corner_cutting=True'):
+        astar_search(blocked, (1, 1), (10, 10), algorithm='alt', landmarks=lm,
+                     corner_cutting=True)
+    other = build_landmarks(pad_blocked(np.zeros((12, 13), bool)).reshape(-1), 15, False)
+    with pytest.raises(ConfigError, match=r'landmarks for a grid 13 cells wide \(210 padded '
+                                          r'cells\) do not fit this grid'):
+        astar_search(blocked, (1, 1), (10, 10), algorithm='alt', landmarks=other)
+    # the same number of padded cells (14 x 14 = 7 x 28) in another shape: refused too
+    flat_tall = pad_blocked(np.zeros((5, 26), bool)).reshape(-1)
+    assert flat_tall.shape == flat.shape
+    with pytest.raises(ConfigError, match=r'landmarks for a grid 26 cells wide'):
+        astar_search(blocked, (1, 1), (10, 10), algorithm='alt',
+                     landmarks=build_landmarks(flat_tall, 28, False))
+
+
+def test_alt_without_landmarks_builds_them_and_copes_with_none_buildable():
+    blocked = grid(6, (10, 10), 0.2)
+    r = astar_search(blocked, (1, 1), (8, 8), algorithm='alt')
+    assert r.cost_m == pytest.approx(dijkstra_cost(blocked, (1, 1), (8, 8), False))
+    one = np.ones((3, 3), dtype=bool)
+    one[1, 1] = False
+    assert astar_search(one, (1, 1), (1, 1), algorithm='alt').cells.tolist() == [[1, 1]]
+
+
+def test_warm_up_runs_every_search_once():
+    warm_up()
+    warm_up()
