@@ -146,3 +146,26 @@ def test_single_point_paths_check_their_cell():
     assert col.path_free([[0.5, 1.5], [1.5, 1.5]])
     assert not col.path_free([[0.5, 1.5], [2.5, 1.5]])
     assert col.segments_free([[0.5, 0.5], [2.5, 0.5], [2.5, 2.5]]).tolist() == [True, False]
+
+
+def test_the_corner_rule_reaches_every_check():
+    # two blocked cells touching at a corner; the diagonal through that corner
+    blocked = np.zeros((2, 2), dtype=bool)
+    blocked[0, 1] = blocked[1, 0] = True
+    grid = make_grid(blocked)
+    diagonal = [[0.5, 0.5], [1.5, 1.5]]
+    for corner_cutting, free in ((False, False), (True, True)):
+        col = GridCollision(grid, blocked, corner_cutting=corner_cutting)
+        assert col.segment_free(*diagonal) is free
+        assert col.segments_free(diagonal).tolist() == [free]
+        assert col.path_free(diagonal) is free
+
+
+def test_a_single_point_is_checked_at_its_own_cell():
+    # the cell at (col 1, row 1) is blocked; the points beside it on either axis are free
+    blocked = np.zeros((3, 3), dtype=bool)
+    blocked[1, 1] = True
+    col = GridCollision(make_grid(blocked), blocked)
+    assert col.path_free([[0.5, 1.5]]) and col.path_free([[1.5, 0.5]])
+    assert col.path_free([[2.5, 1.5]]) and col.path_free([[1.5, 2.5]])
+    assert not col.path_free([[1.5, 1.5]])
