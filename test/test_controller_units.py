@@ -230,8 +230,8 @@ def test_lookahead_u_shaped_path_takes_the_run_that_starts_at_the_robot():
     ctrl = _look((2.5, 1.0), path)
     np.testing.assert_array_equal(ctrl._lookahead_goal(xy, far), (2.5, 1.0))
     np.testing.assert_array_equal(ctrl._lookahead_goal(xy, NONE), (2.5, 1.0))
-    # the goal 2 m on: within L are up[:4] (run 1), then (2.5, 2.0) .. (2.5, 1.0) and
-    # (3.0, 1.0): the look-ahead point is the end of run 1
+    # the goal 2 m on: within L are up[:4] (run 1), then (2.5, 1.0) (run 2, in sight too):
+    # the look-ahead point is the end of run 1
     path2 = np.r_[path, [(3.0, 1.0), (3.5, 1.0), (4.5, 1.0)]]
     ctrl = _look((4.5, 1.0), path2)
     np.testing.assert_array_equal(ctrl._lookahead_goal(xy, NONE), (1.0, 2.5))
