@@ -318,8 +318,8 @@ def test_config_mark_range_limits_marking():
     cfg = ObstacleLayerConfig(mark_range=1.5, decay_time=0.0, footprint_radius=0.0)
     data = np.zeros((5, 20), np.int8)
     layer = ObstacleLayer(GridMap(data, 0.5, (0.0, 0.0, 0.0)), cfg)
-    layer.update(0.0, (5.1, 1.25, 0.0), [2.0, 1.4], [0.0, math.pi], 0.1, 9.0)
-    assert _cells(layer.marked) == {_cell_of((0.0, 0.0), 0.5, 5.1 - 1.5, 1.25)}
+    layer.update(0.0, (5.1, 1.25, 0.0), [2.0, 1.4], [0.0, math.pi], 0.1, 9.0)   # 2 m > 1.5 m
+    assert _cells(layer.marked) == {_cell_of((0.0, 0.0), 0.5, 5.1 - 1.4 - 0.1, 1.25)}
 
 
 # ---------------------------------------------------------------- footprint
