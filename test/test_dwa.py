@@ -406,3 +406,26 @@ def test_track_clearance_reference_agrees_with_the_kernel():
         for m in ('grid', 'kdtree')}
     assert np.array_equal(res['grid'].colliding, res['kdtree'].colliding)
     assert np.allclose(res['grid'].clearance, res['kdtree'].clearance, atol=1e-9)
+
+
+def test_plan_sigma_vel_sets_the_dwa_margin_and_leaves_the_guards():
+    """Oracle: the margin formula written out, min(sigmas sqrt(sp^2 + (tau sv)^2), cap), with
+    the DWA's sv from plan_sigma_vel and the guard's from the rows."""
+    from fusion_nav.core.control.predictive import track_points
+    rows = np.array([[1.0, 0.0, 0.2, 0.0, 0.3, 0.04, 0.2], [np.nan] * 7,
+                     [-1.0, 1.0, 0.0, -0.3, 0.25, 0.02, 0.15]])
+    moving = MovingObstacles(rows, plan_sigma_vel=[0.03, 0.5, 0.15], horizon=2.0,
+                             margin_sigmas=2.0, max_margin=0.4)
+    tau = np.arange(21) * 0.1
+    sp, sv_plan, sv_rows = np.array([0.04, 0.02]), np.array([0.03, 0.15]), np.array([0.2, 0.15])
+    want = np.minimum(2.0 * np.sqrt(sp[:, None] ** 2 + (tau * sv_plan[:, None]) ** 2), 0.4)
+    reach = track_points(moving, 21, 0.1, 0.3)[..., 2]
+    np.testing.assert_allclose(reach, np.array([0.3, 0.25])[:, None] + 0.3 + want)
+    guard = np.minimum(1.0 * np.sqrt(sp[:, None] ** 2 + (tau * sv_rows[:, None]) ** 2), 0.4)
+    np.testing.assert_allclose(moving.margins(tau, 1.0, 0.4), guard)
+    np.testing.assert_allclose(MovingObstacles(rows).margins(tau, 2.0, 0.4, plan=True),
+                               np.minimum(2.0 * np.sqrt(sp[:, None] ** 2
+                                                        + (tau * sv_rows[:, None]) ** 2), 0.4))
+    for bad in ([0.1, 0.2], [0.1, 0.2, -0.1]):
+        with pytest.raises(ConfigError, match='plan_sigma_vel'):
+            MovingObstacles(rows, plan_sigma_vel=bad)

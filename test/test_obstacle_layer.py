@@ -65,3 +65,57 @@ def test_obstacle_layer_never_marks_the_robots_own_cell():
     assert not layer.marked[5, 5]
     assert layer.marked[7, 5]
     assert not layer.blocked(0.25)[5, 5]
+
+
+def _ranges(origin, angles, discs, boxes=()):
+    """Exact ranges of beams at world ``angles`` from ``origin`` against discs (x, y, r) and
+    axis-aligned boxes (x0, y0, x1, y1); inf for a miss."""
+    o = np.asarray(origin, float)
+    d = np.stack((np.cos(angles), np.sin(angles)), axis=1)
+    best = np.full(len(angles), np.inf)
+    for cx, cy, r in discs:
+        rel = np.array([cx, cy]) - o
+        b = d @ rel
+        disc = b * b - (rel @ rel - r * r)
+        hit = np.where(disc >= 0.0, b - np.sqrt(np.maximum(disc, 0.0)), np.inf)
+        best = np.minimum(best, np.where(hit > 0.0, hit, np.inf))
+    for x0, y0, x1, y1 in boxes:
+        with np.errstate(divide='ignore', invalid='ignore'):
+            t1 = (np.array([x0, y0]) - o) / d
+            t2 = (np.array([x1, y1]) - o) / d
+        tmin = np.nanmax(np.minimum(t1, t2), axis=1)
+        tmax = np.nanmin(np.maximum(t1, t2), axis=1)
+        best = np.minimum(best, np.where((tmax >= tmin) & (tmin > 0.0), tmin, np.inf))
+    return best
+
+
+@pytest.mark.parametrize('skip', [True, False])
+def test_a_moving_disc_leaves_no_marks_a_still_box_does(skip):
+    """A disc crossing 2.5 m ahead of a still robot at 0.5 m/s and a still box: with
+    skip_moving the layer ends with marks only on the box (the disc is tracked as moving) and
+    forgets a mark under the disc; without, the disc's last position is marked too."""
+    from fusion_nav.core.navigation.obstacle_layer import ObstacleLayer
+    grid = GridMap(np.zeros((120, 120), np.int8), 0.05, (-3.0, -3.0, 0.0))
+    layer = ObstacleLayer(grid, ObstacleLayerConfig(skip_moving=skip))
+    angles = -math.pi + np.arange(360) * 2.0 * math.pi / 360
+    box = (-2.0, -0.4, -1.6, 0.4)
+    for k in range(21):
+        t = 0.1 * k
+        disc = (2.5, -1.5 + 0.5 * t, 0.3)
+        layer.update(t, (0.0, 0.0, 0.0), _ranges((0.0, 0.0), angles, [disc], [box]), angles,
+                     0.05, 6.0)
+    pts = layer.marked_points()
+    on_box = (pts[:, 0] >= box[0] - 0.1) & (pts[:, 0] <= box[2] + 0.1) \
+        & (np.abs(pts[:, 1]) <= 0.5)
+    assert on_box.sum() >= 10
+    near_disc = np.hypot(pts[:, 0] - disc[0], pts[:, 1] - disc[1]) <= disc[2] + 0.1
+    assert (near_disc.sum() == 0) if skip else (near_disc.sum() >= 5)
+    assert skip == (len(pts) == on_box.sum())
+    # a mark inside the disc, where no beam reaches: forgotten under a moving track only
+    disc = (2.5, -1.5 + 0.5 * 2.1, 0.3)
+    ij = grid.world_to_cell(np.array(disc[:2]))
+    layer.marked[int(ij[1]), int(ij[0])] = True
+    layer.seen[int(ij[1]), int(ij[0])] = 2.0
+    layer.update(2.1, (0.0, 0.0, 0.0), _ranges((0.0, 0.0), angles, [disc], [box]), angles,
+                 0.05, 6.0)
+    assert layer.marked[int(ij[1]), int(ij[0])] == (not skip)

@@ -276,3 +276,43 @@ def test_a_held_track_reports_the_velocity_sigma_of_a_just_significant_speed():
                 assert row[6] == pytest.approx(sv_filter)
                 last = speed
     assert held >= 1
+
+
+def test_fit_sigma_vel_matches_least_squares_lines():
+    """Oracle: numpy's polyfit per axis; the slope's standard error from the residuals of
+    both axes pooled over 2 (n - 2) degrees of freedom."""
+    from fusion_nav.core.navigation.tracker import fit_sigma_vel
+    rng = np.random.default_rng(3)
+    t = np.sort(rng.uniform(0.0, 2.0, 8))
+    x = 1.0 + 0.3 * t + rng.normal(0.0, 0.02, 8)
+    y = -2.0 - 0.4 * t + rng.normal(0.0, 0.02, 8)
+    v = np.array([0.25, -0.45])
+    (sx, _), rx = np.polyfit(t, x, 1, full=True)[0], np.polyfit(t, x, 1, full=True)[1]
+    (sy, _), ry = np.polyfit(t, y, 1, full=True)[0], np.polyfit(t, y, 1, full=True)[1]
+    se = math.sqrt((rx[0] + ry[0]) / (2 * (8 - 2)) / ((t - t.mean()) ** 2).sum())
+    expected = math.hypot(math.hypot(v[0] - sx, v[1] - sy), se)
+    fit = list(zip(t, x, y))
+    assert fit_sigma_vel(fit, v, 8) == pytest.approx(expected, rel=1e-9)
+    assert fit_sigma_vel(fit[:5], v, 6) is None
+
+
+def test_a_disc_on_a_straight_line_gets_a_measured_sigma_a_turn_the_kalman_one():
+    """A disc keeping its course: the DWA's sigma_vel falls from the Kalman value to the
+    floor once fit_window centres lie on a line; after it reverses, the Kalman value again
+    until fit_window new centres have been measured."""
+    cfg = TrackerConfig()
+    trk = ObstacleTracker(cfg)
+    seen = []
+    for k in range(25):
+        t = 0.3 * k
+        y = -1.5 + 0.5 * t if t <= 3.6 else 0.3 - 0.5 * (t - 3.6)
+        trk.update(t, (0.0, 0.0, 0.0), cast((0.0, 0.0), [(3.0, y, 0.3)]))
+        rows = trk.predicted(t)
+        if len(rows):
+            seen.append((t, rows[0, 6], trk.measured_sigma_vel(rows)[0]))
+    straight = [(kal, dwa) for t, kal, dwa in seen if 2.4 <= t <= 3.6]
+    assert straight and all(dwa == pytest.approx(cfg.fit_sigma_floor) and kal > 2 * dwa
+                            for kal, dwa in straight)
+    turned = [(kal, dwa) for t, kal, dwa in seen if 3.9 <= t <= 3.6 + 0.3 * (cfg.fit_window - 1)]
+    assert turned and all(dwa == pytest.approx(kal) for kal, dwa in turned)
+    assert seen[-1][2] == pytest.approx(cfg.fit_sigma_floor)

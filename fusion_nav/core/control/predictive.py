@@ -6,8 +6,10 @@ that belong to them. The DWA (``DWAPlanner.compute(..., moving=...)``) checks po
 arc (time k * dt ahead) against each disc at its predicted position at that time; the disc
 grows by ``margin_sigmas`` standard deviations of the predicted position,
 sqrt(sigma_pos^2 + (tau * sigma_vel)^2), at most ``max_margin``, up to ``horizon`` [s]
-ahead. The disc's own points are left out of the static points (they would be a still wall
-in the obstacle's past position) but still count for the clearance of the start pose.
+ahead (the DWA takes sigma_vel from ``plan_sigma_vel`` when given, the tracker's measured
+one; the escape guard always from the rows). The disc's own points are left out of the
+static points (they would be a still wall in the obstacle's past position) but still count
+for the clearance of the start pose.
 
 The predicted centres are straight lines unless ``paths`` is given: centres (K, N, 2) at
 times j * ``path_dt`` [s] (``predict_paths``: a disc keeps its velocity and bounces off the
@@ -48,10 +50,18 @@ class MovingObstacles:
     guard_horizon: float = 4.0
     guard_margin: float = 0.05
     guard_sigmas: float = 1.0
+    plan_sigma_vel: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         rows = np.asarray(self.rows, float).reshape(-1, N_COLUMNS)
         finite = np.isfinite(rows).all(axis=1)
+        if self.plan_sigma_vel is not None:
+            sv = np.asarray(self.plan_sigma_vel, float).reshape(-1)
+            if sv.shape != (len(rows),) or not (np.isfinite(sv[finite]).all()
+                                                 and (sv[finite] >= 0.0).all()):
+                raise ConfigError(f'MovingObstacles.plan_sigma_vel must be {len(rows)} finite '
+                                  f'numbers >= 0, got {self.plan_sigma_vel!r}')
+            object.__setattr__(self, 'plan_sigma_vel', np.ascontiguousarray(sv[finite]))
         rows = rows[finite]
         if (rows[:, 4:] < 0.0).any():
             raise ConfigError('moving obstacles: radius and sigmas must be >= 0')
@@ -110,12 +120,16 @@ class MovingObstacles:
             c = c + last_v[:, None, :] * beyond
         return c, self.spread[:, i]
 
-    def margins(self, tau: np.ndarray, sigmas: float, cap: float) -> np.ndarray:
+    def margins(self, tau: np.ndarray, sigmas: float, cap: float,
+                plan: bool = False) -> np.ndarray:
         """``sigmas`` standard deviations of each predicted position at times ``tau`` [s],
-        sqrt(sigma_pos^2 + (tau sigma_vel)^2), at most ``cap`` [m]: (K, T)."""
+        sqrt(sigma_pos^2 + (tau sigma_vel)^2), at most ``cap`` [m]: (K, T). ``plan``: with
+        the DWA's sigma_vel (``plan_sigma_vel``) instead of the rows'."""
         tau = np.asarray(tau, float)
         r = self.rows
-        return np.minimum(sigmas * np.sqrt(r[:, 5:6] ** 2 + (tau[None] * r[:, 6:7]) ** 2), cap)
+        sv = self.plan_sigma_vel[:, None] if plan and self.plan_sigma_vel is not None \
+            else r[:, 6:7]
+        return np.minimum(sigmas * np.sqrt(r[:, 5:6] ** 2 + (tau[None] * sv) ** 2), cap)
 
 
 def predict_paths(rows: np.ndarray, static_distance, dt: float, steps: int,
@@ -176,7 +190,7 @@ def track_clearance(trajs: np.ndarray, moving: MovingObstacles, dt: float,
     tau = np.arange(t) * dt
     live = tau <= moving.horizon + 1e-9
     centres, spread = moving.centres(tau)
-    margin = moving.margins(tau, moving.margin_sigmas, moving.max_margin) + spread
+    margin = moving.margins(tau, moving.margin_sigmas, moving.max_margin, plan=True) + spread
     for c, r, m in zip(centres, moving.rows[:, 4], margin):
         d = np.hypot(trajs[..., 0] - c[:, 0], trajs[..., 1] - c[:, 1])
         out = np.minimum(out, np.where(live, d - (r + r_sum + m), np.inf))
@@ -199,8 +213,6 @@ def track_points(moving: MovingObstacles | None, t: int, dt: float, r_sum: float
     else:
         centres, spread = moving.centres(tau)
         out[..., :2] = centres
-    margin = np.minimum(moving.margin_sigmas * np.sqrt(rows[:, 5:6] ** 2
-                                                       + (tau * rows[:, 6:7]) ** 2),
-                        moving.max_margin) + spread
+    margin = moving.margins(tau, moving.margin_sigmas, moving.max_margin, plan=True) + spread
     out[..., 2] = np.where(tau <= moving.horizon + 1e-9, rows[:, 4:5] + r_sum + margin, -1.0)
     return out

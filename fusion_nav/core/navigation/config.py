@@ -68,10 +68,17 @@ class ObstacleLayerConfig:
                                         'cleared, as a costmap clears the footprint [m]')
     clear_around_radius: float = doc(2.0, 'the clear_layer recovery forgets marks within this '
                                           'distance of the robot [m]')
+    skip_moving: bool = doc(True, 'returns on tracked moving obstacles (the tracker of '
+                                  'TrackerConfig) are not marked and marks under them are '
+                                  'forgotten: the local planner avoids them where they will '
+                                  'be, a plan around where one is now is a detour')
+    moving_margin: float = doc(0.1, 'a return this close to the disc of a moving track '
+                                    'counts as that track [m]')
 
     def __post_init__(self) -> None:
-        check_fields(self, non_negative=('static_tolerance', 'decay_time', 'footprint_radius',
-                                         'clear_around_radius'),
+        check_fields(self, flags=('skip_moving',),
+                     non_negative=('static_tolerance', 'decay_time', 'footprint_radius',
+                                   'clear_around_radius', 'moving_margin'),
                      positive=('mark_range', 'clear_range'))
 
 
@@ -225,6 +232,10 @@ class TrackerConfig:
     moving_hold: float = doc(0.5, 'a moving track stays moving this long while its velocity '
                                   'is unsure (after a turn or a bounce) [s]')
     min_radius: float = doc(0.1, 'smallest radius given to a tracked obstacle [m]')
+    fit_window: int = doc(6, 'a track measured this many times since its last turn or bounce '
+                             'judges its velocity by a straight-line fit through them')
+    fit_sigma_floor: float = doc(0.05, 'the velocity standard deviation from that fit is at '
+                                       'least this [m/s]')
     margin_sigmas: float = doc(2.0, 'the DWA keeps this many standard deviations of the '
                                     'predicted position as an extra margin')
     max_margin: float = doc(0.4, 'at most this extra margin [m]')
@@ -244,7 +255,7 @@ class TrackerConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, flags=('enabled', 'bounces'),
-                     integers=('min_points', 'confirm_hits'),
+                     integers=('min_points', 'confirm_hits', 'fit_window'),
                      positive=('max_range', 'cluster_gap', 'max_extent', 'split_extent',
                                'split_depth', 'meas_std',
                                'accel_std', 'gate', 'maneuver_gate', 'max_speed',
@@ -252,7 +263,8 @@ class TrackerConfig:
                      non_negative=('static_tolerance', 'moving_speed', 'moving_hold',
                                    'coast_time',
                                    'margin_sigmas', 'max_margin', 'slow_distance', 'slow_speed',
-                                   'bounce_margin', 'guard_margin', 'guard_sigmas'))
+                                   'bounce_margin', 'guard_margin', 'guard_sigmas',
+                                   'fit_sigma_floor'))
         if self.confirm_hits < 1 or self.min_points < 1:
             raise ConfigError('TrackerConfig.confirm_hits and min_points must be >= 1, got '
                               f'{self.confirm_hits!r}, {self.min_points!r}')

@@ -21,7 +21,7 @@ from ..control.robot import RobotConfig
 from ..errors import ConfigError, FusionNavError
 from ..maps.grid import GridMap
 from ..planning.planner import PlanResult, cached_landmarks, plan_path
-from .config import NavigatorConfig, ObstacleLayerConfig, PlannerConfig
+from .config import NavigatorConfig, ObstacleLayerConfig, PlannerConfig, TrackerConfig
 from .obstacle_layer import ObstacleLayer
 
 
@@ -95,14 +95,17 @@ def exact_goal_end(points: np.ndarray, goal: np.ndarray, resolution: float) -> n
 
 class GlobalNavigator:
     """See the module docstring. ``robot`` gives the radius (planning radius = robot radius +
-    ``planner.inflation``)."""
+    ``planner.inflation``); ``tracker`` sets the obstacle layer's moving-obstacle tracker
+    (``ObstacleLayerConfig.skip_moving``)."""
 
     def __init__(self, robot: RobotConfig, planner: PlannerConfig | None = None,
                  nav: NavigatorConfig | None = None,
-                 layer: ObstacleLayerConfig | None = None) -> None:
+                 layer: ObstacleLayerConfig | None = None,
+                 tracker: TrackerConfig | None = None) -> None:
         if not isinstance(robot, RobotConfig):
             raise ConfigError(f'robot must be a RobotConfig, got {type(robot).__name__}')
         self.robot = robot
+        self.tracker_cfg = tracker
         self._lock = threading.RLock()
         self.layer: ObstacleLayer | None = None
         self.configure(planner if planner is not None else PlannerConfig(),
@@ -134,7 +137,7 @@ class GlobalNavigator:
     def set_map(self, grid: GridMap) -> None:
         """A new static map: a fresh layer (inflation of the static part computed here, once,
         and for the 'alt' search the landmark tables)."""
-        layer = ObstacleLayer(grid, self.layer_cfg)
+        layer = ObstacleLayer(grid, self.layer_cfg, self.tracker_cfg)
         layer.blocked(self.radius, self.planner.allow_unknown)
         if self.planner.algorithm == 'alt':
             cached_landmarks(grid, self.radius, self.planner.allow_unknown,

@@ -2,7 +2,12 @@
 
 Each scan marks the cells its returns fall in and clears the cells its beams pass through;
 marks decay when not seen again, the robot's footprint is kept clear, a new goal resets the
-layer. Settings in ``ObstacleLayerConfig``.
+layer. With ``skip_moving`` (and tracking enabled in its ``TrackerConfig``) the layer runs
+its own moving-obstacle tracker (``tracker.ObstacleTracker``) on the returns: a return on a
+moving track, or within ``moving_margin`` of its disc, marks nothing, and marks under such a
+disc are forgotten (the local planner avoids a moving obstacle at its predicted positions; a
+plan around the place where it is now would send the robot on a detour after it has gone).
+Settings in ``ObstacleLayerConfig``.
 """
 from __future__ import annotations
 
@@ -13,7 +18,8 @@ from scipy import ndimage
 
 from ..errors import ConfigError
 from ..maps.grid import OCCUPIED, GridMap
-from .config import ObstacleLayerConfig
+from .config import ObstacleLayerConfig, TrackerConfig
+from .tracker import ObstacleTracker
 
 
 def pose_at(poses, stamp: float, max_gap: float = 0.5) -> np.ndarray | None:
@@ -43,16 +49,21 @@ class ObstacleLayer:
     (up to half a cell before the hit, or ``clear_range`` for a beam without return), returns
     not explained by the static map mark their cell, cells overlapping the disc of
     ``footprint_radius`` around the robot are cleared, and marks not seen again for
-    ``decay_time`` are forgotten. Static obstacles are never marked nor cleared.
+    ``decay_time`` are forgotten; with ``skip_moving`` returns on moving tracks (``tracker``,
+    set up with ``tracker_cfg``) mark nothing and the cells under their discs are cleared.
+    Static obstacles are never marked nor cleared.
     ``combined()`` is the map the planner uses,
     ``blocked(radius)`` its inflated mask (the static part computed once per radius).
     """
 
-    def __init__(self, grid: GridMap, cfg: ObstacleLayerConfig | None = None) -> None:
+    def __init__(self, grid: GridMap, cfg: ObstacleLayerConfig | None = None,
+                 tracker_cfg: TrackerConfig | None = None) -> None:
         self.grid = grid
         self.cfg = cfg if cfg is not None else ObstacleLayerConfig()
         if not isinstance(self.cfg, ObstacleLayerConfig):
             raise ConfigError(f'cfg must be an ObstacleLayerConfig, got {type(self.cfg).__name__}')
+        self.tracker = ObstacleTracker(tracker_cfg)
+        self.tracker.set_map(grid)
         self.static = grid.occupied_mask()
         self.marked = np.zeros_like(self.static)
         self.seen = np.full(self.static.shape, -np.inf)
@@ -62,6 +73,7 @@ class ObstacleLayer:
         """Forget every mark (a new goal starts from the static map)."""
         self.marked[:] = False
         self.seen[:] = -np.inf
+        self.tracker.reset()
 
     def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat indices of the in-bounds cells of world points (N, 2) and the in-bounds mask."""
@@ -116,6 +128,9 @@ class ObstacleLayer:
         # obstacle (a hit on a wall's edge, at a grazing angle, or with range noise); any other
         # return marks its cell, nudged a fifth of a cell along the beam into the obstacle
         keep = hit & (r <= cfg.mark_range)
+        skip = cfg.skip_moving and self.tracker.cfg.enabled
+        if skip:
+            keep &= ~self._on_moving(t, np.array([x, y, yaw]), hit, r, c, s)
         hx, hy = x + c[keep] * r[keep], y + s[keep] * r[keep]
         e = max(cfg.static_tolerance, 0.1 * res)
         static = np.zeros(hx.shape, bool)
@@ -135,29 +150,53 @@ class ObstacleLayer:
         # the robot stands in its footprint: never keep a mark there (a Nav2 costmap clears
         # the footprint), or a return beside the robot blocks the start of every replan
         self._clear_footprint(x, y)
+        if skip:
+            for row in self.tracker.predicted(t):
+                self._clear_disc(row[0], row[1], row[4] + cfg.moving_margin)
         flat = flat[self.marked.ravel()[flat]]
         self.decay(t)
         j, i = np.divmod(flat, self.grid.width)
         return self.grid.cell_to_world(np.stack([i, j], axis=-1)).reshape(-1, 2)
+
+    def _on_moving(self, t: float, pose: np.ndarray, hit: np.ndarray, r: np.ndarray,
+                   c: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Per beam: its return lies on a moving track of the tracker (fed this scan's
+        returns in beam order) or within ``moving_margin`` of such a track's disc."""
+        idx = np.flatnonzero(hit)
+        pts = np.stack([pose[0] + c[idx] * r[idx], pose[1] + s[idx] * r[idx]], axis=-1)
+        self.tracker.update(t, pose, pts)
+        out = np.zeros(len(r), bool)
+        rows = self.tracker.predicted(t)
+        if not len(rows):
+            return out
+        near = np.hypot(pts[:, None, 0] - rows[None, :, 0], pts[:, None, 1] - rows[None, :, 1]) \
+            <= rows[None, :, 4] + self.cfg.moving_margin
+        out[idx] = near.any(axis=1) | self.tracker.moving_mask()
+        return out
+
+    def _clear_disc(self, x: float, y: float, radius: float) -> None:
+        """Forget the marks of the cells that overlap the disc of ``radius`` [m] at (x, y)."""
+        res = self.grid.resolution
+        own = self.grid.world_to_cell(np.array([x, y]))
+        n = int(np.ceil(radius / res)) + 1
+        ci, cj = int(own[0]), int(own[1])
+        i0, i1 = max(ci - n, 0), min(ci + n + 1, self.grid.width)
+        j0, j1 = max(cj - n, 0), min(cj + n + 1, self.grid.height)
+        if i0 >= i1 or j0 >= j1:
+            return
+        ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1))
+        centres = self.grid.cell_to_world(np.stack([ii.ravel(), jj.ravel()], axis=-1))
+        gap_x = np.maximum(np.abs(centres[:, 0] - x) - 0.5 * res, 0.0)
+        gap_y = np.maximum(np.abs(centres[:, 1] - y) - 0.5 * res, 0.0)
+        near = (np.hypot(gap_x, gap_y) < radius).reshape(ii.shape)
+        self.marked[j0:j1, i0:i1][near] = False
 
     def _clear_footprint(self, x: float, y: float) -> None:
         own = self.grid.world_to_cell(np.array([x, y]))
         if self.grid.in_bounds(own):
             self.marked[int(own[1]), int(own[0])] = False
         if self.cfg.footprint_radius > 0.0:
-            res = self.grid.resolution
-            n = int(np.ceil(self.cfg.footprint_radius / res)) + 1
-            ci, cj = int(own[0]), int(own[1])
-            i0, i1 = max(ci - n, 0), min(ci + n + 1, self.grid.width)
-            j0, j1 = max(cj - n, 0), min(cj + n + 1, self.grid.height)
-            if i0 >= i1 or j0 >= j1:
-                return
-            ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1))
-            centres = self.grid.cell_to_world(np.stack([ii.ravel(), jj.ravel()], axis=-1))
-            gap_x = np.maximum(np.abs(centres[:, 0] - x) - 0.5 * res, 0.0)
-            gap_y = np.maximum(np.abs(centres[:, 1] - y) - 0.5 * res, 0.0)
-            near = (np.hypot(gap_x, gap_y) < self.cfg.footprint_radius).reshape(ii.shape)
-            self.marked[j0:j1, i0:i1][near] = False
+            self._clear_disc(x, y, self.cfg.footprint_radius)
 
     def marked_points(self) -> np.ndarray:
         """World centres (K, 2) of every marked cell."""

@@ -270,7 +270,8 @@ class LocalSupervisor:
                                       slow_speed=tcfg.slow_speed, paths=paths, spread=spread,
                                       path_dt=dt, guard_horizon=tcfg.guard_horizon,
                                       guard_margin=tcfg.guard_margin,
-                                      guard_sigmas=tcfg.guard_sigmas)
+                                      guard_sigmas=tcfg.guard_sigmas,
+                                      plan_sigma_vel=self.tracker.measured_sigma_vel(rows))
         return static
 
     def _static_distance(self, static: np.ndarray, rows: np.ndarray, horizon: float):

@@ -27,7 +27,9 @@
 
 A confirmed track faster than ``moving_speed`` is *moving*: ``predicted(t)`` returns those as
 rows (x, y, vx, vy, radius, sigma_pos, sigma_vel) for the DWA, and ``labels`` marks the scan
-points that belong to them. Static clutter keeps a velocity estimate near zero and is never
+points that belong to them; ``measured_sigma_vel`` gives the DWA a smaller sigma_vel for a
+track whose centres since its last turn or bounce lie on a straight line (the Kalman sigma
+stays for the escape guard). Static clutter keeps a velocity estimate near zero and is never
 moving. Pure numpy/scipy, no clock of its own.
 """
 from __future__ import annotations
@@ -60,6 +62,7 @@ class Track:
     history: list = field(default_factory=list)
     moving_at: float | None = None          # [s] last update at which it was moving
     moving_speed: float = 0.0               # [m/s] its speed then
+    fit: list = field(default_factory=list)  # (t, x, y) measured since the last manoeuvre
 
     @property
     def speed(self) -> float:
@@ -367,7 +370,8 @@ class ObstacleTracker:
         P[:2, :2] = R
         P[2, 2] = P[3, 3] = v0 ** 2
         tr = Track(self._next_id, np.array([c[0], c[1], 0.0, 0.0]), P, t, r, last_seen=t,
-                   confirmed=cfg.confirm_hits <= 1, history=[np.array(c, float)])
+                   confirmed=cfg.confirm_hits <= 1, history=[np.array(c, float)],
+                   fit=[(t, float(c[0]), float(c[1]))])
         self._next_id += 1
         self.tracks.append(tr)
         return tr
@@ -378,6 +382,7 @@ class ObstacleTracker:
         if float(e @ np.linalg.solve(tr.P[:2, :2] + R, e)) > cfg.maneuver_gate ** 2:
             # a turn or a bounce: forget the velocity estimate's confidence
             tr.P[2:, 2:] += np.eye(2) * (0.5 * cfg.max_speed) ** 2
+            tr.fit = []
         S = tr.P[:2, :2] + R
         K = tr.P[:, :2] @ np.linalg.inv(S)
         tr.x = tr.x + K @ (c - tr.x[:2])
@@ -387,6 +392,7 @@ class ObstacleTracker:
         tr.hits += 1
         tr.last_seen = t
         tr.history = (tr.history + [np.array(c, float)])[-10:]
+        tr.fit = (tr.fit + [(t, float(c[0]), float(c[1]))])[-cfg.fit_window:]
         if tr.hits >= cfg.confirm_hits:
             tr.confirmed = True
 
@@ -428,10 +434,47 @@ class ObstacleTracker:
             out.append((x[0], x[1], x[2], x[3], tr.radius, sp, sv))
         return np.array(out, float).reshape(-1, len(TRACK_COLUMNS))
 
+    def measured_sigma_vel(self, rows: np.ndarray) -> np.ndarray:
+        """Per row of ``predicted`` (K, 7), in the order of ``moving()``: the velocity
+        standard deviation [m/s] as the track's own measurements show it - its sigma_vel, or
+        less when the centres measured since its last turn or bounce lie on a straight line
+        whose slope agrees with the velocity estimate (``fit_sigma_vel``, at least
+        ``fit_sigma_floor``); a held track (a turn or a bounce in progress) keeps its
+        sigma_vel. The Kalman sigma assumes an acceleration of accel_std at any time; an
+        obstacle that keeps its course shows much less."""
+        out = np.array(rows, float).reshape(-1, len(TRACK_COLUMNS))[:, 6].copy()
+        for k, tr in enumerate(self.moving()[:len(out)]):
+            if tr.moving_at != tr.t:
+                continue
+            fit = fit_sigma_vel(tr.fit, tr.x[2:], self.cfg.fit_window)
+            if fit is not None:
+                out[k] = min(out[k], max(fit, self.cfg.fit_sigma_floor))
+        return out
+
     def moving_mask(self) -> np.ndarray:
         """Per point of the last scan: True where it belongs to a moving track."""
         ids = np.array([tr.id for tr in self.moving()], dtype=np.int64)
         return np.isin(self.labels, ids) if ids.size else np.zeros(len(self.labels), bool)
+
+
+def fit_sigma_vel(fit: list, v: np.ndarray, n: int) -> float | None:
+    """How far the velocity ``v`` (2,) [m/s] may be off, judged from the measured centres
+    ``fit`` ((t [s], x, y) since the last manoeuvre): the difference between ``v`` and the
+    slope of a least-squares straight line through them, and that slope's standard error
+    (the residuals of both axes pooled over 2 (n - 2) degrees of freedom); None with fewer
+    than ``n`` centres."""
+    if len(fit) < max(n, 3):
+        return None
+    a = np.asarray(fit, float)
+    tt = a[:, 0] - a[:, 0].mean()
+    s2 = float(tt @ tt)
+    if s2 <= 1e-12:
+        return None
+    xy = a[:, 1:] - a[:, 1:].mean(axis=0)
+    slope = tt @ xy / s2
+    res = xy - tt[:, None] * slope
+    se = math.sqrt(float((res ** 2).sum()) / (2.0 * (len(a) - 2)) / s2)
+    return math.hypot(float(np.hypot(*(v - slope))), se)
 
 
 def velocity_errors(rows: np.ndarray, truth: np.ndarray, reach: float = 0.5) -> np.ndarray:

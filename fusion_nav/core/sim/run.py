@@ -233,7 +233,7 @@ class RobotRun:
                  tracker_cfg: TrackerConfig | None = None, observer=None) -> None:
         self.sim, self.grid, self.robot, self.cfg = sim, grid, robot, lidar_cfg
         self.dwa_cfg, self.pcfg = dwa_cfg, pcfg
-        self.nav = GlobalNavigator(robot, pcfg, navigator_cfg, layer_cfg)
+        self.nav = GlobalNavigator(robot, pcfg, navigator_cfg, layer_cfg, tracker_cfg)
         self.sup = LocalSupervisor(robot, dwa_cfg, controller_cfg, sup_cfg, tracker_cfg)
         self.observe = observer if observer is not None else (lambda kind, t, data: None)
         self.v_errors: list[np.ndarray] = []
