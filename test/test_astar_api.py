@@ -195,3 +195,48 @@ def test_alt_without_landmarks_builds_them_and_copes_with_none_buildable():
 def test_warm_up_runs_every_search_once():
     warm_up()
     warm_up()
+
+
+def test_warm_up_runs_every_search_once_per_process(monkeypatch):
+    from fusion_nav.core.planning import astar
+    calls = []
+    real = astar.astar_search
+
+    def recording(blocked, start, goal, **kwargs):
+        calls.append((np.asarray(blocked).tolist(), tuple(start), tuple(goal),
+                      kwargs['algorithm'], kwargs['heuristic']))
+        return real(blocked, start, goal, **kwargs)
+
+    monkeypatch.setattr(astar, 'astar_search', recording)
+    monkeypatch.setattr(astar, '_WARM', False)
+    warm_up()
+    free = [[False, False], [False, False]]
+    assert calls == [(free, (0, 0), (1, 1), a, h) for a in ALGORITHMS
+                     for h in ('euclidean', 'octile')]
+    assert astar._WARM is True
+    warm_up()
+    assert len(calls) == 2 * len(ALGORITHMS)
+
+
+def test_alt_uses_its_landmarks():
+    """With landmark distances the bound is tighter than the octile distance: on a map with
+    long walls 'alt' closes fewer cells than A* with the octile heuristic, same cost."""
+    blocked = np.zeros((40, 40), dtype=bool)
+    blocked[5:35, 10] = blocked[5:35, 20] = blocked[5:35, 30] = True
+    blocked[5, 10:31] = True
+    octile = astar_search(blocked, (15, 20), (25, 38), heuristic='octile')
+    alt = astar_search(blocked, (15, 20), (25, 38), algorithm='alt')
+    assert alt.cost_m == pytest.approx(octile.cost_m)
+    assert alt.cost_m == pytest.approx(dijkstra_cost(blocked, (15, 20), (25, 38), False))
+    assert alt.expanded < 0.5 * octile.expanded
+
+
+def test_alt_on_a_map_too_long_for_its_tables_searches_without_landmarks():
+    """Step counts over 65535 do not fit the uint16 tables: no landmarks are built and 'alt'
+    is A* with the octile distance, still optimal."""
+    corridor = np.zeros((1, 70000), dtype=bool)
+    flat = pad_blocked(corridor).reshape(-1)
+    assert build_landmarks(flat, 70002, False) is None
+    r = astar_search(corridor, (0, 0), (69999, 0), algorithm='alt')
+    assert r.cost_m == pytest.approx(69999.0)
+    assert len(r.cells) == 70000
