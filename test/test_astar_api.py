@@ -240,3 +240,32 @@ def test_alt_on_a_map_too_long_for_its_tables_searches_without_landmarks():
     r = astar_search(corridor, (0, 0), (69999, 0), algorithm='alt')
     assert r.cost_m == pytest.approx(69999.0)
     assert len(r.cells) == 70000
+
+
+def test_the_jump_point_searches_get_their_weight_and_heuristic():
+    """The adaptive weight (eq. 5) makes the jump point search greedier, the octile bound makes
+    it tighter: each closes fewer jump points than plain JPS with the Euclidean distance."""
+    from pathlib import Path
+
+    from fusion_nav.core.maps.map_io import load_map
+    grid = load_map(Path(__file__).resolve().parents[1] / 'maps' / 'paper_30x30.yaml')
+    blocked = grid.occupied_mask()
+    start, goal = tuple(grid.world_to_cell((5.0, 2.0))), tuple(grid.world_to_cell((23.0, 25.0)))
+    jps = astar_search(blocked, start, goal, algorithm='jps')
+    greedy = astar_search(blocked, start, goal, algorithm='adaptive_jps')
+    assert jps.cost_m == pytest.approx(dijkstra_cost(blocked, start, goal, False))
+    assert greedy.expanded < jps.expanded
+    walls = np.zeros((300, 400), dtype=bool)
+    walls[50:250, 120] = walls[50:250, 280] = True
+    walls[150, 120:281] = True
+    runs = {h: astar_search(walls, (5, 5), (390, 290), algorithm='jps', heuristic=h)
+            for h in ('euclidean', 'octile')}
+    assert runs['octile'].cost_m == pytest.approx(runs['euclidean'].cost_m)
+    assert runs['octile'].expanded < runs['euclidean'].expanded
+
+
+def test_any_nonzero_mask_value_is_blocked():
+    mask = np.array([[0.0, 0.5], [2.0, 0.0]])
+    assert pad_blocked(mask)[1:-1, 1:-1].tolist() == [[0, 1], [1, 0]]
+    with pytest.raises(ConfigError, match=r'goal cell \(1, 0\) is blocked'):
+        astar_search(mask, (0, 0), (1, 0))
