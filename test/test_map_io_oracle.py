@@ -189,7 +189,7 @@ def test_16_bit_grey_scaled_to_8_bit(tmp_path, suffix):
 
 
 def test_32_bit_grey_clipped_to_16_bit_range(tmp_path):
-    v = np.array([[-5, 0, 25700, 70000, 65535]], np.int32)
+    v = np.array([[-70000, -5, 0, 25700, 70000, 65535]], np.int32)
     Image.fromarray(v).save(tmp_path / 'i.tif')
     assert Image.open(tmp_path / 'i.tif').mode == 'I'
     shade = np.clip(v, 0, 65535) * 255 / 65535
@@ -608,3 +608,40 @@ def test_shared_turtlebot3_map_against_reference():
     got = read_map(ROSMAPS / 'turtlebot3' / 'map.yaml')
     np.testing.assert_array_equal(got.values, expected)
     assert got.origin == tuple(float(v) for v in doc['origin'])
+
+
+def write_16_bit(path: Path, v: np.ndarray, kind: str) -> None:
+    if kind == 'pgm':
+        h, w = v.shape
+        path.write_bytes(b'P5\n%d %d\n65535\n' % (w, h) + v.astype('>u2').tobytes())
+    elif kind == 'tif-be':
+        h, w = v.shape
+        Image.frombytes('I;16B', (w, h), v.astype('>u2').tobytes()).save(path)
+    else:
+        Image.fromarray(v.astype(np.uint16)).save(path)
+
+
+@pytest.mark.parametrize('kind, name', [('pgm', 'g.pgm'), ('tif-be', 'g.tif'), ('png', 'g.png')])
+def test_16_bit_probability_is_v_over_65535(tmp_path, kind, name):
+    v = np.array([[0, 1, 1000, 30000, 52428, 65534, 65535]])
+    write_16_bit(tmp_path / name, v, kind)
+    cases = [(1.0, 0.0, False), (1.0, 0.0, True)]
+    for target in (1000, 30000, 52428):
+        p = 1 - target / 65535
+        cases += [(p + 1e-7, 0.0, False), (p - 1e-7, 0.0, False),
+                  (1.0, 1 - p + 1e-7, True), (1.0, 1 - p - 1e-7, True)]
+    for occ, free, negate in cases:
+        path = write_yaml(tmp_path / 'm.yaml', image=name, occupied_thresh=repr(occ),
+                          free_thresh=repr(free), negate=int(negate))
+        prob = v / 65535 if negate else 1 - v / 65535
+        expected = np.where(prob >= occ, 100, np.where(prob <= free, 0, -1))[::-1]
+        np.testing.assert_array_equal(read_map(path).values, expected,
+                                      err_msg=f'{occ!r} {free!r} {negate}')
+
+
+@pytest.mark.parametrize('shape', [(1, 1), (5, 1), (1, 5)])
+def test_single_row_and_column_images(tmp_path, shape):
+    pixels = np.resize(np.array([0, 254, 205, 100, 255], np.uint8), shape)
+    write_pgm(tmp_path / 'map.pgm', pixels)
+    got = read_map(write_yaml(tmp_path / 'm.yaml'))
+    np.testing.assert_array_equal(got.values, ref_map(pixels, None))

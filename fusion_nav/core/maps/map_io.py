@@ -176,8 +176,6 @@ def _read_channels(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.nd
         raise _fail(yaml_path, 'image', f'image file {image_path} not found') from None
     except (UnidentifiedImageError, OSError, ValueError, Image.DecompressionBombError) as exc:
         raise _fail(yaml_path, 'image', f'cannot read image {image_path} ({exc})') from None
-    if pixels.ndim < 2 or pixels.shape[0] == 0 or pixels.shape[1] == 0:
-        raise _fail(yaml_path, 'image', f'image {image_path} is empty')
     if mode.startswith('I'):  # 16-bit grey: scale to 0..255 like ImageMagick's quantum
         return np.clip(pixels.astype(np.float64), 0, 65535) * (255.0 / 65535.0), None
     pixels = pixels.astype(np.float64)
