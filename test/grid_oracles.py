@@ -1,8 +1,11 @@
-"""Grid oracles the tests share, written without the package's code: 8-connected
-reachability (breadth-first) and a sampled segment-against-grid touch test."""
+"""Oracles the tests share, written without the package's code: 8-connected reachability
+(breadth-first) and shortest path length (Dijkstra), a sampled segment-against-grid touch
+test, and exact lidar ranges against discs and boxes."""
 from __future__ import annotations
 
 from collections import deque
+import heapq
+import math
 
 import numpy as np
 
@@ -54,3 +57,53 @@ def first_touch(blocked: np.ndarray, grid, path_xy: np.ndarray) -> int:
     cells = (np.asarray(path_xy) - np.asarray(grid.origin[:2])) / grid.resolution
     return next((k for k in range(len(cells) - 1)
                  if touches_blocked(blocked, cells[k], cells[k + 1])), -1)
+
+
+def shortest_length(blocked: np.ndarray, start, goal, corner_cutting: bool = False) -> float:
+    """Shortest 8-connected path length [cells] between (col, row) cells by a plain heapq
+    Dijkstra: a diagonal step costs sqrt 2 and, without corner cutting, needs both side cells
+    free. inf when the goal is unreachable."""
+    h, w = blocked.shape
+    start, goal = tuple(start), tuple(goal)
+    dist = {start: 0.0}
+    heap = [(0.0, start)]
+    while heap:
+        d, (x, y) = heapq.heappop(heap)
+        if (x, y) == goal:
+            return d
+        if d > dist[(x, y)]:
+            continue
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                nx, ny = x + dx, y + dy
+                if (dx, dy) == (0, 0) or not (0 <= nx < w and 0 <= ny < h) or blocked[ny, nx]:
+                    continue
+                if dx and dy and not corner_cutting and (blocked[y, nx] or blocked[ny, x]):
+                    continue
+                nd = d + (math.sqrt(2.0) if dx and dy else 1.0)
+                if nd < dist.get((nx, ny), math.inf):
+                    dist[(nx, ny)] = nd
+                    heapq.heappush(heap, (nd, (nx, ny)))
+    return math.inf
+
+
+def exact_ranges(origin, angles, discs, boxes=()) -> np.ndarray:
+    """Exact ranges of beams at world ``angles`` from ``origin`` (x, y) against discs
+    (x, y, r) and axis-aligned boxes (x0, y0, x1, y1); inf for a miss."""
+    o = np.asarray(origin, float)
+    d = np.stack((np.cos(angles), np.sin(angles)), axis=1)
+    best = np.full(len(angles), np.inf)
+    for cx, cy, r in discs:
+        rel = np.array([cx, cy]) - o
+        b = d @ rel
+        disc = b * b - (rel @ rel - r * r)
+        hit = np.where(disc >= 0.0, b - np.sqrt(np.maximum(disc, 0.0)), np.inf)
+        best = np.minimum(best, np.where(hit > 0.0, hit, np.inf))
+    for x0, y0, x1, y1 in boxes:
+        with np.errstate(divide='ignore', invalid='ignore'):
+            t1 = (np.array([x0, y0]) - o) / d
+            t2 = (np.array([x1, y1]) - o) / d
+        tmin = np.nanmax(np.minimum(t1, t2), axis=1)
+        tmax = np.nanmin(np.maximum(t1, t2), axis=1)
+        best = np.minimum(best, np.where((tmax >= tmin) & (tmin > 0.0), tmin, np.inf))
+    return best

@@ -3,9 +3,9 @@ Dijkstra written here, the endpoint and option checks with their messages, the p
 and the landmark tables' checks."""
 from __future__ import annotations
 
-import heapq
 import math
 
+from grid_oracles import shortest_length
 import numpy as np
 import pytest
 
@@ -17,32 +17,6 @@ from fusion_nav.core.planning.astar import (
     warm_up,
 )
 from fusion_nav.core.planning.landmarks import build_landmarks
-
-
-def dijkstra_cost(blocked: np.ndarray, start, goal, corner_cutting: bool) -> float:
-    """Shortest 8-connected path length [cells] between (col, row) cells; a diagonal step
-    costs sqrt 2 and, without corner cutting, needs both side cells free. inf if none."""
-    h, w = blocked.shape
-    dist = {tuple(start): 0.0}
-    heap = [(0.0, tuple(start))]
-    while heap:
-        d, (x, y) = heapq.heappop(heap)
-        if (x, y) == tuple(goal):
-            return d
-        if d > dist[(x, y)]:
-            continue
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                nx, ny = x + dx, y + dy
-                if (dx, dy) == (0, 0) or not (0 <= nx < w and 0 <= ny < h) or blocked[ny, nx]:
-                    continue
-                if dx and dy and not corner_cutting and (blocked[y, nx] or blocked[ny, x]):
-                    continue
-                nd = d + (math.sqrt(2.0) if dx and dy else 1.0)
-                if nd < dist.get((nx, ny), math.inf):
-                    dist[(nx, ny)] = nd
-                    heapq.heappush(heap, (nd, (nx, ny)))
-    return math.inf
 
 
 def path_cost(cells: np.ndarray) -> float:
@@ -64,7 +38,7 @@ def test_every_algorithm_finds_a_valid_path_of_the_cost_it_reports(algorithm, co
     for seed in range(12):
         blocked = grid(seed)
         start, goal = (1, 1), (blocked.shape[1] - 2, blocked.shape[0] - 2)
-        best = dijkstra_cost(blocked, start, goal, corner_cutting)
+        best = shortest_length(blocked, start, goal, corner_cutting)
         if not math.isfinite(best):
             with pytest.raises(NoPathError, match=r'no path from cell \(1, 1\) to cell'):
                 astar_search(blocked, start, goal, algorithm=algorithm,
@@ -166,7 +140,7 @@ def test_landmarks_must_fit_the_grid_and_the_corner_rule():
     flat = pad_blocked(blocked).reshape(-1)
     lm = build_landmarks(flat, 14, False)
     r = astar_search(blocked, (1, 1), (10, 10), algorithm='alt', landmarks=lm)
-    assert r.cost_m == pytest.approx(dijkstra_cost(blocked, (1, 1), (10, 10), False))
+    assert r.cost_m == pytest.approx(shortest_length(blocked, (1, 1), (10, 10), False))
     with pytest.raises(ConfigError, match='landmarks built with corner_cutting=False used '
                                           'with corner_cutting=True'):
         astar_search(blocked, (1, 1), (10, 10), algorithm='alt', landmarks=lm,
@@ -186,7 +160,7 @@ def test_landmarks_must_fit_the_grid_and_the_corner_rule():
 def test_alt_without_landmarks_builds_them_and_copes_with_none_buildable():
     blocked = grid(6, (10, 10), 0.2)
     r = astar_search(blocked, (1, 1), (8, 8), algorithm='alt')
-    assert r.cost_m == pytest.approx(dijkstra_cost(blocked, (1, 1), (8, 8), False))
+    assert r.cost_m == pytest.approx(shortest_length(blocked, (1, 1), (8, 8), False))
     one = np.ones((3, 3), dtype=bool)
     one[1, 1] = False
     assert astar_search(one, (1, 1), (1, 1), algorithm='alt').cells.tolist() == [[1, 1]]
@@ -227,7 +201,7 @@ def test_alt_uses_its_landmarks():
     octile = astar_search(blocked, (15, 20), (25, 38), heuristic='octile')
     alt = astar_search(blocked, (15, 20), (25, 38), algorithm='alt')
     assert alt.cost_m == pytest.approx(octile.cost_m)
-    assert alt.cost_m == pytest.approx(dijkstra_cost(blocked, (15, 20), (25, 38), False))
+    assert alt.cost_m == pytest.approx(shortest_length(blocked, (15, 20), (25, 38), False))
     assert alt.expanded < 0.5 * octile.expanded
 
 
@@ -253,7 +227,7 @@ def test_the_jump_point_searches_get_their_weight_and_heuristic():
     start, goal = tuple(grid.world_to_cell((5.0, 2.0))), tuple(grid.world_to_cell((23.0, 25.0)))
     jps = astar_search(blocked, start, goal, algorithm='jps')
     greedy = astar_search(blocked, start, goal, algorithm='adaptive_jps')
-    assert jps.cost_m == pytest.approx(dijkstra_cost(blocked, start, goal, False))
+    assert jps.cost_m == pytest.approx(shortest_length(blocked, start, goal, False))
     assert greedy.expanded < jps.expanded
     walls = np.zeros((300, 400), dtype=bool)
     walls[50:250, 120] = walls[50:250, 280] = True

@@ -2,13 +2,13 @@
 lengths, valid full-cell paths, node counts, the planner and the CLI."""
 from __future__ import annotations
 
-import heapq
 import json
 import math
 from pathlib import Path
 import subprocess
 import sys
 
+from grid_oracles import shortest_length
 import numpy as np
 import pytest
 
@@ -21,33 +21,6 @@ ROOT = Path(__file__).resolve().parents[1]
 MOVINGAI = ROOT.parent / 'shared' / 'benchmarks' / 'movingai'
 PAPER_MAP = ROOT / 'maps' / 'paper_30x30.yaml'
 FAST = ('jps', 'adaptive_jps')
-
-
-def dijkstra_length(blocked: np.ndarray, start, goal, corner_cutting: bool) -> float:
-    """Shortest 8-connected path length [cells] by a plain heapq Dijkstra (inf if none)."""
-    h, w = blocked.shape
-    dist = {start: 0.0}
-    heap = [(0.0, start)]
-    done = set()
-    while heap:
-        d, (i, j) = heapq.heappop(heap)
-        if (i, j) in done:
-            continue
-        done.add((i, j))
-        if (i, j) == goal:
-            return d
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                a, b = i + di, j + dj
-                if (di, dj) == (0, 0) or not (0 <= a < w and 0 <= b < h) or blocked[b, a]:
-                    continue
-                if di and dj and not corner_cutting and (blocked[j, a] or blocked[b, i]):
-                    continue
-                nd = d + (math.sqrt(2.0) if di and dj else 1.0)
-                if nd < dist.get((a, b), math.inf):
-                    dist[(a, b)] = nd
-                    heapq.heappush(heap, (nd, (a, b)))
-    return math.inf
 
 
 def check_path(cells: np.ndarray, blocked: np.ndarray, start, goal, corner_cutting: bool) -> float:
@@ -99,7 +72,7 @@ def test_jps_optimal_and_valid_on_random_grids(corner_cutting, heuristic):
         if case is None:
             continue
         blocked, start, goal = case
-        best = dijkstra_length(blocked, start, goal, corner_cutting)
+        best = shortest_length(blocked, start, goal, corner_cutting)
         for algorithm in FAST:
             if not math.isfinite(best):
                 with pytest.raises(NoPathError):

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 
+from grid_oracles import exact_ranges
 import numpy as np
 import pytest
 
@@ -67,28 +68,6 @@ def test_obstacle_layer_never_marks_the_robots_own_cell():
     assert not layer.blocked(0.25)[5, 5]
 
 
-def _ranges(origin, angles, discs, boxes=()):
-    """Exact ranges of beams at world ``angles`` from ``origin`` against discs (x, y, r) and
-    axis-aligned boxes (x0, y0, x1, y1); inf for a miss."""
-    o = np.asarray(origin, float)
-    d = np.stack((np.cos(angles), np.sin(angles)), axis=1)
-    best = np.full(len(angles), np.inf)
-    for cx, cy, r in discs:
-        rel = np.array([cx, cy]) - o
-        b = d @ rel
-        disc = b * b - (rel @ rel - r * r)
-        hit = np.where(disc >= 0.0, b - np.sqrt(np.maximum(disc, 0.0)), np.inf)
-        best = np.minimum(best, np.where(hit > 0.0, hit, np.inf))
-    for x0, y0, x1, y1 in boxes:
-        with np.errstate(divide='ignore', invalid='ignore'):
-            t1 = (np.array([x0, y0]) - o) / d
-            t2 = (np.array([x1, y1]) - o) / d
-        tmin = np.nanmax(np.minimum(t1, t2), axis=1)
-        tmax = np.nanmin(np.maximum(t1, t2), axis=1)
-        best = np.minimum(best, np.where((tmax >= tmin) & (tmin > 0.0), tmin, np.inf))
-    return best
-
-
 @pytest.mark.parametrize('skip', [True, False])
 def test_a_moving_disc_leaves_no_marks_a_still_box_does(skip):
     """A disc crossing 2.5 m ahead of a still robot at 0.5 m/s and a still box: with
@@ -102,7 +81,7 @@ def test_a_moving_disc_leaves_no_marks_a_still_box_does(skip):
     for k in range(21):
         t = 0.1 * k
         disc = (2.5, -1.5 + 0.5 * t, 0.3)
-        layer.update(t, (0.0, 0.0, 0.0), _ranges((0.0, 0.0), angles, [disc], [box]), angles,
+        layer.update(t, (0.0, 0.0, 0.0), exact_ranges((0.0, 0.0), angles, [disc], [box]), angles,
                      0.05, 6.0)
     pts = layer.marked_points()
     on_box = (pts[:, 0] >= box[0] - 0.1) & (pts[:, 0] <= box[2] + 0.1) \
@@ -116,6 +95,6 @@ def test_a_moving_disc_leaves_no_marks_a_still_box_does(skip):
     ij = grid.world_to_cell(np.array(disc[:2]))
     layer.marked[int(ij[1]), int(ij[0])] = True
     layer.seen[int(ij[1]), int(ij[0])] = 2.0
-    layer.update(2.1, (0.0, 0.0, 0.0), _ranges((0.0, 0.0), angles, [disc], [box]), angles,
+    layer.update(2.1, (0.0, 0.0, 0.0), exact_ranges((0.0, 0.0), angles, [disc], [box]), angles,
                  0.05, 6.0)
     assert layer.marked[int(ij[1]), int(ij[0])] == (not skip)

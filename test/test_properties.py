@@ -3,10 +3,9 @@ for the search cost, a sampled touch test for collisions, Nav2's map_server rule
 reader, the dynamic window (eq. 8) and the robot's limits for the commands."""
 from __future__ import annotations
 
-import heapq
 import math
 
-from grid_oracles import first_touch, reachable
+from grid_oracles import first_touch, reachable, shortest_length
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -25,33 +24,6 @@ from fusion_nav.core.maps.map_io import load_map, read_map, save_map
 SQRT2 = math.sqrt(2.0)
 SETTINGS = settings(max_examples=60, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
-
-
-def dijkstra(blocked: np.ndarray, start, goal, corner_cutting: bool) -> float:
-    """Shortest 8-connected path cost [cells] (inf when unreachable)."""
-    height, width = blocked.shape
-    dist = {start: 0.0}
-    heap = [(0.0, start)]
-    while heap:
-        d, (x, y) = heapq.heappop(heap)
-        if (x, y) == goal:
-            return d
-        if d > dist[(x, y)]:
-            continue
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                nx, ny = x + dx, y + dy
-                if (dx, dy) == (0, 0) or not (0 <= nx < width and 0 <= ny < height):
-                    continue
-                if blocked[ny, nx]:
-                    continue
-                if dx and dy and not corner_cutting and (blocked[y, nx] or blocked[ny, x]):
-                    continue
-                nd = d + (SQRT2 if dx and dy else 1.0)
-                if nd < dist.get((nx, ny), math.inf) - 1e-12:
-                    dist[(nx, ny)] = nd
-                    heapq.heappush(heap, (nd, (nx, ny)))
-    return math.inf
 
 
 @st.composite
@@ -78,7 +50,7 @@ def test_optimal_searches_cost_what_dijkstra_says(problem, algorithm):
     blocked, start, goal, corner_cutting = problem
     grid = GridMap(np.where(blocked, 100, 0).astype(np.int8), 1.0, (0.0, 0.0, 0.0))
     xy = grid.cell_to_world([start, goal])
-    best = dijkstra(blocked, start, goal, corner_cutting)
+    best = shortest_length(blocked, start, goal, corner_cutting)
     try:
         r = plan_path(grid, xy[0], xy[1], algorithm=algorithm, corner_cutting=corner_cutting,
                       postprocess=False)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 
+from grid_oracles import exact_ranges
 import numpy as np
 import pytest
 
@@ -20,21 +21,7 @@ def cast(origin, discs, boxes=(), beams=BEAMS, range_max=12.0):
     o = np.asarray(origin, float)
     ang = -math.pi + np.arange(beams) * 2.0 * math.pi / beams
     d = np.stack((np.cos(ang), np.sin(ang)), axis=1)
-    best = np.full(beams, np.inf)
-    for cx, cy, r in discs:
-        rel = np.array([cx, cy]) - o
-        b = d @ rel
-        disc = b * b - (rel @ rel - r * r)
-        hit = np.where(disc >= 0.0, b - np.sqrt(np.maximum(disc, 0.0)), np.inf)
-        best = np.minimum(best, np.where(hit > 0.0, hit, np.inf))
-    for x0, y0, x1, y1 in boxes:
-        with np.errstate(divide='ignore', invalid='ignore'):
-            t1 = (np.array([x0, y0]) - o) / d
-            t2 = (np.array([x1, y1]) - o) / d
-        tmin = np.nanmax(np.minimum(t1, t2), axis=1)
-        tmax = np.nanmin(np.maximum(t1, t2), axis=1)
-        hit = np.where((tmax >= tmin) & (tmin > 0.0), tmin, np.inf)
-        best = np.minimum(best, hit)
+    best = exact_ranges(o, ang, discs, boxes)
     ok = best <= range_max
     return o + d[ok] * best[ok, None]
 
