@@ -9,9 +9,10 @@ import math
 import subprocess
 import sys
 
+from grid_oracles import shortest_length
 import numpy as np
 import pytest
-from test_jps import PAPER_MAP, ROOT, check_path, dijkstra_length, load_shared, random_case
+from test_jps import PAPER_MAP, ROOT, check_path, load_shared, random_case
 
 from fusion_nav.core import GridMap, plan_path
 from fusion_nav.core.errors import NoPathError
@@ -89,7 +90,7 @@ def test_alt_optimal_on_random_grids_and_with_tables_of_fewer_obstacles(corner_c
             continue
         blocked, start, goal = case
         fewer = blocked & (rng.random(blocked.shape) < 0.7)
-        best = dijkstra_length(blocked, start, goal, corner_cutting)
+        best = shortest_length(blocked, start, goal, corner_cutting)
         for lm in (landmarks_of(blocked, corner_cutting), landmarks_of(fewer, corner_cutting)):
             if not math.isfinite(best):
                 with pytest.raises(NoPathError):
@@ -114,7 +115,7 @@ def test_alt_on_one_size_across_generations():
     blocked[:2, :2] = blocked[-2:, -2:] = False
     lm = landmarks_of(blocked, False)
     first = astar_search(blocked, (0, 0), (49, 49), algorithm='alt', landmarks=lm)
-    assert first.cost_m == pytest.approx(dijkstra_length(blocked, (0, 0), (49, 49), False))
+    assert first.cost_m == pytest.approx(shortest_length(blocked, (0, 0), (49, 49), False))
     free = np.argwhere(~blocked)
     for k in range(140):
         a, b = free[rng.choice(len(free), 2)]
@@ -165,7 +166,7 @@ def test_plan_path_reuses_the_static_tables_for_a_mask_with_more_obstacles(monke
     b = plan_path(grid, (1.0, 1.0), (29.0, 1.0), algorithm='alt', robot_radius=0.5,
                   blocked=layer, postprocess=False)
     assert len(calls) == 1
-    best = dijkstra_length(layer, b.start_cell, b.goal_cell, False)
+    best = shortest_length(layer, b.start_cell, b.goal_cell, False)
     assert b.raw_length_m == pytest.approx(0.5 * best, abs=1e-9)
     freed = grid.blocked_mask(0.5)
     freed[:, 30] = False                       # a mask with fewer obstacles: no tables
@@ -173,7 +174,7 @@ def test_plan_path_reuses_the_static_tables_for_a_mask_with_more_obstacles(monke
                   blocked=freed, postprocess=False)
     assert len(calls) == 1
     assert c.raw_length_m == pytest.approx(
-        0.5 * dijkstra_length(freed, c.start_cell, c.goal_cell, False), abs=1e-9)
+        0.5 * shortest_length(freed, c.start_cell, c.goal_cell, False), abs=1e-9)
     assert a.smoothed and a.length_m > 0
 
 
