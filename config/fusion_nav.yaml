@@ -46,11 +46,14 @@
 
 # global_planner and local_planner declare one parameter per field of the core's config
 # dataclasses, with the defaults and descriptions given there (one default, one place):
-#   global_planner: fusion_nav/core/navigation/config.py PlannerConfig, NavigatorConfig and
-#                   ObstacleLayerConfig (prefix obstacle_), plus NODE_PARAMS in
+#   global_planner: fusion_nav/core/navigation/config.py PlannerConfig, NavigatorConfig,
+#                   ObstacleLayerConfig (prefix obstacle_) and TrackerConfig (prefix tracker_:
+#                   the obstacle layer's tracker of moving obstacles), plus NODE_PARAMS in
 #                   fusion_nav/nodes/global_planner.py (preset, robot_radius, frames, topics)
 #   local_planner:  fusion_nav/core/control/controller.py ControllerConfig,
-#                   fusion_nav/core/navigation/config.py SupervisorConfig, plus NODE_PARAMS in
+#                   fusion_nav/core/navigation/config.py SupervisorConfig and TrackerConfig
+#                   (prefix tracker_; set tracker_* under /**: to give both nodes the same),
+#                   plus NODE_PARAMS in
 #                   fusion_nav/nodes/local_planner.py (preset, control_period, topics)
 # Set any of them here to override the default; invalid values are refused at start-up and on
 # `ros2 param set` with the reason.

@@ -17,6 +17,7 @@ from fusion_nav.core.navigation.config import (
     ObstacleLayerConfig,
     PlannerConfig,
     SupervisorConfig,
+    TrackerConfig,
 )
 from fusion_nav.core.navigation.global_navigator import GlobalNavigator, Plan
 from fusion_nav.core.navigation.obstacle_layer import ObstacleLayer
@@ -278,3 +279,19 @@ def test_a_new_map_is_replanned_on_at_once_whenever_the_last_plan_was_made():
     assert ev is not None and ev.kind == 'planned' and ev.trigger == 'map'
     cells = np.floor(np.asarray(ev.plan.path) / 0.25).astype(int)  # (col, row) of each point
     assert not (walled[cells[:, 1], cells[:, 0]] == 100).any()
+
+
+def test_the_obstacle_layer_tracker_takes_the_navigators_tracker_settings():
+    """The tracker settings given to the navigator (a node's tracker_* parameters) reach the
+    obstacle layer's tracker, at start and when they change while a map is loaded."""
+    off = TrackerConfig(enabled=False)
+    nav = GlobalNavigator(ROBOT, tracker=off)
+    nav.set_map(_room())
+    assert nav.layer.tracker.cfg is off
+    on = TrackerConfig(gate=2.5)
+    nav.configure(PlannerConfig(), NavigatorConfig(), ObstacleLayerConfig(), on)
+    assert nav.layer.tracker.cfg is on
+    nav.set_map(_room(30))
+    assert nav.layer.tracker.cfg is on
+    nav.configure(PlannerConfig(), NavigatorConfig(), ObstacleLayerConfig())
+    assert nav.layer.tracker.cfg is on

@@ -18,9 +18,11 @@ latched):
 Every decision (when to plan, replan, give up) is the navigator's; this node converts
 messages, keeps the pose history that places each scan, and runs the search in a worker
 thread on the navigator's snapshot, never in a callback. Parameters are generated from the
-core's ``PlannerConfig``, ``NavigatorConfig`` and ``ObstacleLayerConfig`` (the layer's with
-the prefix ``obstacle_``). Goals in another frame than ``global_frame`` go through tf2 when
-it is installed, and are rejected with the reason otherwise.
+core's ``PlannerConfig``, ``NavigatorConfig``, ``ObstacleLayerConfig`` (the layer's with
+the prefix ``obstacle_``) and ``TrackerConfig`` (prefix ``tracker_``, the layer's tracker of
+moving obstacles; the local planner declares the same, so ``/**:`` sets both). Goals in
+another frame than ``global_frame`` go through tf2 when it is installed, and are rejected with
+the reason otherwise.
 """
 from __future__ import annotations
 
@@ -40,7 +42,12 @@ from std_msgs.msg import String
 from fusion_nav.core.control.presets import load_preset
 from fusion_nav.core.errors import ConfigError, MapError
 from fusion_nav.core.maps.grid import GridMap
-from fusion_nav.core.navigation.config import NavigatorConfig, ObstacleLayerConfig, PlannerConfig
+from fusion_nav.core.navigation.config import (
+    NavigatorConfig,
+    ObstacleLayerConfig,
+    PlannerConfig,
+    TrackerConfig,
+)
 from fusion_nav.core.navigation.global_navigator import GlobalNavigator, NavEvent, PlanJob
 from fusion_nav.core.navigation.obstacle_layer import pose_at
 from fusion_nav.core.planning.planner import plan_path
@@ -100,8 +107,10 @@ class GlobalPlanner(Node):
         self.nav_params = ConfigParams(self, NavigatorConfig, on_change=self._on_config)
         self.layer_params = ConfigParams(self, ObstacleLayerConfig, prefix='obstacle_',
                                          on_change=self._on_config)
+        self.tracker_params = ConfigParams(self, TrackerConfig, prefix='tracker_',
+                                           on_change=self._on_config)
         self.nav = GlobalNavigator(robot, self.planner_params.value, self.nav_params.value,
-                                   self.layer_params.value)
+                                   self.layer_params.value, self.tracker_params.value)
         self.transformer = GoalTransformer(self, self.p['global_frame'])
         self._wake = threading.Event()
         self._stop = False
@@ -134,7 +143,7 @@ class GlobalPlanner(Node):
 
     def _on_config(self, _new) -> None:
         self.nav.configure(self.planner_params.value, self.nav_params.value,
-                           self.layer_params.value)
+                           self.layer_params.value, self.tracker_params.value)
 
     # ------------------------------------------------------------------ subscriptions
     def _on_map(self, msg: OccupancyGrid) -> None:

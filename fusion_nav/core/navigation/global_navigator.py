@@ -125,13 +125,18 @@ class GlobalNavigator:
         self.replans = 0
 
     def configure(self, planner: PlannerConfig, nav: NavigatorConfig,
-                  layer: ObstacleLayerConfig) -> None:
-        """New settings (a running layer takes the new layer settings at its next scan)."""
+                  layer: ObstacleLayerConfig, tracker: TrackerConfig | None = None) -> None:
+        """New settings (a running layer takes the new layer and tracker settings at its next
+        scan)."""
         with self._lock:
             self.planner, self.cfg, self.layer_cfg = planner, nav, layer
             self.radius = self.robot.radius + planner.inflation
+            if tracker is not None:
+                self.tracker_cfg = tracker
             if self.layer is not None:
                 self.layer.cfg = layer
+                if tracker is not None:
+                    self.layer.tracker.configure(tracker)
 
     # ------------------------------------------------------------------ inputs
     def set_map(self, grid: GridMap) -> None:
