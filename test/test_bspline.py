@@ -11,9 +11,9 @@ from grid_oracles import first_touch
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
+from test_postprocess import make_grid
 
 from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.maps.grid import GridMap
 from fusion_nav.core.planning.bspline import (
     bspline_basis,
     bspline_curve,
@@ -521,10 +521,6 @@ def test_expected_rounds_of_the_plans():
     rounds, gives_up = expected_rounds(10, [[4, 8]])
     assert rounds[-1].tolist() == [1, 2, 2, 2, 2, 2, 2, 2, 2, 1] and not gives_up
     assert expected_rounds(4, [[3]] * 3)[1]
-
-
-def make_grid(blocked: np.ndarray, resolution: float = 1.0) -> GridMap:
-    return GridMap(np.where(blocked, 100, 0).astype(np.int8), resolution, (0.0, 0.0, 0.0))
 
 
 def test_a_blocked_key_polyline_is_returned_as_it_is():

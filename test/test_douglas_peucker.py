@@ -8,19 +8,15 @@ import math
 from grid_oracles import touches_blocked
 import numpy as np
 import pytest
+from test_postprocess import make_grid
 
 from fusion_nav.core.errors import ConfigError
-from fusion_nav.core.maps.grid import GridMap
 from fusion_nav.core.planning.douglas_peucker import (
     GridCollision,
     douglas_peucker,
     douglas_peucker_indices,
     point_segment_distance,
 )
-
-
-def make_grid(blocked: np.ndarray, resolution: float = 1.0, origin=(0.0, 0.0, 0.0)) -> GridMap:
-    return GridMap(np.where(blocked, 100, 0).astype(np.int8), resolution, origin)
 
 
 def brute_distance(p, a, b, n: int = 20001) -> float:

@@ -22,22 +22,24 @@ def write_pgm(path: Path, pixels: np.ndarray) -> None:
 
 
 def read_pgm(path: Path) -> np.ndarray:
-    """Parse a binary 8-bit PGM with numpy alone (comments allowed in the header)."""
+    """A binary 8-bit P5: 'P5' width height 255 ('#' comments allowed), one whitespace, the
+    bytes."""
     raw = path.read_bytes()
     tokens, pos = [], 0
     while len(tokens) < 4:
-        while raw[pos:pos + 1].isspace():
+        if raw[pos:pos + 1].isspace():
             pos += 1
-        if raw[pos:pos + 1] == b'#':
+        elif raw[pos:pos + 1] == b'#':
             pos = raw.index(b'\n', pos) + 1
-            continue
-        end = pos
-        while not raw[end:end + 1].isspace():
-            end += 1
-        tokens.append(raw[pos:end])
-        pos = end
-    assert tokens[0] == b'P5' and int(tokens[3]) == 255
+        else:
+            end = pos
+            while not raw[end:end + 1].isspace():
+                end += 1
+            tokens.append(raw[pos:end])
+            pos = end
+    assert tokens[0] == b'P5' and tokens[3] == b'255', raw[:20]
     w, h = int(tokens[1]), int(tokens[2])
+    assert len(raw) == pos + 1 + w * h
     return np.frombuffer(raw, np.uint8, w * h, pos + 1).reshape(h, w)
 
 

@@ -11,6 +11,7 @@ import stat
 import numpy as np
 from PIL import Image
 import pytest
+from test_map_io import read_pgm, write_pgm
 import yaml
 
 from fusion_nav.core import GridMap, MapError, load_map, save_map
@@ -61,34 +62,6 @@ def ref_trinary(values: np.ndarray, mode: str, occ: float, free: float) -> np.nd
         elif mode == 'raw' and 1 <= v <= 99:
             out[idx] = 100 if v / 100 >= occ else 0 if v / 100 <= free else -1
     return out
-
-
-def write_pgm(path: Path, pixels) -> None:
-    pixels = np.asarray(pixels, np.uint8)
-    h, w = pixels.shape
-    path.write_bytes(b'P5\n%d %d\n255\n' % (w, h) + pixels.tobytes())
-
-
-def read_pgm(path: Path) -> np.ndarray:
-    """A binary 8-bit P5: 'P5' width height 255 ('#' comments allowed), one whitespace, the
-    bytes."""
-    raw = path.read_bytes()
-    tokens, pos = [], 0
-    while len(tokens) < 4:
-        if raw[pos:pos + 1].isspace():
-            pos += 1
-        elif raw[pos:pos + 1] == b'#':
-            pos = raw.index(b'\n', pos) + 1
-        else:
-            end = pos
-            while not raw[end:end + 1].isspace():
-                end += 1
-            tokens.append(raw[pos:end])
-            pos = end
-    assert tokens[0] == b'P5' and tokens[3] == b'255', raw[:20]
-    w, h = int(tokens[1]), int(tokens[2])
-    assert len(raw) == pos + 1 + w * h
-    return np.frombuffer(raw, np.uint8, w * h, pos + 1).reshape(h, w)
 
 
 BASE = {'image': 'map.pgm', 'resolution': 0.05, 'origin': '[-1.0, 2.0, 0.0]', 'negate': 0,
