@@ -151,8 +151,8 @@ def test_two_robots_swap_places_in_a_room(ros_env, tmp_path):
     for k, name in enumerate(('robot1', 'robot2')):
         r = m['per_robot'][name]
         track = np.array(r['track'])
-        # its own odometry: it passes its own start (the first sample may come a little later)
-        assert np.linalg.norm(track[:, :2] - starts[k][:2], axis=1).min() < 0.1
+        # its own odometry, from its own start
+        assert np.linalg.norm(track[:, :2] - starts[k][:2], axis=1).min() < 0.05
         assert np.hypot(*(track[-1] - goals[k])) < 0.5          # at its own goal
         assert np.hypot(*(np.array(r['plan_first'])[0] - starts[k][:2])) < 0.3
         assert np.allclose(r['world']['initial_pose'][:2], starts[k][:2])

@@ -118,6 +118,7 @@ class GlobalPlanner(Node):
         self._pose_lock = threading.Lock()
         self._pending_scan: LaserScan | None = None
         self._received: dict[int, float] = {}   # goal id -> wall time the goal arrived
+        self._goal_time: dict[int, float] = {}  # goal id -> clock time [s] the goal arrived
         self._new_map: GridMap | None = None
 
         self.pub_plan = self.create_publisher(Path, 'plan', STATUS_QOS)
@@ -186,12 +187,14 @@ class GlobalPlanner(Node):
         if why:
             self._reject((p.x, p.y), why, 'goal')
             return
+        now = self._now()
         try:
-            goal_id = self.nav.set_goal(self._now(), xy, yaw)
+            goal_id = self.nav.set_goal(now, xy, yaw)
         except ConfigError as exc:
             self._reject((p.x, p.y), str(exc), 'goal')
             return
         self._received[goal_id] = received
+        self._goal_time[goal_id] = now
         self._wake.set()
         self.get_logger().info(f'goal ({xy[0]:.2f}, {xy[1]:.2f})'
                                + ('' if yaw is None else f' yaw {yaw:.2f}'))
@@ -257,7 +260,8 @@ class GlobalPlanner(Node):
         self.pub_keys.publish(path_cdr(plan.key_points, stamp, frame))
         info = dict(plan.info)
         info.update(status='planned', reason='', goal_id=plan.goal_id, stamp=time_to_sec(stamp),
-                    latency_s=latency, plan_wall_s=plan_wall)
+                    goal_time_s=self._goal_time.get(plan.goal_id), latency_s=latency,
+                    plan_wall_s=plan_wall)
         self.pub_info.publish(String(data=json.dumps(info)))
         res = plan.result
         self.get_logger().info(

@@ -17,7 +17,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String, UInt32
 
 from fusion_nav.nodes.convert import path_to_array, time_to_sec, yaw_to_quaternion
-from fusion_nav.nodes.qos import DEFAULT_QOS, STATUS_QOS
+from fusion_nav.nodes.qos import DEFAULT_QOS, POSE_QOS, STATUS_QOS
 
 
 class Monitor(Node):
@@ -32,7 +32,7 @@ class Monitor(Node):
         self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', DEFAULT_QOS)
         self.create_subscription(String, 'navigation_status', self._on_status, STATUS_QOS)
         self.create_subscription(String, 'plan_info', self._on_info, STATUS_QOS)
-        self.create_subscription(Odometry, 'odom', self._on_odom, DEFAULT_QOS)
+        self.create_subscription(Odometry, 'odom', self._on_odom, POSE_QOS)
         self.create_subscription(Path, 'plan', self._on_plan, STATUS_QOS)
         self.create_subscription(UInt32, 'sim/collisions', self._on_collisions, STATUS_QOS)
         self.create_subscription(String, 'sim/world', self._on_world, STATUS_QOS)
@@ -55,6 +55,7 @@ class Monitor(Node):
         self._outcome: str | None = None
         self._reason = ''
         self._goal_plan_info: dict | None = None
+        self._goal_time_pending = False
 
     # ------------------------------------------------------------------ readiness
     def sim_time(self) -> float:
@@ -101,9 +102,14 @@ class Monitor(Node):
         self.goal = (float(x), float(y))
         self.goals.append([float(x), float(y)] + ([] if yaw is None else [float(yaw)]))
         if len(self.goals) == 1:
+            # this node's clock and odometry are as fresh as its last spin; the planner's
+            # goal_time_s (its clock when the goal arrived) replaces the time on the first plan
             self.goal_sim_time = self.sim_time()
+            self._goal_time_pending = True
             self.collisions_at_goal = self.collisions
             self.track.clear()
+            if self.last_odom is not None:
+                self.track.append(self.last_odom)
         self._planned = False
         self._outcome, self._reason, self._goal_plan_info = None, '', None
         self.goal_pub.publish(msg)
@@ -137,6 +143,9 @@ class Monitor(Node):
         self.infos.append(info)
         if not self._for_goal(info):
             return
+        if self._goal_time_pending and isinstance(info.get('goal_time_s'), (int, float)):
+            self.goal_sim_time = float(info['goal_time_s'])
+            self._goal_time_pending = False
         if info.get('status') == 'failed' and not self._planned:
             self._outcome, self._reason = 'failed', info.get('reason', '')
         elif info.get('status') == 'planned':
