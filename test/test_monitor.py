@@ -44,11 +44,13 @@ def test_travel_time_runs_from_the_planners_goal_time(monitor):
     monitor._on_odom(odom(1.0, 2.0, 3.0))          # the robot waits at its start
     monitor.send_goal(6.0, 3.0)                     # this node's clock: never spun, 0 s
     # the planner got the goal at 4.5 s; the monitor next hears odometry of 5.5 s, 0.4 m on
-    monitor._on_info(info(status='planned', goal=[6.0, 3.0], goal_id=1, goal_time_s=4.5))
+    monitor._on_info(info(status='planned', goal=[6.0, 3.0], goal_id=1, goal_time_s=4.5,
+                          stamp=4.8))
     monitor._on_odom(odom(5.5, 2.4, 3.0))
     monitor._on_odom(odom(14.5, 6.0, 3.0))
     m = monitor.metrics('reached')
     assert m['travel_time_s'] == pytest.approx(14.5 - 4.5, abs=1e-6)
+    assert m['plan_latency_sim_s'] == pytest.approx(0.3, abs=1e-9)   # plan made at 4.8 s
     assert m['track'][0] == [2.0, 3.0]             # the run's track starts at the start
     assert m['length_m'] == pytest.approx(4.0, abs=1e-6)
 

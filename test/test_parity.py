@@ -2,7 +2,8 @@
 
 On the same scenario (map, start, goal, seeded unknown obstacles, XQ-5 preset) both must
 build the same world (``World.describe()``), reach the same outcome, and take travel times
-within 20 % of each other. The stack runs in lockstep at a modest real-time factor, so load
+within 20 % of each other (the stack's from its first plan: the ROS-free run plans in no
+simulated time). The stack runs in lockstep at a modest real-time factor, so load
 slows it down instead of changing its outcome.
 """
 from __future__ import annotations
@@ -58,5 +59,9 @@ def test_sim_and_ros_stack_agree(ros_env, tmp_path, name, start, goal, boxes, se
     # physics: no run is faster than its straight line at v_max (0.4 m/s)
     straight = math.hypot(goal[0] - start[0], goal[1] - start[1])
     assert ros['travel_time_s'] >= straight / 0.4 and sim.travel_time_s >= straight / 0.4
-    ratio = ros['travel_time_s'] / sim.travel_time_s
-    assert 0.8 <= ratio <= 1.2, (ros['travel_time_s'], sim.travel_time_s, logs)
+    # the ROS-free run plans in no simulated time; the stack's first plan takes wall time,
+    # which the real-time factor turns into simulated seconds of waiting at the start
+    assert 0.0 <= ros['plan_latency_sim_s'] < ros['travel_time_s']
+    ratio = (ros['travel_time_s'] - ros['plan_latency_sim_s']) / sim.travel_time_s
+    assert 0.8 <= ratio <= 1.2, (ros['travel_time_s'], ros['plan_latency_sim_s'],
+                                 sim.travel_time_s, logs)

@@ -71,9 +71,12 @@ def test_paper_map_goal_reached_without_collision(stack_factory):
     assert m['collisions'] == 0
     assert _dist(m['final_pose'], GOAL) < 0.5
     # it drove the planned route (the ROS-free run: 0.3 % off), never faster than v_max
-    # = 0.4 m/s, losing little time (the ROS-free run: 1 % above length / v_max)
+    # = 0.4 m/s, losing little time once it has its plan (the ROS-free run, whose plan takes
+    # no simulated time: 1 % above length / v_max)
     assert abs(m['length_m'] - m['plan_length_m']) <= 0.1 * m['plan_length_m']
-    assert m['length_m'] / 0.4 <= m['travel_time_s'] <= 1.3 * m['length_m'] / 0.4
+    assert 0.0 <= m['plan_latency_sim_s'] < m['travel_time_s']
+    driving = m['travel_time_s'] - m['plan_latency_sim_s']
+    assert m['length_m'] / 0.4 <= driving <= 1.3 * m['length_m'] / 0.4
     assert m['plan_expanded'] > 0 and m['plan_time_s'] > 0.0
 
 

@@ -6,36 +6,44 @@ fusion controller, scans, presets), ``navigation`` (obstacle layer and the navig
 turns goals, maps, poses and scans into plans and commands) and ``sim`` (world, lidar,
 simulator, scenarios, runs). Nothing under this package imports rclpy or any ROS message
 package.
-"""
-from .control.controller import ControllerConfig, ControlOutput, FusionController, NavStatus
-from .control.dwa import DWAConfig, DWAPlanner, DWAResult
-from .control.presets import load_preset
-from .control.robot import RobotConfig, step
-from .control.scan import scan_to_points
-from .errors import (
-                     ConfigError,
-                     FusionNavError,
-                     InvalidEndpointError,
-                     MapError,
-                     NoPathError,
-                     PlanningError,
-)
-from .maps.grid import FREE, OCCUPIED, UNKNOWN, GridMap
-from .maps.map_io import load_map, save_map
-from .planning.planner import PlanResult, plan_path
-from .sim.lidar import Lidar, LidarConfig
-from .sim.run import NavResult, run_navigation
-from .sim.scenario import Scenario, ScenarioError, ScenarioSpec, build_world
-from .sim.simulator import Simulator
-from .sim.world import BoxObstacle, CircleObstacle, MovingObstacle, World
 
-__all__ = [
-    'ConfigError', 'FusionNavError', 'InvalidEndpointError', 'MapError', 'NoPathError',
-    'PlanningError', 'FREE', 'OCCUPIED', 'UNKNOWN', 'GridMap',
-    'load_map', 'save_map', 'PlanResult', 'plan_path',
-    'RobotConfig', 'load_preset', 'step', 'DWAConfig', 'DWAPlanner', 'DWAResult',
-    'scan_to_points', 'ControllerConfig', 'ControlOutput', 'FusionController', 'NavStatus',
-    'BoxObstacle', 'CircleObstacle', 'MovingObstacle', 'World', 'Lidar', 'LidarConfig',
-    'NavResult', 'Simulator', 'run_navigation', 'Scenario', 'ScenarioError', 'ScenarioSpec',
-    'build_world',
-]
+The names below load their module on first use (PEP 562), so a command that only parses its
+arguments or refuses bad input does not pay for numba, scipy and the compiled kernels.
+"""
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_WHERE = {  # name -> submodule that defines it
+    'ControllerConfig': 'control.controller', 'ControlOutput': 'control.controller',
+    'FusionController': 'control.controller', 'NavStatus': 'control.controller',
+    'DWAConfig': 'control.dwa', 'DWAPlanner': 'control.dwa', 'DWAResult': 'control.dwa',
+    'load_preset': 'control.presets', 'RobotConfig': 'control.robot', 'step': 'control.robot',
+    'scan_to_points': 'control.scan',
+    'ConfigError': 'errors', 'FusionNavError': 'errors', 'InvalidEndpointError': 'errors',
+    'MapError': 'errors', 'NoPathError': 'errors', 'PlanningError': 'errors',
+    'FREE': 'maps.grid', 'OCCUPIED': 'maps.grid', 'UNKNOWN': 'maps.grid', 'GridMap': 'maps.grid',
+    'load_map': 'maps.map_io', 'save_map': 'maps.map_io',
+    'PlanResult': 'planning.planner', 'plan_path': 'planning.planner',
+    'Lidar': 'sim.lidar', 'LidarConfig': 'sim.lidar',
+    'NavResult': 'sim.run', 'run_navigation': 'sim.run',
+    'Scenario': 'sim.scenario', 'ScenarioError': 'sim.scenario', 'ScenarioSpec': 'sim.scenario',
+    'build_world': 'sim.scenario', 'Simulator': 'sim.simulator',
+    'BoxObstacle': 'sim.world', 'CircleObstacle': 'sim.world', 'MovingObstacle': 'sim.world',
+    'World': 'sim.world',
+}
+__all__ = list(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    where = _WHERE.get(name)
+    if where is None:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    value = getattr(importlib.import_module(f'{__name__}.{where}'), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_WHERE))
