@@ -211,7 +211,8 @@ class Monitor(Node):
             'plan_time_s': goal_info.get('plan_wall_s'),      # as `fusion_nav sim`: the call
             'plan_search_s': goal_info.get('search_time_s'),
             'plan_latency_s': goal_info.get('latency_s'),
-            'plan_latency_sim_s': _difference(goal_info.get('stamp'), goal_info.get('goal_time_s')),
+            'plan_latency_sim_s': _difference(goal_info.get('stamp'),
+                                              goal_info.get('goal_time_s')),
             'plan_expanded': goal_info.get('expanded'),
             'plan_length_m': goal_info.get('length_m'),
             'plans': len(planned),
