@@ -6,7 +6,8 @@ pose (``odom`` Odometry, or a PoseWithCovarianceStamped topic such as ``amcl_pos
 ``navigation_status`` (the local supervisor's outcome and recovery requests). Publishes
 ``plan`` (the path the robot follows, poses facing along it, the last one with the goal's
 yaw), ``plan_raw`` (A* cells), ``plan_key_points`` and ``plan_info`` (std_msgs/String, JSON,
-latched):
+latched), and ``planning`` (std_msgs/Bool, latched: true while a search runs, which a
+simulation in lockstep waits for):
 
     {"status": "ready" | "planned" | "failed" | "replan_failed", "reason": str,
      "plan_id": int, "goal_id": int, "trigger": "goal" | "blocked_path" |
@@ -37,7 +38,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
-from std_msgs.msg import String
+from std_msgs.msg import Bool, String
 
 from fusion_nav.core.control.presets import load_preset
 from fusion_nav.core.errors import ConfigError, MapError
@@ -125,6 +126,7 @@ class GlobalPlanner(Node):
         self.pub_raw = self.create_publisher(Path, 'plan_raw', STATUS_QOS)
         self.pub_keys = self.create_publisher(Path, 'plan_key_points', STATUS_QOS)
         self.pub_info = self.create_publisher(String, 'plan_info', STATUS_QOS)
+        self.pub_planning = self.create_publisher(Bool, 'planning', STATUS_QOS)
         self.create_subscription(OccupancyGrid, self.p['map_topic'], self._on_map, MAP_QOS)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, DEFAULT_QOS)
         pose_type = Odometry if self.p['pose_type'] == 'odometry' else PoseWithCovarianceStamped
@@ -288,6 +290,7 @@ class GlobalPlanner(Node):
             self._wake.clear()
             if self._stop:
                 return
+            searching = False
             try:
                 grid, self._new_map = self._new_map, None
                 if grid is not None:
@@ -300,6 +303,8 @@ class GlobalPlanner(Node):
                 if isinstance(job, NavEvent):
                     self._reject(job.goal, job.reason, job.trigger)
                     continue
+                searching = True
+                self.pub_planning.publish(Bool(data=True))
                 t0 = time.perf_counter()
                 outcome = self.nav.search(job)
                 wall = time.perf_counter() - t0
@@ -308,6 +313,9 @@ class GlobalPlanner(Node):
                     self._publish(event, job, wall)
             except Exception as exc:  # noqa: BLE001 - a bug must not kill the worker silently
                 self.get_logger().error(f'planning crashed: {type(exc).__name__}: {exc}')
+            finally:
+                if searching:
+                    self.pub_planning.publish(Bool(data=False))
 
     def destroy_node(self) -> None:
         self._stop = True

@@ -16,7 +16,9 @@ simulated seconds. Physics runs in a thread paced by the wall clock; when the ma
 keep up the
 simulation slows down instead of jumping. With ``lockstep`` it also waits for the controller:
 it never runs more than ``lockstep_horizon`` simulated seconds past the last command, so a
-starved controller slows the simulation down instead of driving blind (used by the tests).
+starved controller slows the simulation down instead of driving blind, and it holds while a
+robot's global planner says it is searching (``planning``, std_msgs/Bool, latched), as the
+ROS-free simulation plans in no simulated time (used by the tests and the ROS campaign).
 Fault injection: ``scan_dropout`` [t_start, duration] silences the lidar for that window of
 simulated time (also set at run time: ``ros2 param set /sim_base scan_dropout "[40.0, 2.0]"``).
 
@@ -45,7 +47,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
-from std_msgs.msg import String, UInt32
+from std_msgs.msg import Bool, String, UInt32
 from visualization_msgs.msg import Marker, MarkerArray
 
 from fusion_nav.core.control.presets import load_preset
@@ -98,6 +100,8 @@ PARAMS = {  # name: (default, description)
     'lockstep': (False, 'never run more than lockstep_horizon past the last /cmd_vel (waits for '
                         'the controller; falls back to free running after 1 s wall without one)'),
     'lockstep_horizon': (0.35, 'simulated seconds the physics may run ahead of the last command'),
+    'lockstep_plan_wait': (10.0, 'with lockstep: longest wall time [s] to hold the physics for '
+                                 'a planner that says it is searching (then it runs on)'),
     'cmd_vel_stamped': (False, 'subscribe geometry_msgs/TwistStamped instead of Twist'),
     'truth_rate': (5.0, 'ground-truth marker rate [Hz]'),
     'map_frame': ('map', 'global frame (map -> odom is the identity in simulation)'),
@@ -132,6 +136,7 @@ class RobotIO:
         self.cmd = (0.0, 0.0)
         self.cmd_time = -1e9              # simulated time of the last command
         self.cmd_wall = -1e9              # wall time of the last command
+        self.planning_since: float | None = None   # wall time the planner began searching
         self._collisions = -1
         self.pub_odom = node.create_publisher(Odometry, prefix + 'odom', DEFAULT_QOS)
         self.pub_scan = node.create_publisher(LaserScan, prefix + 'scan', SENSOR_QOS)
@@ -141,6 +146,7 @@ class RobotIO:
         self.tf = TfPublisher(node, frames, node._stamp())
         cmd_type = TwistStamped if node.p['cmd_vel_stamped'] else Twist
         node.create_subscription(cmd_type, prefix + 'cmd_vel', self._on_cmd, DEFAULT_QOS)
+        node.create_subscription(Bool, prefix + 'planning', self._on_planning, STATUS_QOS)
         self.world = dict(world, initial_pose=[float(v) for v in sim.pose],
                           robot_radius=sim.robot.radius)
         if prefix:
@@ -154,6 +160,14 @@ class RobotIO:
             self.cmd = (float(twist.linear.x), float(twist.angular.z))
             self.cmd_time = self.sim.time
             self.cmd_wall = time.monotonic()
+        self.node._cmd_event.set()
+
+    def _on_planning(self, msg: Bool) -> None:
+        with self.node._lock:
+            if not msg.data:
+                self.planning_since = None
+            elif self.planning_since is None:
+                self.planning_since = time.monotonic()
         self.node._cmd_event.set()
 
     def command(self) -> tuple[float, float]:
@@ -372,26 +386,44 @@ class SimBase(Node):
             live = [io.cmd_time for io in self.robots if now - io.cmd_wall <= 1.0]
         return min(live) if live else None
 
+    def _planning(self) -> bool:
+        """Lockstep: whether a robot's planner is searching (for at most
+        ``lockstep_plan_wait`` wall seconds; a longer search no longer holds the physics)."""
+        now, wait = time.monotonic(), self.p['lockstep_plan_wait']
+        with self._lock:
+            since = [io.planning_since for io in self.robots if io.planning_since is not None]
+        if any(now - t > wait for t in since):
+            self.get_logger().warning(f'lockstep: a planner has searched for more than {wait:g} s '
+                                      'wall, running on', throttle_duration_sec=10.0)
+        return any(now - t <= wait for t in since)
+
+    def _held(self) -> bool:
+        """Lockstep: whether the physics must wait now (a planner searching, or the physics
+        ``lockstep_horizon`` past the oldest last command of the live controllers)."""
+        if self._planning():
+            return True
+        last = self._last_command_time()
+        return last is not None and self.sim.time >= last + self.p['lockstep_horizon']
+
     def _wait_for_command(self, wall_timeout: float = 1.0) -> bool:
-        """Lockstep: block while the physics is ``lockstep_horizon`` past the oldest last
-        command of the live controllers; True if it had to wait."""
-        horizon = self.p['lockstep_horizon']
+        """Lockstep: block while the physics is held (``_held``), at most ``wall_timeout``
+        without a command; True if it had to wait."""
         deadline = time.monotonic() + wall_timeout
         waited = False
         while not self._stop.is_set():
-            last = self._last_command_time()
-            if last is None or self.sim.time < last + horizon:
+            if not self._held():
                 break
-            if time.monotonic() > deadline:
+            if not self._planning() and time.monotonic() > deadline:
                 self.get_logger().warning('lockstep: no cmd_vel for 1 s wall, running on',
                                           throttle_duration_sec=10.0)
                 break
             self._cmd_event.clear()
-            last = self._last_command_time()
-            if last is None or self.sim.time < last + horizon:
+            if not self._held():
                 break
             self._cmd_event.wait(0.05)
             waited = True
+            if self._planning():
+                deadline = time.monotonic() + wall_timeout   # the controller waits too
         return waited
 
     def destroy_node(self) -> None:
