@@ -229,7 +229,7 @@ class Monitor(Node):
 
 
 def _difference(a, b) -> float | None:
-    """a - b for two numbers, else None."""
+    """a - b for two numbers (to the nanosecond of a stamp), else None."""
     ok = all(isinstance(v, (int, float)) for v in (a, b))
-    return float(a) - float(b) if ok else None
+    return round(float(a) - float(b), 9) if ok else None
 
