@@ -54,7 +54,7 @@ def test_physics_holds_while_the_planner_searches_and_follows_the_commands(child
              and planning.get_subscription_count() > 0)
         assert clock, children.log_tail(sim, 10)
         # a controller that commands once: the physics stops HORIZON past its command
-        # (within the 1 s wall after which it takes the controller for dead and runs on)
+        # (within lockstep_timeout, 5 s wall, after which it takes the controller for gone)
         t_cmd = sim_time()
         cmd.publish(Twist())
         spin(0.7)          # 2.8 s simulated at RTF 4 if it ran free

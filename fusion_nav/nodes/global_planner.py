@@ -6,8 +6,8 @@ pose (``odom`` Odometry, or a PoseWithCovarianceStamped topic such as ``amcl_pos
 ``navigation_status`` (the local supervisor's outcome and recovery requests). Publishes
 ``plan`` (the path the robot follows, poses facing along it, the last one with the goal's
 yaw), ``plan_raw`` (A* cells), ``plan_key_points`` and ``plan_info`` (std_msgs/String, JSON,
-latched), and ``planning`` (std_msgs/Bool, latched: true while a search runs, which a
-simulation in lockstep waits for):
+latched), and ``planning`` (std_msgs/Bool, latched: true from a plan request to the end of
+its search, which a simulation in lockstep waits for):
 
     {"status": "ready" | "planned" | "failed" | "replan_failed", "reason": str,
      "plan_id": int, "goal_id": int, "trigger": "goal" | "blocked_path" |
@@ -127,6 +127,10 @@ class GlobalPlanner(Node):
         self.pub_keys = self.create_publisher(Path, 'plan_key_points', STATUS_QOS)
         self.pub_info = self.create_publisher(String, 'plan_info', STATUS_QOS)
         self.pub_planning = self.create_publisher(Bool, 'planning', STATUS_QOS)
+        self._busy = False
+        self._planned = False                   # a plan was published
+        self._requests = 0                      # plan requests made so far
+        self._busy_lock = threading.Lock()
         self.create_subscription(OccupancyGrid, self.p['map_topic'], self._on_map, MAP_QOS)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, DEFAULT_QOS)
         pose_type = Odometry if self.p['pose_type'] == 'odometry' else PoseWithCovarianceStamped
@@ -197,7 +201,7 @@ class GlobalPlanner(Node):
             return
         self._received[goal_id] = received
         self._goal_time[goal_id] = now
-        self._wake.set()
+        self._requested()
         self.get_logger().info(f'goal ({xy[0]:.2f}, {xy[1]:.2f})'
                                + ('' if yaw is None else f' yaw {yaw:.2f}'))
 
@@ -216,7 +220,7 @@ class GlobalPlanner(Node):
             angles = a['angle_min'] + a['angle_increment'] * np.arange(len(a['ranges']))
             if self.nav.update_scan(stamp, pose, a['ranges'], angles, a['range_min'],
                                     a['range_max']):
-                self._wake.set()
+                self._requested()
         except ConfigError as exc:
             self.get_logger().warning(f'scan ignored: {exc}', throttle_duration_sec=5.0)
 
@@ -226,11 +230,29 @@ class GlobalPlanner(Node):
         except ValueError:
             return
         if isinstance(status, dict) and self.nav.on_status(self._now(), status):
-            self._wake.set()
+            self._requested()
 
     def _on_timer(self) -> None:
-        self.nav.tick(self._now())
+        if self.nav.tick(self._now()):
+            self._requested()
         self._wake.set()
+
+    # ------------------------------------------------------------------ lockstep
+    def _requested(self) -> None:
+        """A plan was requested: ``planning`` is true until the worker has handled it."""
+        self._set_busy(True, count=True)
+        self._wake.set()
+
+    def _set_busy(self, busy: bool, count: bool = False, unless_after: int | None = None) -> None:
+        """Publish ``planning`` when it changes; ``unless_after``: not when a request came
+        after that many requests (the next round of the worker handles it)."""
+        with self._busy_lock:
+            self._requests += count
+            if unless_after is not None and self._requests != unless_after:
+                return
+            if busy != self._busy:
+                self._busy = busy
+                self.pub_planning.publish(Bool(data=busy))
 
     # ------------------------------------------------------------------ publishing
     def _reject(self, xy, reason: str, trigger: str, goal_id: int | None = None) -> None:
@@ -257,6 +279,7 @@ class GlobalPlanner(Node):
         stamp, frame = sec_to_time(plan.stamp), self.p['global_frame']
         # the plan first (serialized with numpy, no message object per pose), then the rest
         self.pub_plan.publish(path_cdr(plan.path, stamp, frame, plan.goal_yaw))
+        self._planned = True
         latency = time.perf_counter() - self._received.get(plan.goal_id, time.perf_counter())
         self.pub_raw.publish(path_cdr(plan.raw_path, stamp, frame))
         self.pub_keys.publish(path_cdr(plan.key_points, stamp, frame))
@@ -290,21 +313,24 @@ class GlobalPlanner(Node):
             self._wake.clear()
             if self._stop:
                 return
-            searching = False
+            seen = self._requests
             try:
                 grid, self._new_map = self._new_map, None
                 if grid is not None:
                     self.nav.set_map(grid)
                     self.get_logger().info(f'map {grid.width} x {grid.height} at '
                                            f'{grid.resolution:g} m')
+                    if not self._planned:   # the latched plan_info of a plan stays
+                        self.pub_info.publish(String(data=json.dumps({
+                            'status': 'ready', 'reason': 'planner warmed up, map received',
+                            'plan_id': 0, 'map': [grid.width, grid.height, grid.resolution]})))
                 job = self.nav.take_job(self._now())
                 if job is None:
                     continue
                 if isinstance(job, NavEvent):
                     self._reject(job.goal, job.reason, job.trigger)
                     continue
-                searching = True
-                self.pub_planning.publish(Bool(data=True))
+                self._set_busy(True)
                 t0 = time.perf_counter()
                 outcome = self.nav.search(job)
                 wall = time.perf_counter() - t0
@@ -314,8 +340,7 @@ class GlobalPlanner(Node):
             except Exception as exc:  # noqa: BLE001 - a bug must not kill the worker silently
                 self.get_logger().error(f'planning crashed: {type(exc).__name__}: {exc}')
             finally:
-                if searching:
-                    self.pub_planning.publish(Bool(data=False))
+                self._set_busy(False, unless_after=seen)
 
     def destroy_node(self) -> None:
         self._stop = True

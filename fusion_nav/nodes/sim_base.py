@@ -30,7 +30,7 @@ finds them under its relative names; its frames are ``robot1/odom``, ``robot1/ba
 ``robot1/base_scan`` (``map`` is shared). ``/clock``, ``sim/obstacles`` (every robot drawn)
 and ``sim/world`` (every start) are shared. Each lidar sees the other robots; a contact
 between two robots counts for both. Lockstep waits for the slowest live controller (one that
-sent a command within the last second of wall time).
+sent a command within the last ``lockstep_timeout`` seconds of wall time).
 """
 from __future__ import annotations
 
@@ -98,7 +98,10 @@ PARAMS = {  # name: (default, description)
     'scan_dropout': ([0.0, 0.0], 'fault injection: no scan for [t_start, duration] simulated '
                                  'seconds (duration 0: off); settable at run time'),
     'lockstep': (False, 'never run more than lockstep_horizon past the last /cmd_vel (waits for '
-                        'the controller; falls back to free running after 1 s wall without one)'),
+                        'the controller; falls back to free running after lockstep_timeout '
+                        'wall seconds without one)'),
+    'lockstep_timeout': (5.0, 'with lockstep: wall seconds without a command after which a '
+                              'controller counts as gone and the physics runs on'),
     'lockstep_horizon': (0.35, 'simulated seconds the physics may run ahead of the last command'),
     'lockstep_plan_wait': (10.0, 'with lockstep: longest wall time [s] to hold the physics for '
                                  'a planner that says it is searching (then it runs on)'),
@@ -380,10 +383,11 @@ class SimBase(Node):
 
     def _last_command_time(self) -> float | None:
         """Lockstep: the oldest last-command time [s] of the robots whose controllers are
-        alive (a command within 1 s wall); None when none is."""
+        alive (a command within ``lockstep_timeout`` wall seconds); None when none is."""
         now = time.monotonic()
         with self._lock:
-            live = [io.cmd_time for io in self.robots if now - io.cmd_wall <= 1.0]
+            live = [io.cmd_time for io in self.robots
+                    if now - io.cmd_wall <= self.p['lockstep_timeout']]
         return min(live) if live else None
 
     def _planning(self) -> bool:
@@ -405,16 +409,18 @@ class SimBase(Node):
         last = self._last_command_time()
         return last is not None and self.sim.time >= last + self.p['lockstep_horizon']
 
-    def _wait_for_command(self, wall_timeout: float = 1.0) -> bool:
-        """Lockstep: block while the physics is held (``_held``), at most ``wall_timeout``
-        without a command; True if it had to wait."""
+    def _wait_for_command(self) -> bool:
+        """Lockstep: block while the physics is held (``_held``), at most ``lockstep_timeout``
+        wall seconds without a command; True if it had to wait."""
+        wall_timeout = self.p['lockstep_timeout']
         deadline = time.monotonic() + wall_timeout
         waited = False
         while not self._stop.is_set():
             if not self._held():
                 break
             if not self._planning() and time.monotonic() > deadline:
-                self.get_logger().warning('lockstep: no cmd_vel for 1 s wall, running on',
+                self.get_logger().warning(f'lockstep: no cmd_vel for {wall_timeout:g} s wall, '
+                                          'running on',
                                           throttle_duration_sec=10.0)
                 break
             self._cmd_event.clear()
