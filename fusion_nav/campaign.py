@@ -707,7 +707,7 @@ class _Parser(StrictParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from fusion_nav.core.sim.scenario import MAX_MOVING, MAX_OBSTACLES
+    from fusion_nav.core.sim.limits import MAX_MOVING, MAX_OBSTACLES
     p = _Parser(prog='campaign.py', description=(
         'Many seeded start/goal scenarios on many maps through the ROS-free simulation '
         '(--mode sim), the ROS 2 stack (--mode ros) or both; one line per run, then a '

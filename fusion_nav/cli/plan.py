@@ -20,7 +20,7 @@ from fusion_nav.core.errors import (
     NoPathError,
     PlanningError,
 )
-from fusion_nav.core.planning.astar import ALGORITHMS
+from fusion_nav.core.planning.algorithms import ALGORITHMS
 
 PROG = 'fusion_nav plan'
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_PATH = 0, 2, 3

@@ -40,7 +40,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                            'them count for both)',
                         'generated multi-robot scenario: --robots robots swap positions on a '
                         'circle (or the 2 ends of a corridor); --seed turns and jitters it')
-    from ..core.planning.astar import ALGORITHMS
+    from ..core.planning.algorithms import ALGORITHMS
     p.add_argument('--planner', choices=ALGORITHMS, default='adaptive',
                    help='global search (astar: the traditional baseline, follows its raw path)')
     p.add_argument('--theta', type=bounded(0.0), default=None,

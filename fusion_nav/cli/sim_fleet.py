@@ -20,7 +20,7 @@ def add_fleet_arguments(p: argparse.ArgumentParser, robots_help: str,
                         exchange_help: str) -> None:
     """The multi-robot options shared by ``sim`` and the launcher: ``--robots``,
     ``--scenario`` and ``--exchange`` (``--start``/``--goal`` are each command's own)."""
-    from ..core.sim.fleet_scenario import MAX_ROBOTS
+    from ..core.sim.limits import MAX_ROBOTS
     from .args import count
     p.add_argument('--robots', type=count(1, MAX_ROBOTS, 'robots in one world'), default=None,
                    metavar='N', help=robots_help)

@@ -13,7 +13,11 @@ from typing import Callable
 NODE_EXIT_ERROR = 1
 
 
+_STOP = {'asked': False}     # SIGINT/SIGTERM arrived
+
+
 def _raise_interrupt(signum, frame):  # noqa: ARG001 - signal handler signature
+    _STOP['asked'] = True
     raise KeyboardInterrupt
 
 
@@ -62,6 +66,11 @@ def run_node(factory: Callable[[], object], name: str, args: list[str] | None = 
             executor.spin_once(timeout_sec=0.2)  # wakes up so that signals are handled promptly
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # the interrupt raised inside rclpy's message conversion reaches here as pybind11's
+        # "Unable to convert call argument" RuntimeError: still the asked-for shutdown
+        if not _STOP['asked']:
+            raise
     except (FusionNavError, ParameterException) as exc:
         rclpy.logging.get_logger(name).error(str(exc))
         status = NODE_EXIT_ERROR

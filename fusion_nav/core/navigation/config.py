@@ -102,7 +102,7 @@ class PlannerConfig:
                                    'metres (0: every sample) [m]')
 
     def __post_init__(self) -> None:
-        from ..planning.astar import ALGORITHMS, HEURISTICS
+        from ..planning.algorithms import ALGORITHMS, HEURISTICS
         check_fields(self, flags=('corner_cutting', 'allow_unknown', 'smoothing'),
                      non_negative=('inflation', 'goal_tolerance', 'plan_spacing'),
                      choices={'algorithm': tuple(ALGORITHMS), 'heuristic': tuple(HEURISTICS)})

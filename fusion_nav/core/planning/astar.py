@@ -30,12 +30,9 @@ from numba import njit
 import numpy as np
 
 from ..errors import ConfigError, NoPathError
+from .algorithms import ALGORITHMS, HEURISTICS, JPS_ALGORITHMS
 
 SQRT2 = math.sqrt(2.0)
-HEURISTICS = ('euclidean', 'octile')
-ALGORITHMS = ('astar', 'adaptive', 'jps', 'adaptive_jps', 'alt')
-JPS_ALGORITHMS = ('jps', 'adaptive_jps')
-OPTIMAL_ALGORITHMS = ('astar', 'jps', 'alt')  # the traditional A*'s optimal path length
 
 
 @njit(cache=True)

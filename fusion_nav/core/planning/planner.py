@@ -27,7 +27,8 @@ from scipy import ndimage
 
 from ..errors import ConfigError, InvalidEndpointError, NoPathError
 from ..maps.grid import GridMap
-from .astar import ALGORITHMS, HEURISTICS, astar_search, pad_blocked, warm_up
+from .algorithms import ALGORITHMS, HEURISTICS
+from .astar import astar_search, pad_blocked, warm_up
 from .bspline import smooth_path
 from .douglas_peucker import GridCollision, douglas_peucker
 from .landmarks import Landmarks, build_landmarks, no_landmarks

@@ -19,10 +19,10 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..maps.grid import GridMap
+from .limits import MAX_ROBOTS
 from .scenario import ScenarioSpec, build_world, check_robot_fits
 from .world import ScenarioError, World
 
-MAX_ROBOTS = 16
 START_GAP = 0.05        # [m] least gap between two robots' discs at their starts (and goals)
 LAYOUTS = ('circle', 'corridor')
 

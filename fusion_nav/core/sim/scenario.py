@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import ConfigError, PlanningError
 from ..maps.grid import GridMap
+from .limits import MAX_MOVING, MAX_OBSTACLES
 from .world import (
     BoxObstacle,
     CircleObstacle,
@@ -32,8 +33,6 @@ from .world import (
 __all__ = ['MAX_MOVING', 'MAX_OBSTACLES', 'Scenario', 'ScenarioError', 'ScenarioSpec',
            'build_world']
 
-MAX_OBSTACLES = 50          # random boxes per scenario
-MAX_MOVING = 20             # random moving discs per scenario
 MOVING_GAP = 0.05           # [m] a random moving disc starts at least this far from walls
 
 StaticSpec = Union[CircleObstacle, BoxObstacle]
