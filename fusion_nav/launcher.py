@@ -466,6 +466,8 @@ class Stack:
         def done() -> bool:
             return m.outcome() is not None or m.sim_time() - t_goal > sim_timeout
         self.spin(wall_timeout, done)
+        if m.outcome() is not None:
+            self.spin(10.0, m.caught_up)       # the odometry up to the outcome
         return m.outcome() or 'timeout'
 
     def metrics(self, outcome: str) -> dict:

@@ -72,3 +72,35 @@ def test_without_a_goal_time_the_send_time_counts(monitor):
     monitor._on_info(info(status='planned', goal=[6.0, 3.0], goal_id=1))
     monitor._on_odom(odom(8.0, 6.0, 3.0))
     assert monitor.metrics('reached')['travel_time_s'] == pytest.approx(8.0, abs=1e-6)
+
+
+def test_the_run_ends_at_the_local_planners_outcome_stamp(monitor):
+    monitor._on_odom(odom(1.0, 2.0, 3.0))
+    monitor.send_goal(6.0, 3.0)
+    monitor._on_info(info(status='planned', goal=[6.0, 3.0], goal_id=1, goal_time_s=1.0,
+                          stamp=1.0))
+    monitor._on_odom(odom(3.0, 3.0, 3.0))
+    # the outcome (reached at 9.0 s) comes before this node has taken the odometry up to it
+    monitor._on_status(String(data=json.dumps({'status': 'reached', 'goal': [6.0, 3.0],
+                                               'reason': 'goal reached', 'stamp': 9.0})))
+    assert monitor.outcome() == 'reached' and not monitor.caught_up()
+    monitor._on_odom(odom(8.7, 5.9, 3.0))
+    assert not monitor.caught_up()
+    monitor._on_odom(odom(9.0, 6.0, 3.0))
+    monitor._on_odom(odom(12.0, 6.0, 3.0))          # standing at the goal afterwards
+    assert monitor.caught_up()
+    m = monitor.metrics('reached')
+    assert m['travel_time_s'] == pytest.approx(8.0, abs=1e-9)
+    assert m['final_pose'][:2] == [6.0, 3.0]
+    assert m['track'][-1] == [6.0, 3.0] and len(m['track']) == 4   # not the sample at 12 s
+    assert m['length_m'] == pytest.approx(4.0, abs=1e-6)
+
+
+def test_an_outcome_without_a_stamp_ends_at_the_last_odometry(monitor):
+    monitor._on_odom(odom(1.0, 2.0, 3.0))
+    monitor.send_goal(6.0, 3.0)
+    monitor._on_status(String(data=json.dumps({'status': 'failed', 'goal': [6.0, 3.0],
+                                               'reason': 'blocked'})))
+    assert monitor.caught_up()
+    monitor._on_odom(odom(4.0, 3.0, 3.0))
+    assert monitor.metrics('failed')['travel_time_s'] == pytest.approx(4.0, abs=1e-9)

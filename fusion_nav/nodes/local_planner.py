@@ -283,6 +283,7 @@ class LocalPlanner(Node):
         if key == self._published:
             return
         self._published = key
+        status['stamp'] = self._now()       # when it changed, on this node's clock [s]
         self.pub_status.publish(String(data=json.dumps(status)))
         text = f"status {status['status']}" + (f": {status['reason']}" if status['reason'] else '')
         if status['status'] in ('blocked', 'failed', 'recovering'):  # one severity per call site

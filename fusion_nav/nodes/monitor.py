@@ -56,6 +56,7 @@ class Monitor(Node):
         self._reason = ''
         self._goal_plan_info: dict | None = None
         self._goal_time_pending = False
+        self.end_time: float | None = None   # the local planner's clock at the outcome [s]
 
     # ------------------------------------------------------------------ readiness
     def sim_time(self) -> float:
@@ -112,11 +113,18 @@ class Monitor(Node):
                 self.track.append(self.last_odom)
         self._planned = False
         self._outcome, self._reason, self._goal_plan_info = None, '', None
+        self.end_time = None
         self.goal_pub.publish(msg)
         self.get_logger().info(f'goal sent: ({x:.2f}, {y:.2f})')
 
     def outcome(self) -> str | None:
         return self._outcome
+
+    def caught_up(self) -> bool:
+        """Whether the odometry received reaches the outcome's time (this node may take its
+        messages later than the local planner took its own)."""
+        return self.end_time is None or (self.last_odom is not None
+                                         and self.last_odom[0] >= self.end_time - 1e-9)
 
     def _for_goal(self, info: dict) -> bool:
         g = info.get('goal')
@@ -134,6 +142,8 @@ class Monitor(Node):
         s = status.get('status')
         if s in ('reached', 'failed') and self._outcome is None and self._for_goal(status):
             self._outcome, self._reason = s, status.get('reason', '')
+            stamp = status.get('stamp')
+            self.end_time = float(stamp) if isinstance(stamp, (int, float)) else None
 
     def _on_info(self, msg: String) -> None:
         try:
@@ -185,6 +195,8 @@ class Monitor(Node):
         """The run's figures; keys as ``python -m fusion_nav sim --json`` plus ROS extras."""
         from fusion_nav.core.planning.metrics import path_length, turning_angle_deg
         track = np.array(self.track, float).reshape(-1, 4)
+        if self.end_time is not None and len(track) > 1:   # the run ends at its outcome
+            track = track[:max(1, int(np.searchsorted(track[:, 0], self.end_time + 1e-9)))]
         if len(track) > 1:
             # as `fusion_nav sim`: the track sampled at the control period, Table 1 metrics
             at = np.searchsorted(track[:, 0], np.arange(track[0, 0], track[-1, 0], self.track_dt))
@@ -192,7 +204,7 @@ class Monitor(Node):
             length = path_length(sampled[:, 1:3])
             turning = turning_angle_deg(sampled[:, 1:3])
             rotation = float(np.degrees(np.abs(np.diff(np.unwrap(track[:, 3]))).sum()))
-            end_t = track[-1, 0]
+            end_t = track[-1, 0] if self.end_time is None else self.end_time
         else:
             length, turning, rotation, end_t = 0.0, 0.0, 0.0, self.goal_sim_time
         first = next((i for i in self.infos if i.get('status') == 'planned'), None)
