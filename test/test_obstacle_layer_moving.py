@@ -373,10 +373,7 @@ def test_clear_disc_at_random_places_and_radii():
     assert min(sizes) == 0 and max(sizes) > 40
 
 
-@pytest.mark.xfail(strict=True, reason='BUG: _clear_disc measures the distance to squares '
-                                       'aligned with the world axes, not to the cells of a '
-                                       'map whose origin is rotated')
-def test_bug_clear_disc_on_a_rotated_map_misses_the_cell_under_its_centre():
+def test_clear_disc_on_a_rotated_map_clears_the_cells_around_its_centre():
     res, yaw = 0.5, 0.6
     origin = (0.3, -0.2, yaw)
     layer = ObstacleLayer(GridMap(np.zeros((12, 12), np.int8), res, origin))

@@ -184,11 +184,12 @@ class ObstacleLayer:
         j0, j1 = max(cj - n, 0), min(cj + n + 1, self.grid.height)
         if i0 >= i1 or j0 >= j1:
             return
+        # in the map frame, where the cells are squares aligned with the axes
+        u, v = self.grid.to_map_frame(np.array([x, y], float))
         ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1))
-        centres = self.grid.cell_to_world(np.stack([ii.ravel(), jj.ravel()], axis=-1))
-        gap_x = np.maximum(np.abs(centres[:, 0] - x) - 0.5 * res, 0.0)
-        gap_y = np.maximum(np.abs(centres[:, 1] - y) - 0.5 * res, 0.0)
-        near = (np.hypot(gap_x, gap_y) < radius).reshape(ii.shape)
+        gap_x = np.maximum(np.abs((ii + 0.5) * res - u) - 0.5 * res, 0.0)
+        gap_y = np.maximum(np.abs((jj + 0.5) * res - v) - 0.5 * res, 0.0)
+        near = np.hypot(gap_x, gap_y) < radius
         self.marked[j0:j1, i0:i1][near] = False
 
     def _clear_footprint(self, x: float, y: float) -> None:
