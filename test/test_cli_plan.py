@@ -1,6 +1,8 @@
 """``python -m fusion_nav plan``: exit codes, JSON output, one-line errors, --plot."""
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 from pathlib import Path
@@ -18,10 +20,22 @@ FIELDS = ('raw_path', 'key_points', 'path', 'expanded', 'search_time_s', 'raw_le
           'length_m', 'turning_angle_deg', 'turning_points', 'raw_turning_angle_deg',
           'raw_turning_points')
 
-def plan(*args, timeout: float = 120.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, '-m', 'fusion_nav', 'plan', *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout,
-                          env=os.environ.copy(), cwd=ROOT)
+def plan(*args, timeout: float = 120.0, process: bool = False) -> subprocess.CompletedProcess:
+    """The command's exit status, stdout and stderr: as a process (``process``), else through
+    its ``main`` in this process (the same code from the parsed arguments on; no interpreter
+    start and kernel loading per call)."""
+    argv = ['plan', *map(str, args)]
+    if process:
+        return subprocess.run([sys.executable, '-m', 'fusion_nav', *argv], capture_output=True,
+                              text=True, timeout=timeout, env=os.environ.copy(), cwd=ROOT)
+    from fusion_nav.__main__ import main
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.chdir(ROOT), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(argv)
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else int(exc.code is not None)
+    return subprocess.CompletedProcess(argv, code, out.getvalue(), err.getvalue())
 
 
 def assert_one_line_error(out: subprocess.CompletedProcess, status: int) -> str:
@@ -153,7 +167,7 @@ def test_goal_tolerance(maps):
         'nan-radius', 'bad-algorithm', 'unknown-option', 'short-start', 'no-map', 'bad-plot'])
 def test_bad_input_exit_2(maps, args):
     args = [str(a).format(**{k: str(v) for k, v in maps.items()}) for a in args]
-    assert_one_line_error(plan(*args), 2)
+    assert_one_line_error(plan(*args, process=True), 2)
 
 
 def test_plot_writes_png(tmp_path):

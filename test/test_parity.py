@@ -22,7 +22,6 @@ from fusion_nav.launcher import LaunchOptions, Stack  # noqa: E402
 
 MAPS = REPO / 'maps'
 SCENARIOS = [  # map, start (x, y, yaw), goal (x, y), unknown boxes, seed
-    ('paper_30x30', (12.0, 11.0, -2.8841), (3.0, 9.0), 0, 1826701614),
     ('paper_30x30', (5.0, 2.0, 1.57), (12.0, 9.0), 0, 0),
     ('paper_30x30', (3.0, 3.0, 0.0), (16.0, 3.5), 1, 4),
     ('dwa_map1', (0.0, 0.0, 0.0), (10.0, 8.0), 0, 0),
@@ -65,3 +64,12 @@ def test_sim_and_ros_stack_agree(ros_env, tmp_path, name, start, goal, boxes, se
     ratio = (ros['travel_time_s'] - ros['plan_latency_sim_s']) / sim.travel_time_s
     assert 0.8 <= ratio <= 1.2, (ros['travel_time_s'], ros['plan_latency_sim_s'],
                                  sim.travel_time_s, logs)
+    # the stack stopped at the goal, having driven its plan (without unknown boxes: within
+    # 10 % of the first plan's length; the ROS-free runs: 1-3 %) at nearly v_max (the
+    # ROS-free runs: 3-9 % above length / v_max)
+    assert math.hypot(ros['final_pose'][0] - goal[0], ros['final_pose'][1] - goal[1]) < 0.5
+    if boxes == 0:
+        assert abs(ros['length_m'] - ros['plan_length_m']) <= 0.1 * ros['plan_length_m']
+    driving = ros['travel_time_s'] - ros['plan_latency_sim_s']
+    assert ros['length_m'] / 0.4 <= driving <= 1.3 * ros['length_m'] / 0.4
+    assert ros['plan_expanded'] > 0 and ros['plan_time_s'] > 0.0

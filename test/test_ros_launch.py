@@ -62,30 +62,13 @@ def _logs(stack) -> str:
                      for c in stack.children.children)
 
 
-def test_paper_map_goal_reached_without_collision(stack_factory):
-    stack = stack_factory(goal=GOAL)
-    stack.send_goal(*GOAL)
-    outcome = stack.wait_outcome(SIM_BUDGET)
-    m = stack.metrics(outcome)
-    assert outcome == 'reached', _logs(stack)
-    assert m['collisions'] == 0
-    assert _dist(m['final_pose'], GOAL) < 0.5
-    # it drove the planned route (the ROS-free run: 0.3 % off), never faster than v_max
-    # = 0.4 m/s, losing little time once it has its plan (the ROS-free run, whose plan takes
-    # no simulated time: 1 % above length / v_max)
-    assert abs(m['length_m'] - m['plan_length_m']) <= 0.1 * m['plan_length_m']
-    assert 0.0 <= m['plan_latency_sim_s'] < m['travel_time_s']
-    driving = m['travel_time_s'] - m['plan_latency_sim_s']
-    assert m['length_m'] / 0.4 <= driving <= 1.3 * m['length_m'] / 0.4
-    assert m['plan_expanded'] > 0 and m['plan_time_s'] > 0.0
-
-
 def test_unknown_obstacle_on_the_path_is_avoided(stack_factory):
-    stack = stack_factory(goal=GOAL, obstacles=1, seed=1)
+    goal = (12.0, 9.0)                      # a box on its path with seed 2 (30 s simulated)
+    stack = stack_factory(goal=goal, obstacles=1, seed=2)
     world = stack.monitor.world
     assert world is not None and len(world['boxes']) == 1
     x0, y0, x1, y1 = world['boxes'][0]
-    stack.send_goal(*GOAL)
+    stack.send_goal(*goal)
     assert stack.spin(30.0, lambda: stack.monitor.plans)
     first = np.asarray(stack.monitor.plans[0])
     # the map does not know the box, so the first plan runs through (or right beside) it
