@@ -579,8 +579,8 @@ def build_parser():
                         f'(default {respawns}); never sim_base, whose restart would reset the '
                         f'world and the run (its death ends the run as without --respawn)')
     p.add_argument('--lockstep', action='store_true',
-                   help='the simulation waits for the controllers (a loaded machine slows the '
-                        'run down instead of changing it)')
+                   help='the simulation waits for the controllers and the planners (a loaded '
+                        'machine slows the run down instead of changing it)')
     p.add_argument('--namespace', default='', help='namespace of every node and topic')
     p.add_argument('--use-sim-time', default='true', choices=('true', 'false'),
                    help='simulated time driven by sim_base (default true)')
