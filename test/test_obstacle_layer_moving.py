@@ -12,7 +12,15 @@ import math
 from grid_oracles import exact_ranges
 import numpy as np
 import pytest
-from test_obstacle_layer_oracle import _cell_of, _cells, _centre, _cleared, _footprint, _marks
+from test_obstacle_layer_oracle import (
+    _cell_of,
+    _cells,
+    _centre,
+    _cleared,
+    _footprint,
+    _marks,
+    random_beams,
+)
 
 from fusion_nav.core.maps.grid import GridMap
 from fusion_nav.core.navigation.config import ObstacleLayerConfig, TrackerConfig
@@ -107,15 +115,8 @@ def _scene(seed):
     data = np.where(rng.random((h, w)) < 0.06, 100, 0).astype(np.int8)
     data[9:19, 11:25] = 0
     pose = (ORIGIN[0] + 17.4 * RES, ORIGIN[1] + 13.7 * RES, 0.4)
-    n = 72
-    angles = rng.uniform(-math.pi, math.pi, n)
-    ranges = rng.uniform(0.3, 6.5, n)                # some beyond mark_range: fed, not marked
-    kind = rng.integers(0, 8, n)
-    ranges[kind == 0] = np.inf
-    ranges[kind == 1] = np.nan
-    ranges[kind == 2] = rng.uniform(0.0, 0.15, (kind == 2).sum())      # below range_min
-    ranges[kind == 3] = rng.uniform(7.5, 9.0, (kind == 3).sum())       # above range_max
-    ranges[kind == 4] = -np.inf
+    # some in range beyond mark_range: fed to the tracker, not marked
+    angles, ranges = random_beams(rng, 72, (0.3, 6.5), 0.15, (7.5, 9.0))
     return rng, data, pose, ranges, angles
 
 

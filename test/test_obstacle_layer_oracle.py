@@ -123,16 +123,22 @@ def _random_scene(seed):
     data = np.where(rng.random((h, w)) < 0.08, 100, 0).astype(np.int8)
     data[8:16, 10:20] = 0
     pose = (origin[0] + 15.3 * res, origin[1] + 11.6 * res, 0.7)
-    n = 80
+    angles, ranges = random_beams(rng, 80, (0.0, 8.0), 0.2, (7.0, 9.0))
+    return data, res, origin, pose, ranges, angles
+
+
+def random_beams(rng, n: int, span, below: float, above):
+    """``n`` random beam angles and ranges: uniform in ``span``, and about one in eight each
+    +inf, NaN, in [0, ``below``) (under range_min), in ``above`` (over range_max) and -inf."""
     angles = rng.uniform(-math.pi, math.pi, n)
-    ranges = rng.uniform(0.0, 8.0, n)
+    ranges = rng.uniform(span[0], span[1], n)
     kind = rng.integers(0, 8, n)
     ranges[kind == 0] = np.inf
     ranges[kind == 1] = np.nan
-    ranges[kind == 2] = rng.uniform(0.0, 0.2, (kind == 2).sum())        # below range_min
-    ranges[kind == 3] = rng.uniform(7.0, 9.0, (kind == 3).sum())        # above range_max
+    ranges[kind == 2] = rng.uniform(0.0, below, (kind == 2).sum())
+    ranges[kind == 3] = rng.uniform(above[0], above[1], (kind == 3).sum())
     ranges[kind == 4] = -np.inf
-    return data, res, origin, pose, ranges, angles
+    return angles, ranges
 
 
 @pytest.mark.parametrize('seed', [1, 2, 3])
