@@ -59,18 +59,20 @@ def first_touch(blocked: np.ndarray, grid, path_xy: np.ndarray) -> int:
                  if touches_blocked(blocked, cells[k], cells[k + 1])), -1)
 
 
-def shortest_length(blocked: np.ndarray, start, goal, corner_cutting: bool = False) -> float:
-    """Shortest 8-connected path length [cells] between (col, row) cells by a plain heapq
-    Dijkstra: a diagonal step costs sqrt 2 and, without corner cutting, needs both side cells
-    free. inf when the goal is unreachable."""
+def distances(blocked: np.ndarray, source, corner_cutting: bool = False, goal=None) -> dict:
+    """Shortest 8-connected path lengths [cells] from the (col, row) cell ``source`` by a plain
+    heapq Dijkstra: a diagonal step costs sqrt 2 and, without corner cutting, needs both side
+    cells free. Every reachable cell -> its distance; with ``goal``, stops once the goal is
+    settled (the other entries are then upper bounds)."""
     h, w = blocked.shape
-    start, goal = tuple(start), tuple(goal)
-    dist = {start: 0.0}
-    heap = [(0.0, start)]
+    source = tuple(source)
+    goal = None if goal is None else tuple(goal)
+    dist = {source: 0.0}
+    heap = [(0.0, source)]
     while heap:
         d, (x, y) = heapq.heappop(heap)
         if (x, y) == goal:
-            return d
+            return dist
         if d > dist[(x, y)]:
             continue
         for dx in (-1, 0, 1):
@@ -84,7 +86,13 @@ def shortest_length(blocked: np.ndarray, start, goal, corner_cutting: bool = Fal
                 if nd < dist.get((nx, ny), math.inf):
                     dist[(nx, ny)] = nd
                     heapq.heappush(heap, (nd, (nx, ny)))
-    return math.inf
+    return dist
+
+
+def shortest_length(blocked: np.ndarray, start, goal, corner_cutting: bool = False) -> float:
+    """Shortest 8-connected path length [cells] between (col, row) cells (``distances``);
+    inf when the goal is unreachable."""
+    return distances(blocked, start, corner_cutting, goal).get(tuple(goal), math.inf)
 
 
 def exact_ranges(origin, angles, discs, boxes=()) -> np.ndarray:

@@ -3,13 +3,12 @@ Dijkstra, optimal lengths against Dijkstra and the MovingAI optima, tables reuse
 more obstacles, the workspace across many searches, the planner, the navigator and the CLI."""
 from __future__ import annotations
 
-import heapq
 import json
 import math
 import subprocess
 import sys
 
-from grid_oracles import shortest_length
+from grid_oracles import distances, shortest_length
 import numpy as np
 import pytest
 from test_jps import PAPER_MAP, ROOT, check_path, load_shared, random_case
@@ -20,31 +19,6 @@ from fusion_nav.core.navigation.config import PlannerConfig
 from fusion_nav.core.planning import planner as planner_mod
 from fusion_nav.core.planning.astar import astar_search, pad_blocked
 from fusion_nav.core.planning.landmarks import UNREACHED, build_landmarks
-
-
-def dijkstra_all(blocked: np.ndarray, source, corner_cutting: bool) -> dict:
-    """Every reachable cell's shortest 8-connected distance [cells] from ``source`` (col, row)."""
-    h, w = blocked.shape
-    dist = {source: 0.0}
-    heap = [(0.0, source)]
-    done = set()
-    while heap:
-        d, (i, j) = heapq.heappop(heap)
-        if (i, j) in done:
-            continue
-        done.add((i, j))
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                a, b = i + di, j + dj
-                if (di, dj) == (0, 0) or not (0 <= a < w and 0 <= b < h) or blocked[b, a]:
-                    continue
-                if di and dj and not corner_cutting and (blocked[j, a] or blocked[b, i]):
-                    continue
-                nd = d + (math.sqrt(2.0) if di and dj else 1.0)
-                if nd < dist.get((a, b), math.inf):
-                    dist[(a, b)] = nd
-                    heapq.heappush(heap, (nd, (a, b)))
-    return {c: dist[c] for c in done}
 
 
 def landmarks_of(blocked: np.ndarray, corner_cutting: bool):
@@ -63,7 +37,7 @@ def test_landmark_tables_hold_exact_distances(corner_cutting):
     w = blocked.shape[1] + 2
     for j, cell in enumerate(lm.cells):
         src = (cell % w - 1, cell // w - 1)
-        oracle = dijkstra_all(blocked, src, corner_cutting)
+        oracle = distances(blocked, src, corner_cutting)
         steps = lm.table.reshape(blocked.shape[0] + 2, w, -1)[1:-1, 1:-1, 2 * j:2 * j + 2]
         for (i, r), d in oracle.items():
             a, b = steps[r, i]
@@ -72,7 +46,7 @@ def test_landmark_tables_hold_exact_distances(corner_cutting):
         assert reached.sum() == len(oracle)
     # farthest-point selection: the second landmark is the cell farthest from the first
     first = (lm.cells[0] % w - 1, lm.cells[0] // w - 1)
-    far = dijkstra_all(blocked, first, corner_cutting)
+    far = distances(blocked, first, corner_cutting)
     second = (lm.cells[1] % w - 1, lm.cells[1] // w - 1)
     assert far[second] == pytest.approx(max(far.values()), abs=1e-9)
 
