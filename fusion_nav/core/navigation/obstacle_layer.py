@@ -177,15 +177,14 @@ class ObstacleLayer:
     def _clear_disc(self, x: float, y: float, radius: float) -> None:
         """Forget the marks of the cells that overlap the disc of ``radius`` [m] at (x, y)."""
         res = self.grid.resolution
-        own = self.grid.world_to_cell(np.array([x, y]))
+        # in the map frame, where the cells are squares aligned with the axes
+        u, v = self.grid.to_map_frame(np.array([x, y], float))
         n = int(np.ceil(radius / res)) + 1
-        ci, cj = int(own[0]), int(own[1])
+        ci, cj = math.floor(u / res), math.floor(v / res)     # the centre's cell
         i0, i1 = max(ci - n, 0), min(ci + n + 1, self.grid.width)
         j0, j1 = max(cj - n, 0), min(cj + n + 1, self.grid.height)
         if i0 >= i1 or j0 >= j1:
             return
-        # in the map frame, where the cells are squares aligned with the axes
-        u, v = self.grid.to_map_frame(np.array([x, y], float))
         ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1))
         gap_x = np.maximum(np.abs((ii + 0.5) * res - u) - 0.5 * res, 0.0)
         gap_y = np.maximum(np.abs((jj + 0.5) * res - v) - 0.5 * res, 0.0)
