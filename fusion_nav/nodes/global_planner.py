@@ -118,8 +118,8 @@ class GlobalPlanner(Node):
         self._poses: deque = deque(maxlen=200)   # (stamp [s], pose) for placing scans
         self._pose_lock = threading.Lock()
         self._pending_scan: LaserScan | None = None
-        self._received: dict[int, float] = {}   # goal id -> wall time the goal arrived
-        self._goal_time: dict[int, float] = {}  # goal id -> clock time [s] the goal arrived
+        # goal id -> when the goal arrived: (wall time, this node's clock [s])
+        self._received: dict[int, tuple[float, float]] = {}
         self._new_map: GridMap | None = None
 
         self.pub_plan = self.create_publisher(Path, 'plan', STATUS_QOS)
@@ -199,8 +199,7 @@ class GlobalPlanner(Node):
         except ConfigError as exc:
             self._reject((p.x, p.y), str(exc), 'goal')
             return
-        self._received[goal_id] = received
-        self._goal_time[goal_id] = now
+        self._received[goal_id] = (received, now)
         self._requested()
         self.get_logger().info(f'goal ({xy[0]:.2f}, {xy[1]:.2f})'
                                + ('' if yaw is None else f' yaw {yaw:.2f}'))
@@ -280,12 +279,13 @@ class GlobalPlanner(Node):
         # the plan first (serialized with numpy, no message object per pose), then the rest
         self.pub_plan.publish(path_cdr(plan.path, stamp, frame, plan.goal_yaw))
         self._planned = True
-        latency = time.perf_counter() - self._received.get(plan.goal_id, time.perf_counter())
+        received, goal_time = self._received.get(plan.goal_id, (time.perf_counter(), None))
+        latency = time.perf_counter() - received
         self.pub_raw.publish(path_cdr(plan.raw_path, stamp, frame))
         self.pub_keys.publish(path_cdr(plan.key_points, stamp, frame))
         info = dict(plan.info)
         info.update(status='planned', reason='', goal_id=plan.goal_id, stamp=time_to_sec(stamp),
-                    goal_time_s=self._goal_time.get(plan.goal_id), latency_s=latency,
+                    goal_time_s=goal_time, latency_s=latency,
                     plan_wall_s=plan_wall)
         self.pub_info.publish(String(data=json.dumps(info)))
         res = plan.result

@@ -244,4 +244,3 @@ def _difference(a, b) -> float | None:
     """a - b for two numbers (to the nanosecond of a stamp), else None."""
     ok = all(isinstance(v, (int, float)) for v in (a, b))
     return round(float(a) - float(b), 9) if ok else None
-

@@ -383,11 +383,17 @@ class SimBase(Node):
 
     def _last_command_time(self) -> float | None:
         """Lockstep: the oldest last-command time [s] of the robots whose controllers are
-        alive (a command within ``lockstep_timeout`` wall seconds); None when none is."""
-        now = time.monotonic()
+        alive (a command within ``lockstep_timeout`` wall seconds); None when none is. A
+        controller that commanded and then went silent longer is said once per 10 s."""
+        now, timeout = time.monotonic(), self.p['lockstep_timeout']
         with self._lock:
-            live = [io.cmd_time for io in self.robots
-                    if now - io.cmd_wall <= self.p['lockstep_timeout']]
+            live = [io.cmd_time for io in self.robots if now - io.cmd_wall <= timeout]
+            gone = [io.prefix or 'the robot' for io in self.robots
+                    if io.cmd_wall > -1e9 and now - io.cmd_wall > timeout]
+        if gone:
+            self.get_logger().warning(f'lockstep: no cmd_vel for {timeout:g} s wall from '
+                                      f'{", ".join(gone)}, running on without it',
+                                      throttle_duration_sec=10.0)
         return min(live) if live else None
 
     def _planning(self) -> bool:
@@ -410,26 +416,14 @@ class SimBase(Node):
         return last is not None and self.sim.time >= last + self.p['lockstep_horizon']
 
     def _wait_for_command(self) -> bool:
-        """Lockstep: block while the physics is held (``_held``), at most ``lockstep_timeout``
-        wall seconds without a command; True if it had to wait."""
-        wall_timeout = self.p['lockstep_timeout']
-        deadline = time.monotonic() + wall_timeout
+        """Lockstep: block while the physics is held (``_held``); True if it had to wait."""
         waited = False
         while not self._stop.is_set():
-            if not self._held():
-                break
-            if not self._planning() and time.monotonic() > deadline:
-                self.get_logger().warning(f'lockstep: no cmd_vel for {wall_timeout:g} s wall, '
-                                          'running on',
-                                          throttle_duration_sec=10.0)
-                break
             self._cmd_event.clear()
             if not self._held():
                 break
             self._cmd_event.wait(0.05)
             waited = True
-            if self._planning():
-                deadline = time.monotonic() + wall_timeout   # the controller waits too
         return waited
 
     def destroy_node(self) -> None:
