@@ -30,6 +30,7 @@ import json
 from geometry_msgs.msg import Point, PoseWithCovarianceStamped, Twist, TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
@@ -57,6 +58,7 @@ from fusion_nav.nodes.params import ConfigParams, NodeParams, one_of, positive
 from fusion_nav.nodes.qos import DEFAULT_QOS, MAP_QOS, POSE_QOS, SENSOR_QOS, STATUS_QOS
 
 NAME = 'local_planner'
+_EXIT_ACK_S = 1.0  # wall seconds the shutdown's zero velocity waits for its acknowledgements
 
 
 def _period(value) -> str:
@@ -308,8 +310,12 @@ class LocalPlanner(Node):
         self.pub_cand.publish(out)
 
     def on_exit(self) -> None:
-        """Zero velocity on shutdown (called by run_node while the context is valid)."""
+        """Zero velocity on shutdown (called by run_node while the context is valid), held
+        until every subscriber has acknowledged it (at most ``_EXIT_ACK_S``): a reliable
+        sample still unacknowledged when the publisher is destroyed is lost, and the base
+        would keep the last non-zero command."""
         self._send(0.0, 0.0)
+        self.pub_cmd.wait_for_all_acked(Duration(seconds=_EXIT_ACK_S))
 
 
 def main(args: list[str] | None = None) -> int:
