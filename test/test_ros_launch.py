@@ -104,23 +104,27 @@ def test_new_goal_while_driving_replaces_the_old_one(stack_factory):
     assert m['collisions'] == 0
 
 
-@pytest.mark.parametrize('goal, words', [((25.0, 21.0),
-                                          ('occupied', 'obstacle', 'blocked', 'free')),
-                                         ((100.0, 100.0), ('outside', 'map', 'bounds'))])
-def test_bad_goal_fails_with_a_reason_and_the_robot_stays(stack_factory, goal, words):
-    stack = stack_factory(goal=goal)
+BAD_GOALS = [((25.0, 21.0), ('occupied', 'obstacle', 'blocked', 'free')),
+             ((100.0, 100.0), ('outside', 'map', 'bounds'))]
+
+
+def test_bad_goals_fail_with_a_reason_and_the_robot_stays(stack_factory):
+    """One stack, one bad goal after the other: each fails with its reason on the metrics and
+    on /navigation_status, and the robot does not move."""
+    stack = stack_factory(goal=BAD_GOALS[0][0])
     mon = stack.monitor
     before = mon.last_odom
-    stack.send_goal(*goal)
-    outcome = stack.wait_outcome(30.0, wall_timeout=60.0)
-    assert outcome == 'failed', _logs(stack)
-    assert any(w in mon.metrics(outcome)['reason'].lower() for w in words), \
-        mon.metrics(outcome)['reason']
-    status = stack.spin(20.0, lambda: mon.status and mon.status.get('status') == 'failed')
-    assert status and mon.status['reason']                 # /navigation_status says why
-    stack.spin(3.0)                                        # a few more control periods
-    assert _dist(mon.last_odom[1:3], before[1:3]) < 0.05
-    assert abs(mon.last_odom[3] - before[3]) < 0.05
+    for goal, words in BAD_GOALS:
+        stack.send_goal(*goal)
+        outcome = stack.wait_outcome(30.0, wall_timeout=60.0)
+        assert outcome == 'failed', _logs(stack)
+        reason = mon.metrics(outcome)['reason']
+        assert any(w in reason.lower() for w in words), (goal, reason)
+        status = stack.spin(20.0, lambda: mon.status and mon.status.get('status') == 'failed')
+        assert status and mon.status['reason']             # /navigation_status says why
+        stack.spin(3.0)                                    # a few more control periods
+        assert _dist(mon.last_odom[1:3], before[1:3]) < 0.05
+        assert abs(mon.last_odom[3] - before[3]) < 0.05
 
 
 def test_latched_map_reaches_late_node_and_malformed_map_fails(children, rclpy_context, tmp_path):

@@ -6,6 +6,8 @@ monitor received, the scans a probe node in the test received (same stamp, same 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from ros_fixtures import REPO
@@ -18,7 +20,9 @@ from fusion_nav.bag.writer import read_stats  # noqa: E402
 from fusion_nav.launcher import LaunchOptions, Stack, recording_summary  # noqa: E402
 
 PAPER = str(REPO / 'maps' / 'paper_30x30.yaml')
-GOAL = (23.0, 25.0)
+START = (5.0, 2.0, 1.57)
+GOAL = (12.0, 9.0)            # about 30 s of driving
+V_MAX = 0.4                   # [m/s] the XQ-5
 ODOM_DT, SCAN_DT = 1.0 / 50.0, 1.0 / 10.0   # sim_base's odom_rate and scan_rate defaults
 
 
@@ -28,7 +32,8 @@ def test_recorded_run_has_every_message_the_stack_sent(ros_env, tmp_path):
 
     from fusion_nav.nodes.qos import SENSOR_QOS
     bag = tmp_path / 'run'
-    opts = LaunchOptions(map=PAPER, goal=GOAL, rtf=4.0, log_dir=str(tmp_path / 'logs'),
+    opts = LaunchOptions(map=PAPER, start=START, goal=GOAL, rtf=4.0,
+                         log_dir=str(tmp_path / 'logs'),
                          record=str(bag), extra={'sim_base': {'lockstep': True}})
     stack = Stack(opts, env=ros_env)
     probe_scans = []
@@ -38,7 +43,7 @@ def test_recorded_run_has_every_message_the_stack_sent(ros_env, tmp_path):
         probe.create_subscription(LaserScan, 'scan', probe_scans.append, SENSOR_QOS)
         stack.executor.add_node(probe)
         stack.send_goal(*GOAL)
-        outcome = stack.wait_outcome(260.0)
+        outcome = stack.wait_outcome(120.0)
         plans = [p.copy() for p in stack.monitor.plans]
     finally:
         stack.close()
@@ -57,7 +62,8 @@ def test_recorded_run_has_every_message_the_stack_sent(ros_env, tmp_path):
         steps = np.round(np.diff(t) / dt)
         assert (steps == 1).all(), (topic, np.unique(steps, return_counts=True))
         assert len(t) == round((t[-1] - t[0]) / dt) + 1
-        assert t[-1] - t[0] > 60.0                          # the whole drive is in the bag
+        # the whole drive is in the bag: no drive is shorter than the straight line at v_max
+        assert t[-1] - t[0] >= math.hypot(GOAL[0] - START[0], GOAL[1] - START[1]) / V_MAX
     assert len(msgs['/tf']) == len(msgs['/odom'])
     # commands once per control period of simulated time while driving
     t_cmd = np.array([t for t, _ in msgs['/cmd_vel']]) * 1e-9
