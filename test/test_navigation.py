@@ -63,7 +63,7 @@ def test_random_unknown_obstacles_are_deterministic_per_seed():
     grid = room()
     a = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0), obstacles=2, seed=3, timeout_s=40.0)
     b = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0), obstacles=2, seed=3, timeout_s=40.0)
-    c = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0), obstacles=2, seed=4, timeout_s=40.0)
+    c = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 0.0), obstacles=2, seed=4, timeout_s=1.0)
     np.testing.assert_array_equal(a.track, b.track)
     assert a.obstacles == b.obstacles and a.obstacles != c.obstacles
     assert len(a.obstacles['boxes']) == 2
@@ -114,7 +114,7 @@ def test_noisy_lidar_runs_are_deterministic_per_seed():
     cfg = LidarConfig(noise_std=0.03)
     a = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 8.0), lidar_cfg=cfg, seed=4)
     b = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 8.0), lidar_cfg=cfg, seed=4)
-    c = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 8.0), lidar_cfg=cfg, seed=5)
+    c = run_navigation(grid, (0.0, 0.0, 0.0), (10.0, 8.0), lidar_cfg=cfg, seed=5, timeout_s=5.0)
     np.testing.assert_array_equal(a.track, b.track)
-    assert not np.array_equal(a.track, c.track)
+    assert not np.array_equal(a.track[:len(c.track)], c.track)   # other noise, other drive
     assert a.reached and a.collisions == 0
