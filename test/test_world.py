@@ -72,6 +72,65 @@ def test_moving_obstacle_moves_and_bounces_off_a_wall():
     assert w.time == 0.0
 
 
+def test_moving_discs_collide_head_on_and_swap_velocities():
+    """Equal masses, head on: an elastic collision swaps the two velocities (physics), and
+    the discs never pass through each other."""
+    w = World(open_grid(), moving=[MovingObstacle(-1.0, 0.0, 0.3, 0.5, 0.0),
+                                   MovingObstacle(1.0, 0.0, 0.3, -0.3, 0.0)])
+    gaps = []
+    for _ in range(60):                      # 3 s; they meet after (2 - 0.6) / 0.8 = 1.75 s
+        w.advance(0.05)
+        gaps.append(w.moving[1, 0] - w.moving[0, 0])
+    np.testing.assert_allclose(w.moving[:, 3:5], [[-0.3, 0.0], [0.5, 0.0]], atol=1e-12)
+    assert min(gaps) >= 0.6 - 0.8 * 0.05     # at most one step's approach into each other
+    assert w.moving[0, 0] < w.moving[1, 0]   # left stays left
+    np.testing.assert_allclose(w.moving[:, 1], 0.0)
+
+
+def test_moving_discs_glancing_collision_keeps_momentum_and_energy():
+    """A glancing hit: the velocity components along the line of centres are exchanged, the
+    tangential ones kept: total momentum and kinetic energy as before (equal masses)."""
+    a = MovingObstacle(-1.0, 0.2, 0.3, 0.6, 0.0)
+    b = MovingObstacle(0.0, -0.1, 0.2, 0.0, 0.0)
+    w = World(open_grid(), moving=[a, b])
+    v0 = w.moving[:, 3:5].copy()
+    for _ in range(80):
+        w.advance(0.025)
+    v1 = w.moving[:, 3:5]
+    assert np.linalg.norm(v1[1]) > 0.1                   # b was hit
+    np.testing.assert_allclose(v1.sum(axis=0), v0.sum(axis=0), atol=1e-12)
+    np.testing.assert_allclose((v1 ** 2).sum(), (v0 ** 2).sum(), rtol=1e-12)
+    # b is pushed along the line of centres at the contact: away from a, down and right
+    assert v1[1, 0] > 0.0 and v1[1, 1] < 0.0
+    assert np.hypot(*(w.moving[0, :2] - w.moving[1, :2])) > 0.5
+
+
+def test_many_moving_discs_in_a_box_never_overlap_and_keep_their_energy():
+    data = np.zeros((40, 40), np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100     # a 4 m walled box
+    rng = np.random.default_rng(7)
+    centres = [(x, y) for x in (0.8, 1.6, 2.4, 3.2) for y in (0.8, 2.0, 3.2)]
+    discs = [MovingObstacle(x, y, 0.25, *rng.uniform(-0.6, 0.6, 2)) for x, y in centres]
+    w = World(GridMap(data, 0.1, (0.0, 0.0, 0.0)), moving=discs)
+    energy = (w.moving[:, 3:5] ** 2).sum()
+    worst = np.inf
+    for _ in range(600):                                          # 30 s
+        w.advance(0.05)
+        d = np.hypot(*(w.moving[:, None, :2] - w.moving[None, :, :2]).transpose(2, 0, 1))
+        worst = min(worst, (d + np.eye(len(d)) * 9.0).min())
+    np.testing.assert_allclose((w.moving[:, 3:5] ** 2).sum(), energy, rtol=1e-9)
+    assert worst >= 0.5 - 2 * 0.85 * 0.05                        # two discs' one-step reach
+
+
+def test_random_moving_obstacles_start_apart():
+    path = np.stack([np.linspace(0.0, 12.0, 50), np.zeros(50)], axis=1)
+    for seed in range(20):
+        mov = random_moving_obstacles(path, 8, np.random.default_rng(seed), radius=0.3)
+        xy = np.array([(m.x, m.y) for m in mov])
+        d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1)) + np.eye(len(xy)) * 9.0
+        assert d.min() > 0.6 + 0.05
+
+
 def test_occupancy_rasterises_every_shape():
     w = World(open_grid(), circles=[CircleObstacle(2.0, 0.0, 0.25)],
               boxes=[BoxObstacle(0.0, 1.0, 1.0, 2.0)],
@@ -148,13 +207,13 @@ def test_box_clearance_and_wall_gap():
 
 def test_random_moving_obstacles_start_clear_of_walls():
     data = np.zeros((60, 140), np.int8)
-    data[44:, :] = 100                               # solid above y = 1.4
-    grid = GridMap(data, 0.1, (-1.0, -3.0, 0.0))
+    data[42:, :] = 100                               # solid above y = 1.2: no start 1-2 m
+    grid = GridMap(data, 0.1, (-1.0, -3.0, 0.0))     # above the path is 0.35 m clear of it
     w = World(grid)
     path = np.stack([np.linspace(0.0, 12.0, 50), np.zeros(50)], axis=1)
     mov = random_moving_obstacles(path, 6, np.random.default_rng(2), radius=0.3, world=w)
     for m in mov:
-        assert m.y < 0.0 and w.static_distance(np.array([[m.x, m.y]]))[0] > 0.3
+        assert -2.0 <= m.y <= -1.0 and -1.0 + 0.35 < m.x < 13.0 - 0.35
 
 
 def test_passage_check_is_conservative_at_the_gap_width():

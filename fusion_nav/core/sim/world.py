@@ -2,8 +2,8 @@
 
 ``World`` holds the ground-truth static ``GridMap`` (occupied = 100; unknown cells count as
 free here), unknown static obstacles (circles and axis-aligned boxes, in the world frame) and
-moving circles with constant velocity that bounce off the map bounds and every static
-obstacle. It answers the exact distance from points to everything (collision, clearance) and
+moving circles with constant velocity that bounce off the map bounds, every static obstacle
+and each other (solid discs never pass through one another). It answers the exact distance from points to everything (collision, clearance) and
 rasterises everything to a grid. ``random_obstacles_on_path`` and ``random_moving_obstacles``
 place random obstacles along a path (``scenario.build_world`` is their caller); ``PassageCheck``
 tells whether a disc still gets from start to goal.
@@ -143,13 +143,37 @@ def box_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     return np.hypot(dx, dy).min(axis=1)
 
 
+def collide_discs(discs: np.ndarray, before: np.ndarray) -> None:
+    """Elastic collisions of equal-mass moving discs, in place: ``discs`` (M, 5) rows
+    (x, y, r, vx, vy) just moved from the centres ``before`` (M, 2). Two discs that overlap
+    and approach each other along the line of their centres exchange their velocity
+    components along that line (momentum and kinetic energy kept) and both go back to
+    their centres before the move, so that solid discs never pass through one another.
+    Pairs are resolved in index order."""
+    gap = np.hypot(*(discs[:, None, :2] - discs[None, :, :2]).transpose(2, 0, 1))
+    near = np.triu(gap < discs[:, None, 2] + discs[None, :, 2], 1)
+    for i, j in zip(*np.nonzero(near)):
+        n = discs[j, :2] - discs[i, :2]              # again: an earlier pair may have moved i
+        dist = math.hypot(n[0], n[1])
+        if dist >= discs[i, 2] + discs[j, 2] or dist == 0.0:
+            continue
+        n = n / dist
+        closing = float((discs[i, 3:5] - discs[j, 3:5]) @ n)
+        if closing <= 0.0:                              # already moving apart
+            continue
+        discs[i, 3:5] -= closing * n
+        discs[j, 3:5] += closing * n
+        discs[i, :2] = before[i]
+        discs[j, :2] = before[j]
+
+
 class World:
     """Ground truth for the simulator: static grid + unknown circles/boxes + moving circles.
 
     ``bounds_are_walls``: the map's outer edge is an obstacle (the lidar sees it, the robot
     collides with it). Moving obstacles keep their current state; ``reset()`` restores it.
-    They bounce off the static obstacles and the map edge but not off each other or the robot
-    (they do not react to it: a disc that runs into the robot is a contact).
+    They bounce off the static obstacles, the map edge and each other (``collide_discs``) but
+    not off the robot (they do not react to it: a disc that runs into the robot is a contact).
     """
 
     def __init__(self, grid: GridMap, circles: Iterable[CircleObstacle] = (),
@@ -208,10 +232,13 @@ class World:
         trial_y[:, 1] += m[:, 4] * dt
         d = self.static_distance(np.concatenate([m[:, :2], trial_x, trial_y]))
         stuck = d[:k] < m[:, 2]                                       # let stuck ones escape
+        before = m[:, :2].copy()
         for axis, trial in ((0, trial_x), (1, trial_y)):
             hit = (d[(axis + 1) * k:(axis + 2) * k] < m[:, 2]) & ~stuck
             m[~hit, axis] = trial[~hit, axis]
             m[hit, 3 + axis] *= -1.0
+        if k > 1:
+            collide_discs(m, before)
 
     # ----------------------------------------------------------------- distances
     def _to_map(self, points: np.ndarray) -> np.ndarray:
@@ -543,7 +570,7 @@ def random_moving_obstacles(path: np.ndarray, n: int, rng: np.random.Generator,
     ``margin``) of start or goal (``start_xy`` / ``goal_xy``, default the path's ends) or,
     with ``world`` given, off
     the map or within ``radius + margin`` of a static obstacle (the grid, the map edge, the
-    world's circles and boxes). ScenarioError when the path is too short or after
+    world's circles and boxes), and within ``margin`` of an earlier disc. ScenarioError when the path is too short or after
     ``max_tries`` draws of one disc."""
     path = np.asarray(path, float)
     seg, s = _arc_lengths(path)
@@ -567,6 +594,8 @@ def random_moving_obstacles(path: np.ndarray, n: int, rng: np.random.Generator,
             normal = normal * rng.choice([-1.0, 1.0])
             p0 = base + normal * rng.uniform(1.0, 2.0)
             if np.hypot(*(ends - p0).T).min() <= robot_radius + radius + end_margin:
+                continue
+            if any(math.hypot(p0[0] - o.x, p0[1] - o.y) <= radius + o.r + margin for o in out):
                 continue
             if world is None or (world.contains_point(p0)
                                  and world.static_distance(p0[None])[0] > radius + margin):
