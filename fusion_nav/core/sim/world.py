@@ -602,7 +602,8 @@ def random_moving_obstacles(path: np.ndarray, n: int, rng: np.random.Generator,
                 break
         else:
             raise ScenarioError(f'could not place moving obstacle {i + 1} of {n} clear of the '
-                                f'static obstacles, start and goal in {max_tries} tries')
+                                f'static obstacles, start, goal and the other discs in '
+                                f'{max_tries} tries')
         v = -normal * speed + 0.0                      # + 0.0: no -0.0 in describe()
         out.append(MovingObstacle(float(p0[0]), float(p0[1]), radius, float(v[0]), float(v[1])))
     return out
