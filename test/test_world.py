@@ -72,53 +72,62 @@ def test_moving_obstacle_moves_and_bounces_off_a_wall():
     assert w.time == 0.0
 
 
-def test_moving_discs_collide_head_on_and_swap_velocities():
-    """Equal masses, head on: an elastic collision swaps the two velocities (physics), and
-    the discs never pass through each other."""
-    w = World(open_grid(), moving=[MovingObstacle(-1.0, 0.0, 0.3, 0.5, 0.0),
-                                   MovingObstacle(1.0, 0.0, 0.3, -0.3, 0.0)])
+def test_moving_discs_collide_head_on_and_both_turn_back():
+    """Head on, each disc bounces off the other as off a wall: both velocities reverse, the
+    speeds kept, and the discs never pass through each other."""
+    w = World(open_grid(), moving=[MovingObstacle(2.0, 0.0, 0.3, 0.5, 0.0),
+                                   MovingObstacle(4.0, 0.0, 0.3, -0.3, 0.0)])
     gaps = []
     for _ in range(60):                      # 3 s; they meet after (2 - 0.6) / 0.8 = 1.75 s
         w.advance(0.05)
         gaps.append(w.moving[1, 0] - w.moving[0, 0])
-    np.testing.assert_allclose(w.moving[:, 3:5], [[-0.3, 0.0], [0.5, 0.0]], atol=1e-12)
+    np.testing.assert_allclose(w.moving[:, 3:5], [[-0.5, 0.0], [0.3, 0.0]], atol=1e-12)
     assert min(gaps) >= 0.6 - 0.8 * 0.05     # at most one step's approach into each other
     assert w.moving[0, 0] < w.moving[1, 0]   # left stays left
     np.testing.assert_allclose(w.moving[:, 1], 0.0)
 
 
-def test_moving_discs_glancing_collision_keeps_momentum_and_energy():
-    """A glancing hit: the velocity components along the line of centres are exchanged, the
-    tangential ones kept: total momentum and kinetic energy as before (equal masses)."""
+def test_a_disc_running_into_a_still_one_bounces_off_it_as_off_a_wall():
+    """A glancing hit on a disc standing still: the mover's velocity is mirrored at the line
+    of centres at contact (tangential part kept, normal part reversed); the still one, not
+    heading toward it, stays still."""
     a = MovingObstacle(-1.0, 0.2, 0.3, 0.6, 0.0)
     b = MovingObstacle(0.0, -0.1, 0.2, 0.0, 0.0)
     w = World(open_grid(), moving=[a, b])
-    v0 = w.moving[:, 3:5].copy()
+    v0, contact = np.array([0.6, 0.0]), None
     for _ in range(80):
+        before = w.moving[:, :2].copy()
         w.advance(0.025)
-    v1 = w.moving[:, 3:5]
-    assert np.linalg.norm(v1[1]) > 0.1                   # b was hit
-    np.testing.assert_allclose(v1.sum(axis=0), v0.sum(axis=0), atol=1e-12)
-    np.testing.assert_allclose((v1 ** 2).sum(), (v0 ** 2).sum(), rtol=1e-12)
-    # b is pushed along the line of centres at the contact: away from a, down and right
-    assert v1[1, 0] > 0.0 and v1[1, 1] < 0.0
-    assert np.hypot(*(w.moving[0, :2] - w.moving[1, :2])) > 0.5
+        if contact is None and w.moving[0, 4] != 0.0:
+            contact = before[1] - (before[0] + v0 * 0.025)   # the overlap the step would make
+            assert np.linalg.norm(contact) < 0.5 <= np.linalg.norm(before[1] - before[0])
+            np.testing.assert_allclose(w.moving[:, :2], before)   # the step not made
+    assert contact is not None
+    n = contact / np.linalg.norm(contact)
+    mirrored = v0 - 2.0 * (v0 @ n) * n       # the reflection, worked out here
+    np.testing.assert_allclose(w.moving[0, 3:5], mirrored, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(w.moving[0, 3:5]), 0.6, rtol=1e-12)
+    np.testing.assert_allclose(w.moving[1, 3:5], [0.0, 0.0])
+    assert w.moving[0, 4] > 0.0                           # deflected up, away from b
 
 
-def test_many_moving_discs_in_a_box_never_overlap_and_keep_their_energy():
+def test_many_moving_discs_in_a_box_never_overlap_and_keep_their_speeds():
     data = np.zeros((40, 40), np.int8)
     data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100     # a 4 m walled box
     rng = np.random.default_rng(7)
     centres = [(x, y) for x in (0.8, 1.6, 2.4, 3.2) for y in (0.8, 2.0, 3.2)]
     discs = [MovingObstacle(x, y, 0.25, *rng.uniform(-0.6, 0.6, 2)) for x, y in centres]
     w = World(GridMap(data, 0.1, (0.0, 0.0, 0.0)), moving=discs)
-    energy = (w.moving[:, 3:5] ** 2).sum()
-    worst = np.inf
+    speeds = np.hypot(w.moving[:, 3], w.moving[:, 4])
+    worst, turned = np.inf, 0
     for _ in range(600):                                          # 30 s
+        v = w.moving[:, 3:5].copy()
         w.advance(0.05)
+        turned += int((w.moving[:, 3:5] != v).any(axis=1).sum())
         d = np.hypot(*(w.moving[:, None, :2] - w.moving[None, :, :2]).transpose(2, 0, 1))
         worst = min(worst, (d + np.eye(len(d)) * 9.0).min())
-    np.testing.assert_allclose((w.moving[:, 3:5] ** 2).sum(), energy, rtol=1e-9)
+    np.testing.assert_allclose(np.hypot(w.moving[:, 3], w.moving[:, 4]), speeds, rtol=1e-9)
+    assert turned > 50                                            # bounces did happen
     assert worst >= 0.5 - 2 * 0.85 * 0.05                        # two discs' one-step reach
 
 

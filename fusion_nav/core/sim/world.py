@@ -3,7 +3,7 @@
 ``World`` holds the ground-truth static ``GridMap`` (occupied = 100; unknown cells count as
 free here), unknown static obstacles (circles and axis-aligned boxes, in the world frame) and
 moving circles with constant velocity that bounce off the map bounds, every static obstacle
-and each other (solid discs never pass through one another). It answers the exact distance from points to everything (collision, clearance) and
+and each other (solid discs never pass through one another; a bounce keeps the speed). It answers the exact distance from points to everything (collision, clearance) and
 rasterises everything to a grid. ``random_obstacles_on_path`` and ``random_moving_obstacles``
 place random obstacles along a path (``scenario.build_world`` is their caller); ``PassageCheck``
 tells whether a disc still gets from start to goal.
@@ -144,12 +144,12 @@ def box_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
 
 
 def collide_discs(discs: np.ndarray, before: np.ndarray) -> None:
-    """Elastic collisions of equal-mass moving discs, in place: ``discs`` (M, 5) rows
-    (x, y, r, vx, vy) just moved from the centres ``before`` (M, 2). Two discs that overlap
-    and approach each other along the line of their centres exchange their velocity
-    components along that line (momentum and kinetic energy kept) and both go back to
-    their centres before the move, so that solid discs never pass through one another.
-    Pairs are resolved in index order."""
+    """Moving discs bounce off each other as off a wall, in place: ``discs`` (M, 5) rows
+    (x, y, r, vx, vy) just moved from the centres ``before`` (M, 2). When two discs overlap
+    and approach each other, each one heading toward the other has the velocity component
+    along the line of centres reversed (its speed kept, as at a wall: the discs keep the
+    speeds the scenario gave them), and both go back to their centres before the move, so
+    that solid discs never pass through one another. Pairs are resolved in index order."""
     gap = np.hypot(*(discs[:, None, :2] - discs[None, :, :2]).transpose(2, 0, 1))
     near = np.triu(gap < discs[:, None, 2] + discs[None, :, 2], 1)
     for i, j in zip(*np.nonzero(near)):
@@ -158,11 +158,13 @@ def collide_discs(discs: np.ndarray, before: np.ndarray) -> None:
         if dist >= discs[i, 2] + discs[j, 2] or dist == 0.0:
             continue
         n = n / dist
-        closing = float((discs[i, 3:5] - discs[j, 3:5]) @ n)
-        if closing <= 0.0:                              # already moving apart
+        toward_j, toward_i = float(discs[i, 3:5] @ n), -float(discs[j, 3:5] @ n)
+        if toward_j + toward_i <= 0.0:                  # already moving apart
             continue
-        discs[i, 3:5] -= closing * n
-        discs[j, 3:5] += closing * n
+        if toward_j > 0.0:
+            discs[i, 3:5] -= 2.0 * toward_j * n
+        if toward_i > 0.0:
+            discs[j, 3:5] += 2.0 * toward_i * n
         discs[i, :2] = before[i]
         discs[j, :2] = before[j]
 
