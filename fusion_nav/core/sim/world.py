@@ -3,8 +3,9 @@
 ``World`` holds the ground-truth static ``GridMap`` (occupied = 100; unknown cells count as
 free here), unknown static obstacles (circles and axis-aligned boxes, in the world frame) and
 moving circles with constant velocity that bounce off the map bounds, every static obstacle
-and each other (solid discs never pass through one another; a bounce keeps the speed). It answers the exact distance from points to everything (collision, clearance) and
-rasterises everything to a grid. ``random_obstacles_on_path`` and ``random_moving_obstacles``
+and each other (solid discs never pass through one another; a bounce keeps the speed). It
+answers the exact distance from points to everything (collision, clearance) and rasterises
+everything to a grid. ``random_obstacles_on_path`` and ``random_moving_obstacles``
 place random obstacles along a path (``scenario.build_world`` is their caller); ``PassageCheck``
 tells whether a disc still gets from start to goal.
 """
@@ -570,10 +571,10 @@ def random_moving_obstacles(path: np.ndarray, n: int, rng: np.random.Generator,
 
     A start is redrawn when it lies within ``robot_radius + radius + end_margin`` [m] (default
     ``margin``) of start or goal (``start_xy`` / ``goal_xy``, default the path's ends) or,
-    with ``world`` given, off
-    the map or within ``radius + margin`` of a static obstacle (the grid, the map edge, the
-    world's circles and boxes), and within ``margin`` of an earlier disc. ScenarioError when the path is too short or after
-    ``max_tries`` draws of one disc."""
+    with ``world`` given, off the map or within ``radius + margin`` of a static obstacle (the
+    grid, the map edge, the world's circles and boxes), and within ``margin`` of an earlier
+    disc. ScenarioError when the path is too short or after ``max_tries`` draws of one
+    disc."""
     path = np.asarray(path, float)
     seg, s = _arc_lengths(path)
     if isinstance(n, bool) or not (isinstance(n, (int, np.integer)) and n >= 0):
