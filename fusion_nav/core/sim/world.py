@@ -2,9 +2,10 @@
 
 ``World`` holds the ground-truth static ``GridMap`` (occupied = 100; unknown cells count as
 free here), unknown static obstacles (circles and axis-aligned boxes, in the world frame) and
-moving circles with constant velocity that bounce off the map bounds and every static
-obstacle. It answers the exact distance from points to everything (collision, clearance) and
-rasterises everything to a grid. ``random_obstacles_on_path`` and ``random_moving_obstacles``
+moving circles with constant velocity that bounce off the map bounds, every static obstacle
+and each other (solid discs never pass through one another; a bounce keeps the speed). It
+answers the exact distance from points to everything (collision, clearance) and rasterises
+everything to a grid. ``random_obstacles_on_path`` and ``random_moving_obstacles``
 place random obstacles along a path (``scenario.build_world`` is their caller); ``PassageCheck``
 tells whether a disc still gets from start to goal.
 """
@@ -143,13 +144,39 @@ def box_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     return np.hypot(dx, dy).min(axis=1)
 
 
+def collide_discs(discs: np.ndarray, before: np.ndarray) -> None:
+    """Moving discs bounce off each other as off a wall, in place: ``discs`` (M, 5) rows
+    (x, y, r, vx, vy) just moved from the centres ``before`` (M, 2). When two discs overlap
+    and approach each other, each one heading toward the other has the velocity component
+    along the line of centres reversed (its speed kept, as at a wall: the discs keep the
+    speeds the scenario gave them), and both go back to their centres before the move, so
+    that solid discs never pass through one another. Pairs are resolved in index order."""
+    gap = np.hypot(*(discs[:, None, :2] - discs[None, :, :2]).transpose(2, 0, 1))
+    near = np.triu(gap < discs[:, None, 2] + discs[None, :, 2], 1)
+    for i, j in zip(*np.nonzero(near)):
+        n = discs[j, :2] - discs[i, :2]              # again: an earlier pair may have moved i
+        dist = math.hypot(n[0], n[1])
+        if dist >= discs[i, 2] + discs[j, 2] or dist == 0.0:
+            continue
+        n = n / dist
+        toward_j, toward_i = float(discs[i, 3:5] @ n), -float(discs[j, 3:5] @ n)
+        if toward_j + toward_i <= 0.0:                  # already moving apart
+            continue
+        if toward_j > 0.0:
+            discs[i, 3:5] -= 2.0 * toward_j * n
+        if toward_i > 0.0:
+            discs[j, 3:5] += 2.0 * toward_i * n
+        discs[i, :2] = before[i]
+        discs[j, :2] = before[j]
+
+
 class World:
     """Ground truth for the simulator: static grid + unknown circles/boxes + moving circles.
 
     ``bounds_are_walls``: the map's outer edge is an obstacle (the lidar sees it, the robot
     collides with it). Moving obstacles keep their current state; ``reset()`` restores it.
-    They bounce off the static obstacles and the map edge but not off each other or the robot
-    (they do not react to it: a disc that runs into the robot is a contact).
+    They bounce off the static obstacles, the map edge and each other (``collide_discs``) but
+    not off the robot (they do not react to it: a disc that runs into the robot is a contact).
     """
 
     def __init__(self, grid: GridMap, circles: Iterable[CircleObstacle] = (),
@@ -208,10 +235,13 @@ class World:
         trial_y[:, 1] += m[:, 4] * dt
         d = self.static_distance(np.concatenate([m[:, :2], trial_x, trial_y]))
         stuck = d[:k] < m[:, 2]                                       # let stuck ones escape
+        before = m[:, :2].copy()
         for axis, trial in ((0, trial_x), (1, trial_y)):
             hit = (d[(axis + 1) * k:(axis + 2) * k] < m[:, 2]) & ~stuck
             m[~hit, axis] = trial[~hit, axis]
             m[hit, 3 + axis] *= -1.0
+        if k > 1:
+            collide_discs(m, before)
 
     # ----------------------------------------------------------------- distances
     def _to_map(self, points: np.ndarray) -> np.ndarray:
@@ -541,10 +571,10 @@ def random_moving_obstacles(path: np.ndarray, n: int, rng: np.random.Generator,
 
     A start is redrawn when it lies within ``robot_radius + radius + end_margin`` [m] (default
     ``margin``) of start or goal (``start_xy`` / ``goal_xy``, default the path's ends) or,
-    with ``world`` given, off
-    the map or within ``radius + margin`` of a static obstacle (the grid, the map edge, the
-    world's circles and boxes). ScenarioError when the path is too short or after
-    ``max_tries`` draws of one disc."""
+    with ``world`` given, off the map or within ``radius + margin`` of a static obstacle (the
+    grid, the map edge, the world's circles and boxes), and within ``margin`` of an earlier
+    disc. ScenarioError when the path is too short or after ``max_tries`` draws of one
+    disc."""
     path = np.asarray(path, float)
     seg, s = _arc_lengths(path)
     if isinstance(n, bool) or not (isinstance(n, (int, np.integer)) and n >= 0):
@@ -568,12 +598,15 @@ def random_moving_obstacles(path: np.ndarray, n: int, rng: np.random.Generator,
             p0 = base + normal * rng.uniform(1.0, 2.0)
             if np.hypot(*(ends - p0).T).min() <= robot_radius + radius + end_margin:
                 continue
+            if any(math.hypot(p0[0] - o.x, p0[1] - o.y) <= radius + o.r + margin for o in out):
+                continue
             if world is None or (world.contains_point(p0)
                                  and world.static_distance(p0[None])[0] > radius + margin):
                 break
         else:
             raise ScenarioError(f'could not place moving obstacle {i + 1} of {n} clear of the '
-                                f'static obstacles, start and goal in {max_tries} tries')
+                                f'static obstacles, start, goal and the other discs in '
+                                f'{max_tries} tries')
         v = -normal * speed + 0.0                      # + 0.0: no -0.0 in describe()
         out.append(MovingObstacle(float(p0[0]), float(p0[1]), radius, float(v[0]), float(v[1])))
     return out
