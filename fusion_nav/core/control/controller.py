@@ -270,7 +270,7 @@ class FusionController:
         if len(self.path) < 2:
             return 0.0
         hi = int(np.searchsorted(self._path_s, self._s + 3.0 + self.cfg.lookahead_m, side='right'))
-        hi = min(max(hi, self._prog + 2), len(self.path))
+        hi = min(hi + 1, len(self.path))     # through the segment that holds s + 3 m + L
         a, b = self.path[self._prog:hi - 1], self.path[self._prog + 1:hi]
         d = b - a
         L2 = (d ** 2).sum(axis=1)
