@@ -16,6 +16,7 @@ from fusion_nav.core.control.controller import (
     NavStatus,
     _visible,
 )
+from fusion_nav.core.control.escape import GuardDecision
 from fusion_nav.core.control.predictive import MovingObstacles
 from fusion_nav.core.control.presets import load_preset
 from fusion_nav.core.errors import ConfigError
@@ -214,7 +215,7 @@ def test_idle_is_a_zero_command_and_a_held_status_brakes_along_the_arc():
     assert out.w == pytest.approx(2.0 * 0.01 / 0.05, abs=1e-12)
 
 
-# --- the goal ----------------------------------------------------------------------------------
+# --- the goal --------------------------------------------------------------------------------
 
 def test_at_the_goal_a_rolling_base_brakes_first_and_stays_at_the_goal():
     ctrl = ctrl_on([(0, 0), (2, 0)], goal_yaw=0.0)
@@ -279,7 +280,7 @@ def test_goal_yaw_within_tolerance_or_not_asked_for_is_reached():
         'rotating to the goal yaw'
 
 
-# --- turning in place toward the local goal ----------------------------------------------------
+# --- turning in place toward the local goal --------------------------------------------------
 
 def test_turn_in_place_hysteresis_and_command():
     """Goal 2.5 rad off the heading (> rotate_in_place_angle 2): turn in place at
@@ -359,7 +360,7 @@ def test_turn_in_place_ignores_a_local_goal_on_the_robot():
     assert ctrl._turning
 
 
-# --- the speed caps handed to the DWA ----------------------------------------------------------
+# --- the speed caps handed to the DWA --------------------------------------------------------
 
 @pytest.fixture
 def dwa_calls(monkeypatch):
@@ -425,7 +426,7 @@ def test_a_near_moving_obstacle_caps_v_at_its_slow_speed(dwa_calls):
     assert dwa_calls.calls[-1][1]['max_speed'] is None
 
 
-# --- the line-of-sight test ----------------------------------------------------------------------
+# --- the line-of-sight test ------------------------------------------------------------------
 
 def brute_gap(p, targets, obstacles, n=2001):
     """Oracle: least distance of the obstacle points to n samples of each segment p-target."""
@@ -481,7 +482,7 @@ def test_visible_hand_cases():
     assert _visible(p, targets, np.array([(9.0, 9.0), (-5, 1)]), 0.5).tolist() == [True] * 3
 
 
-# --- progress along the path ------------------------------------------------------------------
+# --- progress along the path -----------------------------------------------------------------
 
 def test_progress_is_the_projection_onto_the_path_and_never_decreases():
     ctrl = ctrl_on([(10, 0)], path=line(0, 10, 1.0))
@@ -550,7 +551,7 @@ def test_progress_across_a_repeated_sample():
     assert ctrl._update_progress_index(np.array([1.5, 0.2]), NONE) == 1.5
 
 
-# --- the progress checker ---------------------------------------------------------------------
+# --- the progress checker --------------------------------------------------------------------
 
 def test_progress_checker_goal_metric():
     """Checkpoint at t = 0 at (0, 0), 5 m from the key point (5, 0): 0.5 m closer, or 0.5 m
@@ -618,3 +619,202 @@ def test_blocked_reasons_name_the_settings():
     out = ctrl.update(2.0, [0, 0.2, 0], [0.3, 0.5], None)
     assert out.reason == 'blocked: less than 0.25 m progress in 2 s'
     assert out.w == pytest.approx(0.5 * 0.26 / 0.3, abs=1e-12)
+
+
+# --- advancing the key points ----------------------------------------------------------------
+
+KPS = [(0, 0), (2, 0), (4, 0), (6, 0)]
+
+
+def _kp_ctrl(index=0, **cfg):
+    ctrl = ctrl_on(KPS, path=line(0, 6), **cfg)
+    ctrl.index = index
+    return ctrl
+
+
+@pytest.mark.parametrize('index, xy, s_robot, obs, want_index, why', [
+    (0, (0.3, 0.3), 0.3, [], 1, 'key point reached'),
+    (0, (0.5, 0.0), 0.5, [], 1, 'key point reached'),              # exactly 0.5 m
+    (1, (2.0, 0.51), 1.99, [], 1, ''),                             # 0.51 m: not reached
+    (0, (2.0, 0.4), 2.0, [], 2, 'key point reached'),              # passed 0, reached 1
+    (1, (3.0, 1.0), 1.0, [], 2, 'key point passed, skipped'),      # nearer (4, 0) than 1
+    (1, (4.0, 2.0), 1.0, [], 1, ''),                               # exactly as near: not
+    (1, (2.0, 0.6), 2.0, [], 2, 'key point passed, skipped'),      # as far along as it
+    (1, (2.0, 0.6), 1.99, [], 1, ''),
+    (1, (3.0, 1.0), 2.5, [(3.5, 0.5)], 1, ''),                     # (4, 0) not in sight
+    (3, (5.0, 0.6), 6.0, [], 3, ''),                               # never past the goal
+])
+def test_advance_key_points(index, xy, s_robot, obs, want_index, why):
+    ctrl = _kp_ctrl(index)
+    obs = np.array(obs, float).reshape(-1, 2)
+    assert ctrl._advance_keypoints(np.array(xy, float), s_robot, obs) == why
+    assert ctrl.index == want_index
+    np.testing.assert_array_equal(ctrl.key_points, KPS)
+
+
+def test_waypoint_reach_grows_with_the_turning_radius():
+    from fusion_nav.core.control.robot import RobotConfig
+    assert FusionController(ROBOT, DWA).waypoint_reach == 0.5        # 0.9 * 1 / (2 pi) < 0.5
+    slow = RobotConfig(v_max=0.9, w_max=0.76)
+    ctrl = FusionController(slow, DWA)
+    assert ctrl.waypoint_reach == pytest.approx(0.9 * 0.9 / 0.76, abs=1e-12)
+    ctrl.set_path(KPS, line(0, 6))
+    ctrl._advance_keypoints(np.array([1.0, 0.0]), 1.0, NONE)          # 1 m < 1.066 m
+    assert ctrl.index == 2
+    ctrl = FusionController(slow, DWA, ControllerConfig(waypoint_turn_factor=0.0))
+    assert ctrl.waypoint_reach == 0.5
+
+
+def test_a_passed_key_point_whose_successor_is_covered_moves_that_one_along_the_path():
+    # (4.05, 0) covers (4, 0) (0.05 m < 0.3 m) and cuts the sight line to it: key point 1 is
+    # passed all the same; key point 2 moves to the first free sample after it, (4.5, 0)
+    # (0.45 m from the point, 0.25 m from the sight line (3, 1) -> (4.5, 0))
+    ctrl = _kp_ctrl(1)
+    why = ctrl._advance_keypoints(np.array([3.0, 1.0]), 2.5, np.array([(4.05, 0.0)]))
+    assert why == 'key point covered by an obstacle, moved along the path'
+    assert ctrl.index == 2
+    np.testing.assert_array_equal(ctrl.key_points, [(0, 0), (2, 0), (4.5, 0), (6, 0)])
+    ctrl = _kp_ctrl(1, detour_search_m=0.0)
+    why = ctrl._advance_keypoints(np.array([3.0, 1.0]), 2.5, np.array([(4.05, 0.0)]))
+    assert why == 'key point covered by an obstacle, skipped' and ctrl.index == 3
+
+
+def test_a_hidden_key_point_moves_along_the_path():
+    # (1.6, 0): 0.4 m from (2, 0) (not covering it) but on the sight line within 0.6 m of it
+    ctrl = _kp_ctrl(1)
+    why = ctrl._advance_keypoints(np.array([1.0, 0.0]), 1.0, np.array([(1.6, 0.0)]))
+    assert why == 'key point covered by an obstacle, moved along the path'
+    assert ctrl.index == 1
+    np.testing.assert_array_equal(ctrl.key_points[1], (2.5, 0))
+    assert ctrl._kp_s[1] == 2.5
+
+
+def test_reaching_a_key_point_starts_a_fresh_progress_window():
+    """progress_distance 1 m in 2 s: at t = 1.5 the robot (0.55 m on) reaches key point 0,
+    which starts a new window; at t = 2 it is not blocked."""
+    ctrl = ctrl_on([(1, 0), (5, 0)], path=line(0, 5), progress_time=2.0, progress_distance=1.0)
+    assert ctrl.update(0.0, [0, 0, 0], [0, 0], None).reason == 'following path'
+    out = ctrl.update(1.5, [0.55, 0, 0], [0, 0], None)
+    assert out.reason == 'key point reached' and ctrl.index == 1
+    assert ctrl._checkpoint[0] == 1.5 and ctrl._checkpoint[2] == pytest.approx(4.45)
+    out = ctrl.update(2.0, [0.55, 0, 0], [0, 0], None)
+    assert out.status is NavStatus.FOLLOWING and out.reason == 'following path'
+    assert ctrl.reason == 'following path'
+    assert ctrl.update(3.5, [0.55, 0, 0], [0, 0], None).status is NavStatus.BLOCKED
+
+
+def test_a_turn_in_place_counts_against_the_progress_window():
+    ctrl = ctrl_on([(-3, 0)], path=[(0, 0), (-3, 0)], progress_time=2.0)
+    assert ctrl.update(0.0, [0, 0, 0], [0, 0], None).reason.startswith('turning')
+    assert ctrl.update(1.9, [0, 0, 0], [0, 0], None).reason.startswith('turning')
+    ctrl.update(2.0, [0, 0, 0], [0, 0], None)
+    assert ctrl._checkpoint[0] == 0.0
+    out = ctrl.update(2.1, [0, 0.1, math.pi], [0, 0], None)
+    assert out.status is NavStatus.BLOCKED
+    assert out.reason == 'blocked: less than 0.5 m progress in 2 s'
+
+
+def test_lookahead_mode_keeps_the_key_point_index():
+    ctrl = ctrl_on(KPS, path=line(0, 6), mode='lookahead')
+    out = ctrl.update(0.0, [0.3, 0.0, 0.0], [0, 0], None)
+    assert ctrl.index == 0 and out.reason == 'following path'
+    np.testing.assert_array_equal(out.local_goal, (1.5, 0))
+
+
+# --- checking the input of a step ------------------------------------------------------------
+
+@pytest.mark.parametrize('t, pose, vel, obs, message', [
+    (math.nan, [0, 0, 0], [0, 0], None, 't must be finite, got nan'),
+    ('0', [0, 0, 0], [0, 0], None, "t must be a number, got '0'"),
+    (0.0, [0, 0], [0, 0], None,
+     'pose (3,) and velocity (2,) must be finite, got [0, 0], [0, 0]'),
+    (0.0, [0, 0, 0], [0, 0, 0], None,
+     'pose (3,) and velocity (2,) must be finite, got [0, 0, 0], [0, 0, 0]'),
+    (0.0, [0, math.inf, 0], [0, 0], None,
+     'pose (3,) and velocity (2,) must be finite, got [0, inf, 0], [0, 0]'),
+    (0.0, [0, 0, 0], [math.nan, 0], None,
+     'pose (3,) and velocity (2,) must be finite, got [0, 0, 0], [nan, 0]'),
+    (0.0, [0, 0, 0], [0, 0], [[1, 2, 3]], 'obstacles must have shape (N, 2), got (1, 3)'),
+    (0.0, [0, 0, 0], [0, 0], [1, 2], 'obstacles must have shape (N, 2), got (2,)'),
+    (0.0, 'abc', [0, 0], None, "could not convert string to float: 'abc'"),
+    (0.0, [0, 0, 0], [0, 0], 'xy', "could not convert string to float: 'xy'"),
+])
+def test_bad_input_fails_the_step_and_keeps_the_state(t, pose, vel, obs, message):
+    ctrl = ctrl_on([(3, 0)], path=line(0, 3))
+    out = ctrl.update(t, pose, vel, obs)
+    assert (out.v, out.w, out.status) == (0.0, 0.0, NavStatus.FAILED)
+    assert out.reason == f'bad input: {message}'
+    assert out.local_goal is None and out.dwa is None
+    assert (ctrl.status, ctrl.reason, ctrl._checkpoint) == (NavStatus.FOLLOWING,
+                                                            'following path', None)
+
+
+def test_bad_input_of_the_wrong_type_fails_the_step():
+    ctrl = ctrl_on([(3, 0)], path=line(0, 3))
+    out = ctrl.update(0.0, [0, 0, 0], {'v': 1}, None)
+    assert out.status is NavStatus.FAILED and out.reason.startswith('bad input: ')
+
+
+def test_input_shapes_accepted_and_unusable_obstacle_rows_dropped(dwa_calls):
+    ctrl = dwa_calls(ctrl_on([(3, 0)], path=line(0, 3), slow_near_goal=False))
+    for obs in (None, [], np.zeros((0, 3)), np.zeros((0, 2))):
+        out = ctrl.update(0.0, [[0.0, 0.0, 0.0]], [[0.0], [0.0]], obs)
+        assert out.status is NavStatus.FOLLOWING, obs
+        args = dwa_calls.calls[-1][0]
+        assert args[3].shape == (0, 2)
+        np.testing.assert_array_equal(args[0], (0.0, 0.0, 0.0))
+        np.testing.assert_array_equal(args[1], (0.0, 0.0))
+    rows = [(1.0, 2.0), (math.nan, 0.5), (0.5, math.inf), (-1.0, -2.0), (math.nan, math.nan)]
+    ctrl.update(0.1, (1.0, 0.0, 0.0), (0.1, 0.0), rows)
+    got = dwa_calls.calls[-1][0][3]
+    np.testing.assert_array_equal(got, [(1.0, 2.0), (-1.0, -2.0)])
+    assert got.dtype == np.float64 and got.flags.c_contiguous
+    ctrl.update(0.2, (1.0, 0.0, 0.0), (0.1, 0.0), [(1, 2)])
+    assert dwa_calls.calls[-1][0][3].dtype == np.float64
+
+
+# --- the escape guard's hand-over ------------------------------------------------------------
+
+def test_the_guard_replaces_the_command_only_while_following_near_moving_obstacles(
+        monkeypatch):
+    ctrl = ctrl_on([(5, 0)], path=line(0, 5))
+    asked = []
+
+    def fake(pose, vel, command, obstacles, moving, res=None):
+        asked.append((pose, vel, command, obstacles, moving, res))
+        return GuardDecision(-0.2, 0.7, True, 'emergency: test', 0.3, 0.1)
+
+    monkeypatch.setattr(ctrl, 'guard', fake)
+    disc = _disc(3.0, 0.0, -0.5, 0.0)
+    wall = np.array([(0.0, 3.0)])
+    out = ctrl.update(0.0, [0, 0, 0], [0.3, 0], wall, disc)
+    pose, vel, command, obstacles, moving, res = asked[-1]
+    np.testing.assert_array_equal(pose, (0, 0, 0))
+    np.testing.assert_array_equal(vel, (0.3, 0))
+    np.testing.assert_array_equal(obstacles, wall)
+    assert moving is disc and res is out.dwa and res is not None
+    assert command == (res.v, res.w)
+    assert (out.v, out.w, out.status, out.reason) == (-0.2, 0.7, NavStatus.FOLLOWING,
+                                                      'emergency: test')
+    np.testing.assert_array_equal(out.local_goal, (5, 0))
+    assert ctrl.reason == 'emergency: test'
+    n = len(asked)
+    for moving in (None, MovingObstacles(np.zeros((0, 7)))):
+        out = ctrl.update(0.1, [0, 0, 0], [0.3, 0], wall, moving)
+        assert out.reason == 'following path' and (out.v, out.w) == (out.dwa.v, out.dwa.w)
+    assert len(asked) == n
+    # braking at the goal is following: guarded; the goal reached is not
+    out = ctrl.update(0.2, [4.9, 0, 0], [0.3, 0], wall, disc)
+    assert out.reason == 'emergency: test' and len(asked) == n + 1
+    assert asked[-1][2] == (0.0, pytest.approx(0.0)) and asked[-1][5] is None
+    out = ctrl.update(0.3, [4.9, 0, 0], [0.0, 0], wall, disc)
+    assert out.status is NavStatus.REACHED and len(asked) == n + 1
+
+
+def test_a_kept_command_passes_unchanged(monkeypatch):
+    ctrl = ctrl_on([(5, 0)], path=line(0, 5))
+    monkeypatch.setattr(ctrl, 'guard', lambda *a, **k: GuardDecision(9.0, 9.0, False, 'x',
+                                                                      math.inf, 1.0))
+    out = ctrl.update(0.0, [0, 0, 0], [0.3, 0], None, _disc(3.0, 0.0, -0.5, 0.0))
+    assert out.reason == 'following path' and ctrl.reason == 'following path'
+    assert (out.v, out.w) == (out.dwa.v, out.dwa.w) and out.v < 9.0
