@@ -228,7 +228,8 @@ def test_at_the_goal_a_rolling_base_brakes_first_and_stays_at_the_goal():
     # rolled on to 0.5 m past the goal: still braking there, not driving back
     out = ctrl.update(0.1, [2.5, 0.0, 0.0], [0.3, 0.0], None)
     assert (out.v, out.w, out.reason) == (0.0, 0.0, 'at the goal: braking')
-    out = ctrl.update(0.2, [2.5, 0.0, 0.0], [0.04, 0.0], None)    # 0.04 m/s: at rest
+    dv = ROBOT.acc_v_max * ROBOT.dt
+    out = ctrl.update(0.2, [2.5, 0.0, 0.0], [dv, 0.0], None)      # one step from rest
     assert (out.v, out.w, out.status, out.reason) == (0.0, 0.0, NavStatus.REACHED,
                                                       'goal reached')
     np.testing.assert_array_equal(out.local_goal, (2, 0))
@@ -288,7 +289,8 @@ def test_turn_in_place_hysteresis_and_command():
     gx, gy = 3 * math.cos(2.5), 3 * math.sin(2.5)
     ctrl = ctrl_on([(gx, gy)], path=[(0, 0), (gx, gy)])
     out = ctrl.update(0.0, [0, 0, 0], [0.0, 3.0], None)
-    assert (out.v, out.reason) == (0.0, 'turning in place toward the path')
+    assert (out.v, out.status, out.reason) == (0.0, NavStatus.FOLLOWING,
+                                               'turning in place toward the path')
     assert out.w == pytest.approx(1.5 * 2.5, abs=1e-9)          # window 3 +/- pi / 2
     np.testing.assert_array_equal(out.local_goal, (gx, gy))
     assert ctrl.reason == 'turning in place toward the path'
@@ -309,7 +311,8 @@ def test_turn_in_place_brakes_first_and_is_capped():
     gx, gy = -3.0, 0.0
     ctrl = ctrl_on([(gx, gy)], path=[(0, 0), (gx, gy)])
     out = ctrl.update(0.0, [0, 0, 0], [0.5, 1.0], None)         # rolling: brake on the arc
-    assert (out.v, out.reason) == (0.0, 'braking to turn toward the path')
+    assert (out.v, out.status, out.reason) == (0.0, NavStatus.FOLLOWING,
+                                               'braking to turn toward the path')
     assert out.w == pytest.approx(0.92, abs=1e-12) and ctrl.reason == out.reason
     np.testing.assert_array_equal(out.local_goal, (gx, gy))
     # at rest: err = -pi (wrapped to [-pi, pi)), 1.5 * err = -4.71 within w_max; window
@@ -337,6 +340,12 @@ def test_turn_in_place_at_least_0_1_rad_s():
 def test_turn_in_place_limits():
     ctrl = ctrl_on([(-3.0, 0.0)], path=[(0, 0), (-3, 0)], rotate_in_place_angle=0.0)
     assert ctrl.update(0.0, [0, 0, 0], [0.0, 0.0], None).reason == 'following path'
+    # a limit below 1 rad: a goal 1 rad off is turned to
+    ctrl = ctrl_on([(3.0, 3 * math.tan(1.0))], path=[(0, 0), (3.0, 3 * math.tan(1.0))],
+                   rotate_in_place_angle=0.8, rotate_exit_angle=0.3)
+    out = ctrl.update(0.0, [0, 0, 0], [0.0, 0.0], None)
+    assert out.reason == 'turning in place toward the path'
+    assert out.w == pytest.approx(1.5, abs=1e-9)
     # exactly at the limit: the DWA drives
     gx, gy = 3 * math.cos(2.5), 3 * math.sin(2.5)
     err = wrap(math.atan2(gy, gx))
@@ -642,6 +651,8 @@ def _kp_ctrl(index=0, **cfg):
     (1, (2.0, 0.6), 2.0, [], 2, 'key point passed, skipped'),      # as far along as it
     (1, (2.0, 0.6), 1.99, [], 1, ''),
     (1, (3.0, 1.0), 2.5, [(3.5, 0.5)], 1, ''),                     # (4, 0) not in sight
+    (1, (3.0, 1.0), 2.5, [(4.0, -0.2)], 2,                          # (4, 0) covered, not hidden:
+     'key point covered by an obstacle, moved along the path'),     # passed, (4, 0) moved
     (3, (5.0, 0.6), 6.0, [], 3, ''),                               # never past the goal
 ])
 def test_advance_key_points(index, xy, s_robot, obs, want_index, why):
@@ -649,7 +660,10 @@ def test_advance_key_points(index, xy, s_robot, obs, want_index, why):
     obs = np.array(obs, float).reshape(-1, 2)
     assert ctrl._advance_keypoints(np.array(xy, float), s_robot, obs) == why
     assert ctrl.index == want_index
-    np.testing.assert_array_equal(ctrl.key_points, KPS)
+    want = np.array(KPS, float)
+    if 'moved' in why:
+        want[2] = (4.5, 0)                 # the first free sample after (4, 0)
+    np.testing.assert_array_equal(ctrl.key_points, want)
 
 
 def test_waypoint_reach_grows_with_the_turning_radius():
@@ -677,6 +691,15 @@ def test_a_passed_key_point_whose_successor_is_covered_moves_that_one_along_the_
     ctrl = _kp_ctrl(1, detour_search_m=0.0)
     why = ctrl._advance_keypoints(np.array([3.0, 1.0]), 2.5, np.array([(4.05, 0.0)]))
     assert why == 'key point covered by an obstacle, skipped' and ctrl.index == 3
+
+
+def test_a_key_point_moved_along_the_path_is_judged_again():
+    # (2, -0.2) covers (2, 0); it moves to (2.5, 0) (0.54 m from the point), which is within
+    # 0.5 m of the robot: reached at once
+    ctrl = _kp_ctrl(1)
+    why = ctrl._advance_keypoints(np.array([2.5, 0.45]), 2.5, np.array([(2.0, -0.2)]))
+    assert why == 'key point reached' and ctrl.index == 2
+    np.testing.assert_array_equal(ctrl.key_points[1], (2.5, 0))
 
 
 def test_a_hidden_key_point_moves_along_the_path():
