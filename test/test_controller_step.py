@@ -487,6 +487,12 @@ def test_visible_hand_cases():
     # the sight line to p itself: a point 0.45 m from p cuts it, 0.55 m not
     assert _visible(p, targets[2:], np.array([(1.45, 1.0)]), 0.5).tolist() == [False]
     assert _visible(p, targets[2:], np.array([(1.0, 1.55)]), 0.5).tolist() == [True]
+    # exactly the radius from the middle of a line: clear
+    assert _visible(p, targets[:1], np.array([(2.0, 1.5)]), 0.5).tolist() == [True]
+    assert _visible(p, targets[:1], np.array([(2.0, 1.49)]), 0.5).tolist() == [False]
+    # a target on the other side of the origin: the point 0.2 m off the middle of the line
+    assert _visible(p, np.array([(-1.0, -1.0)]), np.array([(0.0, 0.2)]), 0.5).tolist() == \
+        [False]
     # far points only (beyond the farthest target plus the radius)
     assert _visible(p, targets, np.array([(9.0, 9.0), (-5, 1)]), 0.5).tolist() == [True] * 3
 
@@ -552,6 +558,22 @@ def test_progress_does_not_jump_to_a_later_leg_of_a_looping_path():
     assert ctrl._update_progress_index(np.array([9.4, 0.6]), NONE) == pytest.approx(9.4)
     ctrl = ctrl_on([(0, 1)], path=path, lookahead_m=20.0)     # the search 23 m ahead
     assert ctrl._update_progress_index(np.array([1.0, 0.6]), NONE) == 20.0
+
+
+def test_progress_before_a_segment_is_its_first_point():
+    # an L: the robot 0.5 m below the corner (1, 0), in line with the second leg: progress
+    # 1 m (the corner), not 0.5 m (a point on the second leg's line behind its start)
+    ctrl = ctrl_on([(1, 2)], path=[(0, 0), (1, 0), (1, 1), (1, 2)])
+    assert ctrl._update_progress_index(np.array([1.0, -0.5]), NONE) == 1.0
+
+
+def test_progress_search_takes_in_the_segment_that_starts_at_its_end():
+    # out 2.25 m and back to the start (4.5 m = 3 m + the look-ahead), then 1 m down: the
+    # robot 0.5 m down is 5 m along (the third leg starts exactly where the search ends)
+    ctrl = ctrl_on([(0, -1)], path=[(0, 0), (2.25, 0), (0, 0), (0, -1)])
+    assert ctrl._update_progress_index(np.array([0.0, -0.5]), NONE) == 5.0
+    ctrl = ctrl_on([(0, -1)], path=[(0, 0), (2.25, 0), (0, 0), (0, -1)], lookahead_m=1.4)
+    assert ctrl._update_progress_index(np.array([0.0, -0.5]), NONE) == 0.0
 
 
 def test_progress_across_a_repeated_sample():
@@ -626,6 +648,7 @@ def test_blocked_reasons_name_the_settings():
     ctrl = ctrl_on([(5, 0)], path=line(0, 5), progress_time=2.0, progress_distance=0.25)
     ctrl.update(0.0, [0, 0, 0], [0, 0], None)
     out = ctrl.update(2.0, [0, 0.2, 0], [0.3, 0.5], None)
+    assert (out.v, out.status) == (0.0, NavStatus.BLOCKED)
     assert out.reason == 'blocked: less than 0.25 m progress in 2 s'
     assert out.w == pytest.approx(0.5 * 0.26 / 0.3, abs=1e-12)
 
@@ -691,6 +714,14 @@ def test_a_passed_key_point_whose_successor_is_covered_moves_that_one_along_the_
     ctrl = _kp_ctrl(1, detour_search_m=0.0)
     why = ctrl._advance_keypoints(np.array([3.0, 1.0]), 2.5, np.array([(4.05, 0.0)]))
     assert why == 'key point covered by an obstacle, skipped' and ctrl.index == 3
+
+
+def test_integer_key_points_move_to_a_sample_between_grid_points():
+    ctrl = FusionController(ROBOT, DWA)
+    ctrl.set_path([[0, 0], [2, 0], [6, 0]], [[0, 0], [1, 0], [2, 0], [2.5, 0], [3, 0], [6, 0]])
+    assert ctrl.key_points.dtype == np.float64 and ctrl.path.dtype == np.float64
+    assert ctrl._move_along_path(1, np.zeros(2), np.array([(2.0, 0.1)]))
+    np.testing.assert_array_equal(ctrl.key_points[1], (2.5, 0))
 
 
 def test_a_key_point_moved_along_the_path_is_judged_again():
@@ -776,6 +807,16 @@ def test_bad_input_of_the_wrong_type_fails_the_step():
     ctrl = ctrl_on([(3, 0)], path=line(0, 3))
     out = ctrl.update(0.0, [0, 0, 0], {'v': 1}, None)
     assert out.status is NavStatus.FAILED and out.reason.startswith('bad input: ')
+
+
+def test_numbers_given_as_strings_are_read_as_numbers(dwa_calls):
+    ctrl = dwa_calls(ctrl_on([(3, 0)], path=line(0, 3)))
+    out = ctrl.update(0.0, ['0', '0', '0'], ['0.3', '0'], [('1', '2')])
+    assert out.status is NavStatus.FOLLOWING
+    args = dwa_calls.calls[-1][0]
+    np.testing.assert_array_equal(args[1], (0.3, 0.0))
+    assert args[1].dtype == np.float64 and args[0].dtype == np.float64
+    np.testing.assert_array_equal(args[3], [(1.0, 2.0)])
 
 
 def test_input_shapes_accepted_and_unusable_obstacle_rows_dropped(dwa_calls):
