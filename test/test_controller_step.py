@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from test_controller_units import line
 
 from fusion_nav.core.control.controller import (
     ControllerConfig,
@@ -24,11 +25,6 @@ from fusion_nav.core.errors import ConfigError
 ROBOT, DWA = load_preset('paper')
 NONE = np.zeros((0, 2))
 DW = 0.5 * math.pi                     # acc_w_max * dt: the w window half-width [rad/s]
-
-
-def line(x0, x1, step=0.5, y=0.0):
-    xs = np.arange(x0, x1 + step / 2, step)
-    return np.c_[xs, np.full_like(xs, y)]
 
 
 def ctrl_on(kp, path=None, goal_yaw=None, **cfg):
