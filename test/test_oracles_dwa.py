@@ -47,18 +47,21 @@ def wrap(a: float) -> float:
 
 
 def arc_terms(traj, obs, goal, c0, r_sum, upper, cfg, last):
-    """(min clearance of points 1.., index of the first colliding point or -1, heading at the
-    end [deg], trajcost) of one arc, point by point."""
+    """(min clearance of points 1.., index of the first colliding point or -1, heading [deg]
+    at the end or, in 'mean' mode, averaged over the points, trajcost) of one arc, point by
+    point."""
     yaw0 = traj[0, 2]
     dyaw = traj[1, 2] - yaw0
     heads, clears = [], []
     at_goal = False
+    # every point's distance to every obstacle point, by brute force
+    near = (np.sqrt(((traj[:, None, :2] - obs[None, :, :]) ** 2).sum(-1)).min(axis=1)
+            if len(obs) else np.full(len(traj), math.inf))
     for k, (x, y, yaw) in enumerate(traj):
         if k == 0:
             cl = c0
         else:
-            d = min(math.hypot(x - ox, y - oy) for ox, oy in obs) if len(obs) else math.inf
-            cl = min(d, upper) - r_sum
+            cl = min(float(near[k]), upper) - r_sum
         clears.append(cl)
         at_goal = at_goal or math.hypot(goal[0] - x, goal[1] - y) <= cfg.goal_radius
         bearing = math.atan2(goal[1] - y, goal[0] - x)
@@ -71,19 +74,20 @@ def arc_terms(traj, obs, goal, c0, r_sum, upper, cfg, last):
         heads.append(180.0 - math.degrees(err))
     hits = [k for k in range(1, len(traj)) if clears[k] <= 0.0]
     first = hits[0] if hits else -1
+    h_unit, c_unit = (180.0, cfg.dist_cap) if cfg.trajcost_units == 'unit' else (1.0, 1.0)
     total = 0.0
     for k in range(min(last, len(traj) - 1) + 1):
         if first >= 0 and k >= first:
             break                  # unreachable from the first collision on
-        total += heads[k] / 180.0 + min(max(clears[k], 0.0), cfg.dist_cap) / cfg.dist_cap
-    return min(clears[1:]), first, heads[-1], total / (min(last, len(traj) - 1) + 1)
+        total += heads[k] / h_unit + min(max(clears[k], 0.0), cfg.dist_cap) / c_unit
+    head = sum(heads) / len(heads) if cfg.heading_mode == 'mean' else heads[-1]
+    return min(clears[1:]), first, head, total / (min(last, len(traj) - 1) + 1)
 
 
 def reference_dwa(robot, cfg, pose, vel, goal, obs):
-    """(samples, valid, scores) of eq. 10 and eq. 15 for the default options ('turn'
-    heading, 'unit' trajcost over the 'window' length, v_floor look-ahead, max_turn)."""
-    assert cfg.trajcost_units == 'unit' and cfg.trajcost_length == 'window'
-    assert cfg.smoothing == 'none' and cfg.heading_mode in ('turn', 'end')
+    """(samples, valid, scores) of eq. 10 and eq. 15 with the v_floor look-ahead and max_turn,
+    for every heading mode, trajcost unit and length and no smoothing."""
+    assert cfg.smoothing == 'none'
     dt = cfg.sim_dt or robot.dt
     steps = max(1, int(round((cfg.predict_time or robot.predict_time) / dt)))
     r_sum = robot.radius + cfg.obstacle_radius
@@ -107,8 +111,9 @@ def reference_dwa(robot, cfg, pose, vel, goal, obs):
     length = max(v_lo, v_floor) * steps * dt            # every arc judged over this length
 
     def last_point(v):
-        return steps if abs(v) <= 1e-9 else min(int(math.floor(length / (abs(v) * dt) + 1e-9)),
-                                                steps)
+        if cfg.trajcost_length == 'full' or abs(v) <= 1e-9:
+            return steps
+        return min(int(math.floor(length / (abs(v) * dt) + 1e-9)), steps)
 
     real = arcs(pose, samples, dt, steps)
     valid, clear, head, tcost = [], [], [], []
@@ -151,7 +156,8 @@ def check_terms(cfg, r, terms, scores, valid) -> None:
     |d(x_i / sum x)| <= (e + x_i * n * e / sum x) / sum x, e the error of one arc's x."""
     n = int(valid.sum())
     bounds = {}
-    for name, e in (('heading', 5.73e-4), ('trajcost', 5.73e-4 / 180.0)):
+    e_tc = 5.73e-4 / 180.0 if cfg.trajcost_units == 'unit' else 5.73e-4   # [deg] raw
+    for name, e in (('heading', 5.73e-4), ('trajcost', e_tc)):
         x = terms['raw'][name][valid]
         bounds[name] = (e + x.max() * n * e / x.sum()) / x.sum() if x.sum() > 0 else 1e-12
         np.testing.assert_allclose(r.terms[name][valid], terms[name][valid], rtol=0,
@@ -213,3 +219,30 @@ def test_arcs_that_hit_a_wall_stop_counting_at_the_hit(heading_mode):
     assert valid[straight].all() and (r.clearance[straight] <= 0.0).all()
     assert r.valid.tolist() == valid.tolist()
     check_terms(cfg, r, terms, scores, valid)
+
+
+@pytest.mark.parametrize('method, options', [
+    ('kdtree', {}),
+    ('brute', {'heading_mode': 'end'}),
+    ('kdtree', {'heading_mode': 'mean', 'trajcost_units': 'paper', 'trajcost_length': 'full'}),
+    ('grid', {'heading_mode': 'mean', 'trajcost_units': 'paper', 'trajcost_length': 'full'}),
+])
+def test_every_clearance_method_and_option_equals_the_reference(method, options):
+    """The numpy path ('kdtree', 'brute': the reference functions of dwa.py) and the kernel
+    with the other heading, trajcost unit and length options, on a few random scenes."""
+    robot, cfg = ROBOTS['paper']
+    cfg = DWAConfig(**{**exact(cfg).__dict__, 'clearance_method': method, **options})
+    planner = DWAPlanner(robot, cfg)
+    rng = np.random.default_rng(8)
+    blocked_somewhere = 0
+    for _ in range(3):
+        pose, vel, goal, obs = scene(rng)
+        r = planner.compute(pose, vel, goal, obs)
+        samples, valid, scores, terms = reference_dwa(robot, cfg, pose, vel, goal, obs)
+        np.testing.assert_allclose(r.samples, samples, rtol=0, atol=1e-12)
+        assert r.valid.tolist() == valid.tolist()
+        check_terms(cfg, r, terms, scores, valid)
+        if valid.any():
+            assert (r.v, r.w) == pytest.approx(tuple(samples[np.argmax(scores)]), abs=1e-12)
+        blocked_somewhere += int((~valid).any())
+    assert blocked_somewhere >= 1

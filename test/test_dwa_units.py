@@ -1,0 +1,393 @@
+"""Improved DWA, helper by helper: each function of ``core.control.dwa`` against a reference
+written here - the window from the robot's limits, the paper's equations as loops over
+points, distances by brute force, the Gaussian of the sigma smoothing from its formula."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fusion_nav.core.control import dwa as D
+from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner
+from fusion_nav.core.control.presets import load_preset
+from fusion_nav.core.control.robot import RobotConfig
+from fusion_nav.core.errors import ConfigError
+
+PAPER, PAPER_DWA = load_preset('paper')
+# Limits whose products are exact in binary: dv = 0.125 m/s, dw = 0.5 rad/s per 0.25 s step.
+EXACT = RobotConfig(v_min=-0.25, v_max=1.0, w_max=2.0, v_resolution=0.0625, w_resolution=0.25,
+                    acc_v_max=0.5, acc_w_max=2.0, dt=0.25, predict_time=2.0, radius=0.25)
+
+
+def wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def nearest(p, obs) -> float:
+    return min(math.hypot(p[0] - ox, p[1] - oy) for ox, oy in obs)
+
+
+# --- DWAConfig ------------------------------------------------------------------------
+
+@pytest.mark.parametrize('name', ['alpha', 'beta', 'gamma', 'theta', 'obstacle_radius',
+                                  'v_floor', 'goal_radius'])
+def test_non_negative_fields_take_zero_and_refuse_negatives(name):
+    weights = dict(alpha=1.0) if name != 'alpha' else dict(beta=1.0)
+    cfg = DWAConfig(**{**weights, name: 0})
+    assert getattr(cfg, name) == 0.0 and type(getattr(cfg, name)) is float
+    with pytest.raises(ConfigError, match=name):
+        DWAConfig(**{name: -0.01})
+
+
+@pytest.mark.parametrize('name', ['dist_cap', 'smoothing_sigma', 'turn_gain', 'grid_resolution',
+                                  'exact_margin', 'predict_time', 'sim_dt', 'max_turn'])
+def test_positive_fields_refuse_zero(name):
+    with pytest.raises(ConfigError, match=name):
+        DWAConfig(**{name: 0.0})
+    value = 0.04 if name == 'grid_resolution' else 1
+    cfg = DWAConfig(**{name: value})
+    assert getattr(cfg, name) == value and type(getattr(cfg, name)) is float
+
+
+@pytest.mark.parametrize('name', ['predict_time', 'sim_dt', 'max_turn'])
+def test_optional_fields_take_none(name):
+    assert getattr(DWAConfig(**{name: None}), name) is None
+    with pytest.raises(ConfigError, match=name):
+        DWAConfig(**{name: 'x'})
+
+
+@pytest.mark.parametrize('name, allowed', [
+    ('smoothing', ('none', 'fox')), ('clearance_method', ('grid', 'kdtree', 'brute')),
+    ('heading_mode', ('turn', 'end', 'mean')), ('trajcost_units', ('paper', 'unit')),
+    ('trajcost_length', ('window', 'full'))])
+def test_option_fields_take_exactly_their_choices(name, allowed):
+    for value in allowed:
+        assert getattr(DWAConfig(**{name: value}), name) == value
+    for value in ('', value.upper(), 'XX' + value + 'XX'):
+        with pytest.raises(ConfigError, match=name):
+            DWAConfig(**{name: value})
+
+
+def test_exact_margin_must_cover_two_point_two_cells():
+    DWAConfig(grid_resolution=0.05, exact_margin=2.2 * 0.05)      # the bound itself is fine
+    with pytest.raises(ConfigError, match='exact_margin'):
+        DWAConfig(grid_resolution=0.05, exact_margin=0.1099)
+    DWAConfig(grid_resolution=0.1, exact_margin=0.25)
+    with pytest.raises(ConfigError, match='exact_margin'):
+        DWAConfig(grid_resolution=0.1, exact_margin=0.2)
+
+
+def test_one_positive_weight_is_enough():
+    for name in ('alpha', 'beta', 'gamma', 'theta'):
+        weights = dict(alpha=0.0, beta=0.0, gamma=0.0, theta=0.0)
+        DWAConfig(**{**weights, name: 1e-6})
+    with pytest.raises(ConfigError, match='at least one'):
+        DWAConfig(alpha=0.0, beta=0.0, gamma=0.0, theta=0.0)
+
+
+# --- eqs. 7-10: the window --------------------------------------------------------------
+
+def test_velocity_space_and_dynamic_window_from_the_limits():
+    assert D.velocity_space(EXACT) == (-0.25, 1.0, -2.0, 2.0)
+    assert D.dynamic_window(EXACT, 0.5, -0.75) == (0.375, 0.625, -1.25, -0.25)
+
+
+@pytest.mark.parametrize('v, w, expect', [
+    (0.5, 0.0, (0.375, 0.625, -0.5, 0.5)),             # inside V_s: V_d itself
+    (0.95, 1.75, (0.825, 1.0, 1.25, 2.0)),             # upper limits cut
+    (-0.2, -1.75, (-0.25, -0.075, -2.0, -1.25)),       # lower limits cut
+    (1.5, 3.0, (1.0, 1.0, 2.0, 2.0)),                  # beyond V_s above: clamped to its edge
+    (-1.0, -3.0, (-0.25, -0.25, -2.0, -2.0)),          # beyond V_s below
+    (1.125, 2.5, (1.0, 1.0, 2.0, 2.0)),                # V_d touches V_s at one point
+])
+def test_window_bounds(v, w, expect):
+    assert D.window_bounds(EXACT, v, w) == pytest.approx(expect, abs=1e-12)
+
+
+@pytest.mark.parametrize('lo, hi, limit, expect', [
+    (-1.0, 1.0, 0.5, (-0.5, 0.5)),
+    (-0.25, 0.25, 0.5, (-0.25, 0.25)),
+    (0.75, 1.5, 0.5, (0.75, 0.75)),      # all beyond +limit: the edge nearest 0
+    (-1.5, -0.75, 0.5, (-0.75, -0.75)),  # all beyond -limit
+    (0.5, 1.0, 0.5, (0.5, 0.5)),         # touching the limit
+    (-1.0, -0.5, 0.5, (-0.5, -0.5)),
+])
+def test_limit_turn(lo, hi, limit, expect):
+    assert D.limit_turn(lo, hi, limit) == expect
+
+
+@pytest.mark.parametrize('lo, hi, res, n', [
+    (0.0, 0.3, 0.1, 4), (0.0, 0.31, 0.1, 5), (-1.0, 1.0, 0.25, 9), (0.2, 0.2, 0.1, 1),
+    (0.2, 0.2 + 1e-13, 0.1, 1), (0.0, 0.05, 0.1, 2),
+    (0.0, 0.1 * 3, 0.1, 4)])                    # 0.30000000000000004 / 0.1 is just above 3
+def test_sample_axis(lo, hi, res, n):
+    s = D.sample_axis(lo, hi, res)
+    assert len(s) == n and s[0] == lo and s[-1] == pytest.approx(hi, abs=1e-12)
+    if n > 1:
+        assert np.diff(s) == pytest.approx(np.full(n - 1, (hi - lo) / (n - 1)))
+        assert (hi - lo) / (n - 2 if n > 2 else 1) > res or n == 2   # no fewer would do
+
+
+def test_admissible_velocities_eq9():
+    r = EXACT                   # sqrt(2 d a_v) = 1 m/s and sqrt(2 d a_w) = 2 rad/s at d = 1 m
+    v = np.array([1.0, 1.001, 0.5, 0.5, 0.0, 1.001])
+    w = np.array([2.0, 0.0, -2.0, -2.001, 0.0, 2.001])
+    out = D.admissible_velocities(v, w, np.ones(6), r)
+    assert out.tolist() == [True, False, True, False, True, False]
+    # behind the start (negative distance) counts as zero: only standing still is admissible
+    d = np.full(3, -1.0)
+    assert D.admissible_velocities(np.array([0.0, 0.01, 0.0]), np.array([0.0, 0.0, 0.01]), d,
+                                   r).tolist() == [True, False, False]
+
+
+# --- eq. 6 and the clearances -----------------------------------------------------------
+
+def test_rollout_eq6_step_by_step():
+    pose = np.array([0.5, -1.0, 2.0])
+    v, w = np.array([0.4, 1.0, 0.0]), np.array([0.7, -2.0, 1.0])
+    out = D.rollout(pose, v, w, 0.2, 6)
+    assert out.shape == (3, 7, 3)
+    for s in range(3):
+        x, y, yaw = pose
+        for k in range(7):
+            assert out[s, k] == pytest.approx([x, y, yaw], abs=1e-12)
+            x, y, yaw = x + v[s] * 0.2 * math.cos(yaw), y + v[s] * 0.2 * math.sin(yaw), \
+                yaw + w[s] * 0.2
+
+
+def test_point_clearance_methods_against_brute_force():
+    rng = np.random.default_rng(5)
+    obs = rng.uniform(-2.0, 2.0, (40, 2))
+    pts = rng.uniform(-2.5, 2.5, (3, 50, 2))
+    want = np.array([[min(nearest(p, obs), 0.6) for p in row] for row in pts])
+    for method in ('brute', 'kdtree'):
+        got = D.point_clearance(pts, obs, 0.6, method)
+        assert got.shape == (3, 50)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12, err_msg=method)
+    grid = D.point_clearance(pts, obs, 0.6, 'grid', cell=0.04, exact_below=0.2)
+    assert grid.shape == (3, 50) and grid.max() <= 0.6
+    # bilinear over a field of cell 0.04 m: within ~1.5 cells, exact below exact_below
+    assert np.abs(grid - want).max() < 1.5 * 0.04
+    close = want < 0.1
+    assert close.any() and grid[close] == pytest.approx(want[close], abs=1e-12)
+
+
+def test_point_clearance_without_obstacles_in_reach_is_the_cap():
+    pts = np.array([[[0.0, 0.0], [1.0, 0.0]]])
+    far = np.array([[10.0, 10.0]])
+    for method in ('brute', 'kdtree', 'grid'):
+        assert D.point_clearance(pts, np.zeros((0, 2)), 0.7, method).tolist() == [[0.7, 0.7]]
+        assert D.point_clearance(pts, far, 0.7, method).tolist() == [[0.7, 0.7]]
+        assert D.point_clearance(np.zeros((0, 2)), far, 0.7, method).shape == (0,)
+
+
+def test_grid_field_is_the_distance_to_the_nearest_marked_cell():
+    pts = np.array([[0.0, 0.0], [0.625, 0.25]])
+    upper, cell = 0.5, 0.125                     # box [-0.5, 1.125] x [-0.5, 0.75], exact
+    inside = np.array([[0.375, 0.5], [-0.25, -0.125], [1.125, 0.0], [-0.5, 0.75]])
+    obs = np.concatenate((inside, [[5.0, 5.0], [1.2, 0.0], [0.0, -0.6]]))
+    field, lo, near = D._grid_field(pts, obs, upper, cell)
+    assert lo.tolist() == [-0.5, -0.5]
+    assert near.tolist() == inside.tolist()      # the edges of the box belong to it
+    assert field.shape == (10 + 2, 13 + 2)       # rows = y, cols = x: box / cell + 2
+    marked = [(round((ox + 0.5) / cell), round((oy + 0.5) / cell)) for ox, oy in inside]
+    for r in range(field.shape[0]):
+        for c in range(field.shape[1]):
+            want = min(math.hypot(c - mc, r - mr) for mc, mr in marked) * cell
+            assert field[r, c] == pytest.approx(want, abs=1e-12)
+    assert D._grid_field(pts, obs[4:], upper, cell) is None
+
+
+# --- heading, trajcost, eqs. 12-15 --------------------------------------------------------
+
+def test_heading_score_end_and_turn_modes():
+    rng = np.random.default_rng(7)
+    poses = np.column_stack((rng.uniform(-2, 2, (30, 2)), rng.uniform(-7, 7, 30)))
+    goal, yaw0 = np.array([0.7, -0.4]), 0.9
+    end = D.heading_score(poses, goal)
+    turn = D.heading_score(poses.reshape(5, 6, 3), goal, yaw0)
+    assert turn.shape == (5, 6)
+    for i, (x, y, yaw) in enumerate(poses):
+        bearing = math.atan2(goal[1] - y, goal[0] - x)
+        assert end[i] == pytest.approx(180.0 - math.degrees(abs(wrap(bearing - yaw))))
+        err = min(abs((yaw - yaw0) - wrap(bearing - yaw0)), math.pi)
+        assert turn.ravel()[i] == pytest.approx(180.0 - math.degrees(err))
+
+
+def _trajcost_reference(heading, clear, cap, units, reachable, included):
+    hs, cs = (1 / 180, 1 / cap) if units == 'unit' else (1.0, 1.0)
+    out = []
+    for h_row, c_row, r_row, i_row in zip(heading, clear, reachable, included):
+        total = sum(h * hs + min(max(c, 0.0), cap) * cs
+                    for h, c, r, i in zip(h_row, c_row, r_row, i_row) if r and i)
+        out.append(total / max(sum(i_row), 1))
+    return out
+
+
+@pytest.mark.parametrize('units', ['unit', 'paper'])
+def test_trajcost_per_point_sum_over_the_included_points(units):
+    rng = np.random.default_rng(11)
+    heading = rng.uniform(0, 180, (6, 5))
+    clear = rng.uniform(-0.3, 0.9, (6, 5))
+    reachable = rng.random((6, 5)) > 0.3
+    included = np.arange(5)[None, :] <= np.array([4, 3, 0, 2, 1, 0])[:, None]
+    got = D.trajcost(heading, clear, 0.5, units, reachable, included)
+    want = _trajcost_reference(heading, clear, 0.5, units, reachable, included)
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+    every = np.ones((6, 5), bool)
+    np.testing.assert_allclose(D.trajcost(heading, clear, 0.5, units),
+                               _trajcost_reference(heading, clear, 0.5, units, every, every),
+                               rtol=1e-12)
+    # nothing included: 0, not a division by zero
+    none = np.zeros((6, 5), bool)
+    assert D.trajcost(heading, clear, 0.5, units, None, none).tolist() == [0.0] * 6
+
+
+def test_normalise_and_evaluate_eqs12_15():
+    valid = np.array([True, False, True, True])
+    t = np.array([1.0, 50.0, 3.0, 0.0])
+    assert D.normalise(t, valid).tolist() == [0.25, 0.0, 0.75, 0.0]
+    assert D.normalise(t, np.zeros(4, bool)).tolist() == [0.0] * 4
+    cfg = DWAConfig(alpha=1.0, beta=10.0, gamma=100.0, theta=1000.0)
+    h, d, v, c = (np.array([x]) for x in (0.1, 0.2, 0.3, 0.4))
+    assert D.evaluate(cfg, h, d, v, c) == pytest.approx([0.1 + 2 + 30 + 400])
+
+
+def _gauss_reference(g, sigma, truncate):
+    """scipy's gaussian_filter written out: separable, radius int(truncate*sigma + 0.5),
+    edges repeated ('nearest')."""
+    radius = int(truncate * sigma + 0.5)
+    x = np.arange(-radius, radius + 1)
+    k = np.exp(-0.5 * (x / sigma) ** 2)
+    k /= k.sum()
+    out = np.array(g, float)
+    for axis in (0, 1):
+        src = out.copy()
+        n = src.shape[axis]
+        for i in range(n):
+            acc = 0.0
+            for j, kj in zip(x, k):
+                idx = min(max(i + j, 0), n - 1)
+                acc = acc + kj * np.take(src, idx, axis=axis)
+            if axis == 0:
+                out[i, :] = acc
+            else:
+                out[:, i] = acc
+    return out
+
+
+@pytest.mark.parametrize('sigma', [1.0, 1.6])
+def test_smooth_is_a_gaussian_over_the_sample_grid(sigma):
+    rng = np.random.default_rng(2)
+    shape = (4, 7)
+    scores = rng.uniform(0, 1, shape[0] * shape[1])
+    valid = rng.random(scores.size) > 0.25
+    got = D.smooth(scores, valid, shape, sigma)
+    want = _gauss_reference(np.where(valid, scores, 0.0).reshape(shape), sigma, 2.0).ravel()
+    assert np.isneginf(got[~valid]).all()
+    np.testing.assert_allclose(got[valid], want[valid], rtol=1e-12)
+
+
+# --- the planner's parts ----------------------------------------------------------------
+
+def test_as_points():
+    assert D._as_points(None).shape == (0, 2) and D._as_points([]).shape == (0, 2)
+    pts = D._as_points([[1, 2], [np.inf, 0], [3, np.nan], [4, 5]])
+    assert pts.tolist() == [[1.0, 2.0], [4.0, 5.0]] and pts.dtype == np.float64
+    assert pts.flags.c_contiguous
+    assert D._as_points(np.zeros((0, 3))).shape == (0, 2)
+    for bad in ([1.0, 2.0], [[1, 2, 3]], np.zeros((2, 2, 2))):
+        with pytest.raises(ConfigError, match='shape'):
+            D._as_points(bad)
+
+
+def test_planner_construction():
+    with pytest.raises(ConfigError, match='RobotConfig'):
+        DWAPlanner('paper')
+    with pytest.raises(ConfigError, match='DWAConfig'):
+        DWAPlanner(EXACT, {'alpha': 1.0})
+    p = DWAPlanner(EXACT)
+    assert p.cfg == DWAConfig() and p.dt == 0.25 and p.steps == 8
+    assert p.r_sum == pytest.approx(0.25 + 0.05) and p.v_floor == pytest.approx(0.3)
+    # beyond: max(dist_cap, v_max^2 / 2a_v = 1, w_max^2 / 2a_w = 1)
+    assert p.upper == pytest.approx(0.3 + 1.0 + 1e-6, abs=1e-12)
+    p = DWAPlanner(EXACT, DWAConfig(sim_dt=0.1, predict_time=0.94, v_floor=2.0, dist_cap=3.0))
+    assert p.dt == 0.1 and p.steps == 9 and p.v_floor == 1.0
+    assert p.upper == pytest.approx(0.3 + 3.0 + 1e-6, abs=1e-12)
+    assert DWAPlanner(EXACT, DWAConfig(predict_time=0.01)).steps == 1
+    # the braking distances: v_max^2 / (2 a_v) = 2.5 m, w_max^2 / (2 a_w) = 3 (rad^2/s^2 / rad/s^2)
+    fast = RobotConfig(v_max=2.0, acc_v_max=0.8, v_resolution=0.1)
+    assert DWAPlanner(fast).upper == pytest.approx(0.3 + 2.5 + 1e-6, abs=1e-12)
+    fast_turn = RobotConfig(w_max=3.0, acc_w_max=1.5, w_resolution=0.25)
+    assert DWAPlanner(fast_turn).upper == pytest.approx(0.3 + 3.0 + 1e-6, abs=1e-12)
+
+
+def test_trajcost_points_cover_the_slowest_arcs_length():
+    p = DWAPlanner(EXACT, DWAConfig(v_floor=0.25))          # 8 steps of 0.25 s
+    v = np.array([0.5, 1.0, -0.5, 0.0, 0.2, 0.375])
+    # length max(v_lo, v_floor) * 2 s; points of arc v: floor(length / (|v| dt)), at most 8
+    assert p._trajcost_points(v, 0.125).tolist() == [4, 2, 4, 8, 8, 5]
+    assert p._trajcost_points(v, 0.5).tolist() == [8, 4, 8, 8, 8, 8]
+    full = DWAPlanner(EXACT, DWAConfig(trajcost_length='full'))
+    assert full._trajcost_points(v, 0.125).tolist() == [8] * 6
+
+
+# --- nothing admissible: the safe turn ----------------------------------------------------
+
+def _turn(pose, goal, w0, robot=EXACT, gain=2.0):
+    """The documented rule at rest: gain * (bearing of the goal - yaw), wrapped, inside
+    [w0 - a_w dt, w0 + a_w dt] & [-w_max, w_max]; 0 when that is empty."""
+    err = wrap(math.atan2(goal[1] - pose[1], goal[0] - pose[0]) - pose[2])
+    lo = max(-robot.w_max, w0 - robot.acc_w_max * robot.dt)
+    hi = min(robot.w_max, w0 + robot.acc_w_max * robot.dt)
+    return min(max(gain * err, lo), hi) if lo <= hi else 0.0
+
+
+def test_safe_turn_while_rolling_keeps_the_curvature():
+    p = DWAPlanner(EXACT)                    # brakes 0.125 m/s per step
+    for v0, w0 in ((0.5, 1.0), (-0.5, 1.0), (0.25, -0.4)):
+        want = w0 * (abs(v0) - 0.125) / abs(v0)      # same w / v after one step of braking
+        assert p._safe_turn(np.zeros(3), np.array([v0, w0]), np.array([0.0, 5.0]),
+                            1.0) == pytest.approx(want)
+
+
+@pytest.mark.parametrize('pose, goal', [
+    ((1.0, 2.0, 0.3), (1.5, 2.6)), ((-0.5, 0.7, -2.9), (-1.0, 0.2)),
+    ((2.0, -1.0, 3.0), (1.0, -1.15)), ((0.3, 0.4, 1.2), (0.0, 1.5))])   # |err| < 0.8 rad
+def test_safe_turn_at_rest_turns_toward_the_goal(pose, goal):
+    p = DWAPlanner(EXACT)
+    pose, goal = np.array(pose), np.array(goal)
+    err = wrap(math.atan2(goal[1] - pose[1], goal[0] - pose[0]) - pose[2])
+    w0 = float(np.clip(2.0 * err, -1.6, 1.6))     # the window w0 +/- 0.5 holds 2 * err
+    for v0 in (0.0, 0.1, 0.125):                   # 0.125 = a_v dt: stops within the step
+        got = p._safe_turn(pose, np.array([v0, w0]), goal, 0.5)
+        assert got == pytest.approx(_turn(pose, goal, w0))
+    assert abs(2.0 * err - w0) < 0.5 and got == pytest.approx(2.0 * err)
+    # from rest the turn is limited by the acceleration (0.5 rad/s per step) and w_max
+    for w0 in (0.0, -1.75, 1.75, 2.25, -2.25, 2.5, -2.5, 3.0):
+        got = p._safe_turn(pose, np.array([0.0, w0]), goal, 0.5)
+        assert got == pytest.approx(_turn(pose, goal, w0)), w0
+    assert p._safe_turn(pose, np.array([0.0, 2.5]), goal, 0.5) == 2.0     # lo = hi = w_max
+    assert p._safe_turn(pose, np.array([0.0, 3.0]), goal, 0.5) == 0.0     # window empty
+
+
+def test_safe_turn_limits_and_gain():
+    p = DWAPlanner(EXACT, DWAConfig(turn_gain=0.5))
+    pose = np.zeros(3)
+    left, right = np.array([0.0, 1.0]), np.array([0.0, -1.0])      # err = +-pi/2
+    assert p._safe_turn(pose, np.array([0.0, 0.0]), left, 0.5) == pytest.approx(0.5)
+    assert p._safe_turn(pose, np.array([0.0, 0.0]), right, 0.5) == pytest.approx(-0.5)
+    assert p._safe_turn(pose, np.array([0.0, 0.6]), left, 0.5) == pytest.approx(0.25 * math.pi)
+    assert p._safe_turn(pose, np.array([0.0, -0.6]), right, 0.5) == pytest.approx(-0.25 * math.pi)
+    ahead = np.array([1.0, 0.1])                                    # err = atan(0.1)
+    assert p._safe_turn(pose, np.array([0.0, 0.0]), ahead, 0.5) == pytest.approx(
+        0.5 * math.atan(0.1))
+
+
+def test_safe_turn_in_contact_does_not_turn():
+    p = DWAPlanner(EXACT)                    # obstacle_radius 0.05: the disc touches at -0.05
+    goal, vel = np.array([0.0, 1.0]), np.array([0.0, 0.0])
+    assert p._safe_turn(np.zeros(3), vel, goal, -0.2) == 0.0
+    assert p._safe_turn(np.zeros(3), vel, goal, -0.05) == 0.0
+    assert p._safe_turn(np.zeros(3), vel, goal, -0.04) == pytest.approx(0.5)
