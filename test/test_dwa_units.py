@@ -74,7 +74,8 @@ def test_exact_margin_must_cover_two_point_two_cells():
     with pytest.raises(ConfigError, match='exact_margin'):
         DWAConfig(grid_resolution=0.05, exact_margin=0.1099)
     DWAConfig(grid_resolution=0.1, exact_margin=0.25)
-    with pytest.raises(ConfigError, match='exact_margin'):
+    with pytest.raises(ConfigError, match=r'exact_margin \(0\.2\) must be >= 2\.2 \* '
+                                          r'grid_resolution \(0\.22\)'):
         DWAConfig(grid_resolution=0.1, exact_margin=0.2)
 
 
@@ -391,3 +392,48 @@ def test_safe_turn_in_contact_does_not_turn():
     assert p._safe_turn(np.zeros(3), vel, goal, -0.2) == 0.0
     assert p._safe_turn(np.zeros(3), vel, goal, -0.05) == 0.0
     assert p._safe_turn(np.zeros(3), vel, goal, -0.04) == pytest.approx(0.5)
+
+
+# --- one control step ---------------------------------------------------------------------
+
+def _eq6(pose, samples, dt, steps):
+    out = np.empty((len(samples), steps + 1, 3))
+    for s, (v, w) in enumerate(samples):
+        x, y, yaw = pose
+        for k in range(steps + 1):
+            out[s, k] = x, y, yaw
+            x, y, yaw = x + v * dt * math.cos(yaw), y + v * dt * math.sin(yaw), yaw + w * dt
+    return out
+
+
+@pytest.mark.parametrize('cap', [None, math.inf, -math.inf, math.nan])
+def test_a_speed_cap_that_is_not_finite_leaves_the_window(cap):
+    r = DWAPlanner(PAPER, PAPER_DWA).compute([0, 0, 0], [0.5, 0.0], [5, 0], None, max_speed=cap)
+    assert np.unique(r.samples[:, 0]) == pytest.approx(np.linspace(0.46, 0.54, 4))
+
+
+def test_trajectories_and_first_contact():
+    obs = np.column_stack((np.full(41, 1.3), np.linspace(-1.0, 1.0, 41)))
+    planner = DWAPlanner(PAPER, DWAConfig(clearance_method='kdtree'))
+    pose = np.array([0.2, -0.1, 0.15])
+    r = planner.compute(pose, [0.5, 0.3], [5, 0], obs, keep_trajectories=True)
+    assert planner.compute(pose, [0.5, 0.3], [5, 0], obs).trajectories is None
+    ref = _eq6(pose, r.samples, 0.1, 30)
+    np.testing.assert_allclose(r.trajectories, ref, atol=1e-9)
+    np.testing.assert_allclose(r.trajectory, ref[r.best], atol=1e-9)
+    want = []
+    for arc in ref:
+        hit = [k for k in range(1, 31) if nearest(arc[k], obs) <= 0.3]
+        want.append(hit[0] * 0.1 if hit else math.inf)
+    assert np.isfinite(want).any() and np.isinf(want).any()
+    np.testing.assert_allclose(r.first_contact, want, rtol=1e-12)
+
+
+def test_with_nothing_admissible_the_trajectory_is_the_turn_in_place():
+    slow = DWAPlanner(RobotConfig(v_min=0.02), PAPER_DWA)
+    wall = np.column_stack((np.full(401, 1.32), np.linspace(-3, 7, 401)))
+    r = slow.compute([1.0, 2.0, 0.0], [0.03, 0.0], [1, 7], wall)
+    assert not r.admissible and r.v == 0.0 and r.w > 0.0
+    k = np.arange(31)
+    np.testing.assert_allclose(r.trajectory, np.column_stack(
+        (np.full(31, 1.0), np.full(31, 2.0), r.w * 0.1 * k)), atol=1e-12)
