@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from test_oracles_dwa import reference_dwa
 
 from fusion_nav.core.control import dwa as D
 from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner
@@ -83,7 +84,8 @@ def test_one_positive_weight_is_enough():
     for name in ('alpha', 'beta', 'gamma', 'theta'):
         weights = dict(alpha=0.0, beta=0.0, gamma=0.0, theta=0.0)
         DWAConfig(**{**weights, name: 1e-6})
-    with pytest.raises(ConfigError, match='at least one'):
+    with pytest.raises(ConfigError, match=r'^at least one of alpha, beta, gamma, theta must be '
+                                          r'> 0$'):
         DWAConfig(alpha=0.0, beta=0.0, gamma=0.0, theta=0.0)
 
 
@@ -136,6 +138,10 @@ def test_admissible_velocities_eq9():
     w = np.array([2.0, 0.0, -2.0, -2.001, 0.0, 2.001])
     out = D.admissible_velocities(v, w, np.ones(6), r)
     assert out.tolist() == [True, False, True, False, True, False]
+    # the bound itself, up to 1e-12 of rounding slack, is admissible (eq. 9 is <=)
+    edge = D.admissible_velocities(np.array([1.0 + 1e-12, 0.0]), np.array([0.0, 2.0 + 1e-12]),
+                                   np.ones(2), r)
+    assert edge.tolist() == [True, True]
     # behind the start (negative distance) counts as zero: only standing still is admissible
     d = np.full(3, -1.0)
     assert D.admissible_velocities(np.array([0.0, 0.01, 0.0]), np.array([0.0, 0.0, 0.01]), d,
@@ -437,3 +443,78 @@ def test_with_nothing_admissible_the_trajectory_is_the_turn_in_place():
     k = np.arange(31)
     np.testing.assert_allclose(r.trajectory, np.column_stack(
         (np.full(31, 1.0), np.full(31, 2.0), r.w * 0.1 * k)), atol=1e-12)
+
+
+def test_fox_smoothing_of_the_reference_scores():
+    """sigma of eq. 15 after Fox et al.: the reference DWA's weighted sums (test_oracles_dwa),
+    0 where excluded, smoothed over the (v, w) grid by the Gaussian written out above."""
+    robot, cfg = load_preset('paper')
+    cfg = DWAConfig(**{**cfg.__dict__, 'exact_margin': 5.0})
+    fox = DWAConfig(**{**cfg.__dict__, 'smoothing': 'fox', 'smoothing_sigma': 1.3})
+    obs = np.column_stack((np.full(31, 1.2), np.linspace(-0.2, 0.6, 31)))
+    pose, vel, goal = np.array([0.0, 0.0, 0.1]), np.array([0.5, 0.2]), np.array([4.0, 0.5])
+    r = DWAPlanner(robot, fox).compute(pose, vel, goal, obs)
+    samples, valid, _, terms = reference_dwa(robot, cfg, pose, vel, goal, obs)
+    assert (~valid).any() and valid.any()
+    g = (cfg.alpha * terms['heading'] + cfg.beta * terms['dist']
+         + cfg.gamma * terms['velocity'] + cfg.theta * terms['trajcost'])
+    shape = (len(np.unique(samples[:, 0])), len(np.unique(samples[:, 1])))
+    assert shape[0] != shape[1]
+    want = _gauss_reference(np.where(valid, g, 0.0).reshape(shape), 1.3, 2.0).ravel()
+    assert r.valid.tolist() == valid.tolist() and np.isneginf(r.scores[~valid]).all()
+    np.testing.assert_allclose(r.scores[valid], want[valid], rtol=0, atol=1e-6)
+    assert r.best == int(np.argmax(np.where(valid, want, -np.inf)))
+
+
+@pytest.mark.parametrize('method', ['grid', 'kdtree'])
+@pytest.mark.parametrize('v0, v', [(-0.5, 0.0), (1.5, 1.0)])
+def test_a_window_of_one_sample_is_evaluated(method, v0, v):
+    # outside V_s (v clamped to its edge: 0 below, v_max above) and turning at 3 rad/s,
+    # faster than max_turn allows (pi / 3 s): the window is the single sample (v, 3 - a_w dt)
+    planner = DWAPlanner(PAPER, DWAConfig(clearance_method=method))
+    r = planner.compute([0, 0, 0], [v0, 3.0], [5, 0], [[-3.0, 0.0]])
+    assert r.samples.shape == (1, 2)
+    assert r.samples[0] == pytest.approx([v, 3.0 - 0.5 * math.pi])
+    assert r.admissible and r.best == 0
+    assert (r.v, r.w) == pytest.approx((v, 3.0 - 0.5 * math.pi))
+
+
+@pytest.mark.parametrize('method', ['grid', 'kdtree'])
+@pytest.mark.parametrize('mode', ['turn', 'end', 'mean'])
+def test_starting_on_the_goal_circle_every_arc_scores_full_heading(method, mode):
+    """A point within goal_radius (<=, the start pose included) of the local goal and every
+    later point score heading 180: from exactly goal_radius away all arcs tie on heading,
+    even those that leave the circle at once."""
+    cfg = DWAConfig(clearance_method=method, heading_mode=mode, goal_radius=0.2)
+    r = DWAPlanner(PAPER, cfg).compute([0, 0, math.pi], [0.5, 0.0], [0.2, 0.0], None)  # away
+    assert r.valid.all()
+    assert r.terms['heading'] == pytest.approx(np.full(len(r.samples), 1 / len(r.samples)))
+
+
+def test_long_horizons_coarsen_the_field_to_its_cell_cap(monkeypatch):
+    """60 s arcs: the field over their box grown by ``upper`` would need far more than
+    MAX_FIELD_CELLS cells of 0.05 m, so the cell grows until the box holds that many (the
+    2-cell border aside); collision tests stay those of the exact method."""
+    seen = []
+    real = D._grid_field
+
+    def spy(pts, obs, upper, cell):
+        out = real(pts, obs, upper, cell)
+        seen.append((np.array(pts), upper, cell, out[0].shape))
+        return out
+
+    monkeypatch.setattr(D, '_grid_field', spy)
+    rng = np.random.default_rng(4)
+    obs = np.concatenate((np.column_stack((np.full(91, 9.0), np.linspace(-3, 1.5, 91))),
+                          rng.uniform([15.0, -15.0], [40.0, 15.0], (20, 2))))
+    cfg = DWAConfig(predict_time=60.0)
+    args = ([0.0, 0.0, 0.05], [0.9, 0.0], [30.0, 2.0], obs)
+    r = DWAPlanner(PAPER, cfg).compute(*args)
+    (lo, hi), upper, cell, shape = seen[-1]
+    w, h = hi - lo + 2.0 * upper
+    assert w * h / 0.05 ** 2 > 2 * D.MAX_FIELD_CELLS and cell > 0.05
+    assert D.MAX_FIELD_CELLS <= (shape[0] - 2) * (shape[1] - 2) <= 1.02 * D.MAX_FIELD_CELLS
+    exact = DWAPlanner(PAPER, DWAConfig(predict_time=60.0, clearance_method='kdtree'))
+    ref = exact.compute(*args)
+    assert r.colliding.any() and (~r.colliding).any()
+    assert r.colliding.tolist() == ref.colliding.tolist()

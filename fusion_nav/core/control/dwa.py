@@ -556,19 +556,14 @@ class DWAPlanner:
         return last
 
     def _arc_terms(self, trajs: np.ndarray, obs: np.ndarray, goal: np.ndarray,
-                   c0: float, tc_len: np.ndarray | None = None,
+                   c0: float, tc_len: np.ndarray,
                    moving: MovingObstacles | None = None) -> tuple[np.ndarray, ...]:
-        """Per arc: min clearance of points 1.. [m] (static points and predicted moving
-        discs), first colliding point index (-1: none), heading at the end and mean [deg],
-        trajcost."""
+        """Per arc of ``trajs`` (S >= 1 arcs, S, T, 3): min clearance of points 1.. [m] (static
+        points and predicted moving discs), first colliding point index (-1: none), heading
+        at the end and mean [deg], trajcost over points 0..tc_len (``_trajcost_points``)."""
         cfg = self.cfg
         track_pts = track_points(moving, trajs.shape[1], self.dt, self.r_sum)
         hs, cs = _trajcost_scales(cfg.trajcost_units, cfg.dist_cap)
-        if tc_len is None:
-            tc_len = np.full(trajs.shape[0], trajs.shape[1] - 1, dtype=np.int64)
-        if trajs.shape[0] == 0:
-            e = np.zeros(0)
-            return e, np.zeros(0, dtype=np.int64), e, e, e
         if cfg.clearance_method == 'grid':
             x0, y0, x1, y1 = _bbox(trajs)
             # Cell size: the configured one, coarser only if the field would get huge
