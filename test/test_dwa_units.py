@@ -518,3 +518,93 @@ def test_long_horizons_coarsen_the_field_to_its_cell_cap(monkeypatch):
     ref = exact.compute(*args)
     assert r.colliding.any() and (~r.colliding).any()
     assert r.colliding.tolist() == ref.colliding.tolist()
+
+
+# Binary-exact geometry: 0.125 s steps at 0.5 m/s are 1/16 m, w samples 1/8 rad/s apart from
+# -0.5 to 0.5 (0 among them), r_sum = 0.25 + 0.0625 m.
+TOUCH = RobotConfig(v_max=1.0, dt=0.125, predict_time=1.0, acc_v_max=0.5, v_resolution=0.0625,
+                    acc_w_max=4.0, w_resolution=0.125, radius=0.25)
+
+
+@pytest.mark.parametrize('method', ['grid', 'kdtree'])
+def test_an_arc_that_touches_a_disc_collides(method):
+    """The straight arc at 0.5 m/s ends at (0.5, 0); an obstacle at (0.5, 0.3125) is exactly
+    r_sum from that point: clearance 0, which counts as contact."""
+    planner = DWAPlanner(TOUCH, DWAConfig(obstacle_radius=0.0625, clearance_method=method))
+    r = planner.compute([0, 0, 0], [0.5, 0.0], [5, 0], [[0.5, 0.3125]])
+    i = np.flatnonzero((r.samples[:, 0] == 0.5) & (r.samples[:, 1] == 0.0))
+    assert len(i) == 1
+    assert r.clearance[i[0]] == 0.0 and r.colliding[i[0]] and not r.valid[i[0]]
+    assert r.first_contact[i[0]] == 1.0
+    assert not r.colliding[r.clearance > 0.0].any()
+
+
+@pytest.mark.parametrize('method', ['grid', 'kdtree'])
+def test_touching_at_the_start_is_contact(method):
+    """An obstacle exactly r_sum ahead (start clearance 0): in contact, eq. 9 gives way to
+    escaping and only going deeper collides, so standing still and turning in place (no
+    closer) are valid at every sampled turn rate."""
+    planner = DWAPlanner(PAPER, DWAConfig(clearance_method=method))
+    r = planner.compute([0, 0, 0], [0.0, 0.0], [0, 5], [[0.3, 0.0]])
+    still = r.samples[:, 0] == 0.0
+    assert still.sum() >= 9 and np.abs(r.samples[still, 1]).max() > 1.0
+    assert r.valid[still].all() and not r.colliding[still].any()
+    assert r.admissible and r.v == 0.0
+
+
+def test_the_decision_does_not_depend_on_where_the_frame_is():
+    """Shifting pose, goal and obstacles by the same offset (far from the origin) changes
+    nothing: the obstacles are cropped around the robot, not around the origin."""
+    rng = np.random.default_rng(9)
+    obs = np.concatenate((np.column_stack((np.full(41, 1.4), np.linspace(-1, 1, 41))),
+                          rng.uniform(-3.0, 3.0, (40, 2))))
+    obs = obs[np.hypot(obs[:, 0], obs[:, 1]) > 1.2]
+    planner = DWAPlanner(PAPER, DWAConfig(clearance_method='kdtree'))
+    a = planner.compute([0, 0, 0.2], [0.5, 0.1], [4, 1], obs)
+    off = np.array([25.0, -40.0])
+    b = planner.compute([25.0, -40.0, 0.2], [0.5, 0.1], off + [4, 1], obs + off)
+    assert (~a.valid).any() and a.valid.any()
+    assert a.valid.tolist() == b.valid.tolist()
+    np.testing.assert_allclose(b.clearance, a.clearance, atol=1e-9)
+    np.testing.assert_allclose(b.scores[b.valid], a.scores[a.valid], atol=1e-9)
+
+
+@pytest.mark.parametrize('args, message', [
+    (([0, 0, 0, 0], [0, 0], [1, 1]), 'pose'),
+    (([0, 0, 0], [0, 0, 0], [1, 1]), 'pose'),
+    (([0, 0, 0], [0, 0], [1, 1, 1]), 'pose'),
+])
+def test_each_input_shape_is_checked(args, message):
+    with pytest.raises(ConfigError, match=r'^pose \(3,\), velocity \(2,\), local_goal \(2,\) '
+                                          r'expected, got '):
+        DWAPlanner(PAPER, PAPER_DWA).compute(*args, None)
+
+
+@pytest.mark.parametrize('args', [
+    ([0, 0, np.inf], [0, 0], [1, 1]), ([0, 0, 0], [np.nan, 0], [1, 1]),
+    ([0, 0, 0], [0, 0], [1, -np.inf])])
+def test_each_input_must_be_finite(args):
+    with pytest.raises(ConfigError, match=r'^pose, velocity and local_goal must be finite$'):
+        DWAPlanner(PAPER, PAPER_DWA).compute(*args, None)
+
+
+def test_inputs_are_flattened_and_converted_to_float():
+    from fractions import Fraction
+    planner = DWAPlanner(PAPER, PAPER_DWA)
+    wall = np.column_stack((np.full(21, 1.5), np.linspace(-1, 1, 21)))
+    want = planner.compute([0.1, 0.2, 0.3], [0.5, 0.25], [4.0, 1.0], wall)
+    shaped = planner.compute(np.array([[0.1, 0.2, 0.3]]), np.array([[0.5], [0.25]]),
+                             np.array([[4.0, 1.0]]), wall)
+    exact = planner.compute([Fraction(1, 10), Fraction(1, 5), Fraction(3, 10)],
+                            [Fraction(1, 2), Fraction(1, 4)], [Fraction(4), Fraction(1)], wall)
+    for r in (shaped, exact):
+        assert (r.v, r.w, r.best) == (want.v, want.w, want.best)
+        np.testing.assert_array_equal(r.scores, want.scores)
+
+
+def test_moving_set_without_tracks_still_counts_its_points_at_the_start():
+    from fusion_nav.core.control.predictive import MovingObstacles
+    pts = np.array([[0.6, 0.0], [0.6, 0.1]])
+    moving = MovingObstacles(np.zeros((0, 7)), points=pts)
+    r = DWAPlanner(PAPER, PAPER_DWA).compute([0, 0, 0], [0.3, 0.0], [4, 0], None, moving=moving)
+    assert r.clearance.max() == pytest.approx(0.6 - 0.3)
