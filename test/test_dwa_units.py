@@ -303,6 +303,7 @@ def test_as_points():
     pts = D._as_points([[1, 2], [np.inf, 0], [3, np.nan], [4, 5]])
     assert pts.tolist() == [[1.0, 2.0], [4.0, 5.0]] and pts.dtype == np.float64
     assert pts.flags.c_contiguous
+    assert D._as_points([[1, 2], [3, 4]]).dtype == np.float64          # ints become floats
     assert D._as_points(np.zeros((0, 3))).shape == (0, 2)
     for bad in ([1.0, 2.0], [[1, 2, 3]], np.zeros((2, 2, 2))):
         with pytest.raises(ConfigError, match='shape'):
@@ -336,6 +337,11 @@ def test_trajcost_points_cover_the_slowest_arcs_length():
     # length max(v_lo, v_floor) * 2 s; points of arc v: floor(length / (|v| dt)), at most 8
     assert p._trajcost_points(v, 0.125).tolist() == [4, 2, 4, 8, 8, 5]
     assert p._trajcost_points(v, 0.5).tolist() == [8, 4, 8, 8, 8, 8]
+    # v_floor = 0 from rest: the window's length is 0, moving arcs count only their start
+    # and arcs standing still (|v| <= 1e-9) their whole rollout
+    rest = DWAPlanner(EXACT, DWAConfig(v_floor=0.0))
+    assert rest._trajcost_points(np.array([0.0, 1e-9, 0.0625, -0.0625]), 0.0).tolist() == \
+        [8, 8, 0, 0]
     full = DWAPlanner(EXACT, DWAConfig(trajcost_length='full'))
     assert full._trajcost_points(v, 0.125).tolist() == [8] * 6
 
