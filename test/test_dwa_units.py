@@ -132,6 +132,12 @@ def test_sample_axis(lo, hi, res, n):
         assert (hi - lo) / (n - 2 if n > 2 else 1) > res or n == 2   # no fewer would do
 
 
+def test_a_window_up_to_1e_12_wide_is_one_sample():
+    # even at a resolution finer than that width
+    assert D.sample_axis(0.0, 1e-12, 1e-4).tolist() == [0.0]
+    assert len(D.sample_axis(0.0, 3e-12, 1e-12)) == 4
+
+
 def test_admissible_velocities_eq9():
     r = EXACT                   # sqrt(2 d a_v) = 1 m/s and sqrt(2 d a_w) = 2 rad/s at d = 1 m
     v = np.array([1.0, 1.001, 0.5, 0.5, 0.0, 1.001])
