@@ -620,3 +620,35 @@ def test_moving_set_without_tracks_still_counts_its_points_at_the_start():
     moving = MovingObstacles(np.zeros((0, 7)), points=pts)
     r = DWAPlanner(PAPER, PAPER_DWA).compute([0, 0, 0], [0.3, 0.0], [4, 0], None, moving=moving)
     assert r.clearance.max() == pytest.approx(0.6 - 0.3)
+
+
+@pytest.mark.parametrize('robot, vel, obstacle', [
+    (PAPER, (0.5, 0.0), (3.0, 0.0)),      # ahead, beyond the slowest arc's reach (2.94 m)
+    (PAPER, (0.0, 0.0), (2.2, 0.0)),      # at rest: only the v_floor look-ahead reaches it
+    (RobotConfig(v_min=-1.0, v_max=1.0, acc_v_max=0.5, dt=0.25, predict_time=2.0,
+                 v_resolution=0.0625, w_max=2.0, acc_w_max=2.0, w_resolution=0.25),
+     (-0.9, 0.0), (-3.0, 0.0)),           # backing up: the fastest backward arc reaches it
+])
+def test_every_obstacle_within_reach_of_an_arc_counts(robot, vel, obstacle):
+    """Reported clearance: the least exact distance (capped at ``upper``) minus r_sum over
+    the start and the arc's points, and over its (v_floor, w) look-ahead when slower than
+    v_floor - brute force over eq. 6 arcs - for an obstacle less than ``upper`` from the
+    farthest arc end only."""
+    planner = DWAPlanner(robot, DWAConfig(clearance_method='kdtree'))
+    obs = np.array([obstacle])
+    r = planner.compute([0, 0, 0], vel, [5, 1], obs)
+    dt, steps, cap = planner.dt, planner.steps, planner.upper
+
+    def least(arc):
+        return min(min(nearest(p, obs), cap) for p in arc[1:]) - planner.r_sum
+
+    c0 = min(nearest((0, 0), obs), cap) - planner.r_sum
+    want = []
+    for v, w in r.samples:
+        c = min(c0, least(_eq6((0, 0, 0), [(v, w)], dt, steps)[0]))
+        if v < planner.v_floor:
+            c = min(c, least(_eq6((0, 0, 0), [(planner.v_floor, w)], dt, steps)[0]))
+        want.append(c)
+    want = np.array(want)
+    assert want.min() < cap - planner.r_sum - 0.1           # the obstacle matters to some arc
+    np.testing.assert_allclose(r.clearance, want, atol=1e-9)
