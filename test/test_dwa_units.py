@@ -317,9 +317,9 @@ def test_as_points():
 
 
 def test_planner_construction():
-    with pytest.raises(ConfigError, match='RobotConfig'):
+    with pytest.raises(ConfigError, match='^robot must be a RobotConfig, got str$'):
         DWAPlanner('paper')
-    with pytest.raises(ConfigError, match='DWAConfig'):
+    with pytest.raises(ConfigError, match='^cfg must be a DWAConfig, got dict$'):
         DWAPlanner(EXACT, {'alpha': 1.0})
     p = DWAPlanner(EXACT)
     assert p.cfg == DWAConfig() and p.dt == 0.25 and p.steps == 8

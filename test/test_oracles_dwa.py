@@ -246,3 +246,22 @@ def test_every_clearance_method_and_option_equals_the_reference(method, options)
             assert (r.v, r.w) == pytest.approx(tuple(samples[np.argmax(scores)]), abs=1e-12)
         blocked_somewhere += int((~valid).any())
     assert blocked_somewhere >= 1
+
+
+@pytest.mark.parametrize('method', ['grid', 'kdtree'])
+def test_eq9_limits_the_turn_of_slow_arcs_whose_look_ahead_hits_at_once(method):
+    """At rest 0.02 m from a wall: every look-ahead arc (v_floor, w) touches it at its first
+    point, 0.03 m on, so eq. 9 allows |w| <= sqrt(2 * 0.03 * a_w) = 0.97 rad/s only; the
+    turns in place faster than that are inadmissible though they collide with nothing."""
+    robot, cfg = ROBOTS['paper']
+    cfg = DWAConfig(**{**exact(cfg).__dict__, 'clearance_method': method})
+    wall = np.column_stack((np.full(81, 0.32), np.linspace(-2.0, 2.0, 81)))
+    pose, vel, goal = np.zeros(3), np.zeros(2), np.array([0.0, 3.0])
+    r = DWAPlanner(robot, cfg).compute(pose, vel, goal, wall)
+    samples, valid, scores, terms = reference_dwa(robot, cfg, pose, vel, goal, wall)
+    in_place = samples[:, 0] == 0.0
+    fast_turn = in_place & (np.abs(samples[:, 1]) > math.sqrt(2 * 0.03 * robot.acc_w_max))
+    assert fast_turn.any() and not valid[fast_turn].any() and not r.colliding[fast_turn].any()
+    assert valid[in_place & ~fast_turn].all()
+    assert r.valid.tolist() == valid.tolist()
+    check_terms(cfg, r, terms, scores, valid)
