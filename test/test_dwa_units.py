@@ -652,3 +652,31 @@ def test_every_obstacle_within_reach_of_an_arc_counts(robot, vel, obstacle):
     want = np.array(want)
     assert want.min() < cap - planner.r_sum - 0.1           # the obstacle matters to some arc
     np.testing.assert_allclose(r.clearance, want, atol=1e-9)
+
+
+def test_grid_clearance_is_the_bilinear_lookup_of_the_distance_field():
+    """point_clearance('grid') with its defaults (cell 0.05 m, no exact band): the distance
+    to the nearest marked cell, computed here by brute force, interpolated bilinearly."""
+    rng = np.random.default_rng(12)
+    pts = rng.uniform(0.0, 0.5, (40, 2))
+    obs = rng.uniform(-0.3, 0.8, (6, 2))
+    upper, cell = 0.3, 0.05
+    got = D.point_clearance(pts, obs, upper, 'grid')
+    lo = pts.min(axis=0) - upper
+    hi = pts.max(axis=0) + upper
+    inside = obs[((obs >= lo) & (obs <= hi)).all(axis=1)]
+    marked = np.rint((inside - lo) / cell)
+    cols, rows = (np.ceil((hi - lo) / cell) + 2).astype(int)
+
+    def field(r, c):
+        return np.hypot(marked[:, 0] - c, marked[:, 1] - r).min() * cell
+
+    for (x, y), g in zip(pts, got):
+        fx, fy = (x - lo[0]) / cell, (y - lo[1]) / cell
+        ix, iy = min(max(math.floor(fx), 0), cols - 2), min(max(math.floor(fy), 0), rows - 2)
+        tx, ty = min(max(fx - ix, 0.0), 1.0), min(max(fy - iy, 0.0), 1.0)
+        d = (field(iy, ix) * (1 - tx) * (1 - ty) + field(iy, ix + 1) * tx * (1 - ty)
+             + field(iy + 1, ix) * (1 - tx) * ty + field(iy + 1, ix + 1) * tx * ty)
+        assert g == pytest.approx(min(d, upper), abs=1e-12)
+    exact = D.point_clearance(pts, obs, upper, 'brute')
+    assert np.abs(got - exact).max() > 1e-4          # the field is not the exact distance
