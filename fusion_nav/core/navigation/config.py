@@ -252,10 +252,15 @@ class TrackerConfig:
     guard_margin: float = doc(0.05, "the escape guard's margin around a moving obstacle [m]")
     guard_sigmas: float = doc(1.0, 'plus this many standard deviations of its predicted '
                                    'position')
+    free_lag: float = doc(0.5, 'a track becomes moving only once some of its points lie where '
+                               'the scan this long before saw free space [s]; 0: no such test')
+    free_margin: float = doc(0.08, 'that much nearer than the earlier return on their bearing '
+                                   '[m]')
+    free_points: int = doc(3, 'at least this many such points')
 
     def __post_init__(self) -> None:
         check_fields(self, flags=('enabled', 'bounces'),
-                     integers=('min_points', 'confirm_hits', 'fit_window'),
+                     integers=('min_points', 'confirm_hits', 'fit_window', 'free_points'),
                      positive=('max_range', 'cluster_gap', 'max_extent', 'split_extent',
                                'split_depth', 'meas_std',
                                'accel_std', 'gate', 'maneuver_gate', 'max_speed',
@@ -264,7 +269,7 @@ class TrackerConfig:
                                    'coast_time',
                                    'margin_sigmas', 'max_margin', 'slow_distance', 'slow_speed',
                                    'bounce_margin', 'guard_margin', 'guard_sigmas',
-                                   'fit_sigma_floor'))
+                                   'fit_sigma_floor', 'free_lag', 'free_margin'))
         if self.confirm_hits < 1 or self.min_points < 1:
             raise ConfigError('TrackerConfig.confirm_hits and min_points must be >= 1, got '
                               f'{self.confirm_hits!r}, {self.min_points!r}')

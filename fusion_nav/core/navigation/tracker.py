@@ -25,7 +25,10 @@
    process noise ``accel_std``; it is confirmed after ``confirm_hits`` associations and
    dropped after ``max_missed_time`` unseen.
 
-A confirmed track faster than ``moving_speed`` is *moving*: ``predicted(t)`` returns those as
+A confirmed track faster than ``moving_speed`` whose points have entered space a scan saw free
+(``free_lag`` earlier; ``swept_free``) is *moving*: a static box whose visible faces change as
+the robot drives past has an apparent centre that moves, but no point of it ever lies where an
+earlier beam passed through. ``predicted(t)`` returns those as
 rows (x, y, vx, vy, radius, sigma_pos, sigma_vel) for the DWA, and ``labels`` marks the scan
 points that belong to them; ``measured_sigma_vel`` gives the DWA a smaller sigma_vel for a
 track whose centres since its last turn or bounce lie on a straight line (the Kalman sigma
@@ -63,6 +66,7 @@ class Track:
     moving_at: float | None = None          # [s] last update at which it was moving
     moving_speed: float = 0.0               # [m/s] its speed then
     fit: list = field(default_factory=list)  # (t, x, y) measured since the last manoeuvre
+    swept: bool = False                     # some scan put its points into space seen free
 
     @property
     def speed(self) -> float:
@@ -153,6 +157,7 @@ class ObstacleTracker:
         self.tracks: list[Track] = []
         self.labels = np.zeros(0, dtype=np.int64)     # per point of the last scan: track id, -1
         self._next_id = 1
+        self._scans: list = []                  # (t, origin, bearings, ranges) of recent scans
         self._static: np.ndarray | None = None
         self._occ: np.ndarray | None = None
         self._grid: GridMap | None = None
@@ -165,7 +170,7 @@ class ObstacleTracker:
             self.set_map(self._grid)
 
     def reset(self) -> None:
-        self.tracks, self.t = [], None
+        self.tracks, self.t, self._scans = [], None, []
         self.labels = np.zeros(0, dtype=np.int64)
 
     def set_map(self, grid: GridMap | None) -> None:
@@ -285,7 +290,11 @@ class ObstacleTracker:
                 tr = self.tracks[k]
                 self._correct(tr, c, r, R, t)
             labels[groups[j]] = tr.id
+            if not tr.swept and cfg.free_lag > 0.0:
+                tr.swept = swept_free(self._earlier(t), pts[groups[j]], cfg.free_margin,
+                                      cfg.free_points)
         self.tracks = [tr for tr in self.tracks if t - tr.last_seen <= cfg.max_missed_time]
+        self._remember(t, pose, pts)
         self.t = t
         self.labels = labels
         return labels
@@ -396,13 +405,29 @@ class ObstacleTracker:
         if tr.hits >= cfg.confirm_hits:
             tr.confirmed = True
 
+    def _remember(self, t: float, pose: np.ndarray, pts: np.ndarray) -> None:
+        """Keep this scan as bearings and ranges from the robot, for ``free_lag`` and one
+        second more."""
+        if self.cfg.free_lag <= 0.0:
+            return
+        rel = pts[np.isfinite(pts).all(axis=1)] - pose[:2]
+        bearing = np.arctan2(rel[:, 1], rel[:, 0])
+        order = np.argsort(bearing)
+        self._scans.append((t, pose[:2].copy(), bearing[order], np.hypot(*rel[order].T)))
+        self._scans = [s for s in self._scans if t - s[0] <= self.cfg.free_lag + 1.0]
+
+    def _earlier(self, t: float):
+        """The latest kept scan at least ``free_lag`` [s] before ``t``, or None."""
+        old = [s for s in self._scans if t - s[0] >= self.cfg.free_lag - 1e-9]
+        return old[-1] if old else None
+
     # ------------------------------------------------------------------ outputs
     def is_moving(self, tr: Track) -> bool:
         """Confirmed, faster than moving_speed, and the speed is significant (more than two
         standard deviations of the velocity estimate) - or it was so within ``moving_hold``
         [s] of its last update (a turn or a bounce makes the velocity unsure for a while; the
         obstacle still moves)."""
-        if not tr.confirmed:
+        if not tr.confirmed or not (tr.swept or self.cfg.free_lag <= 0.0):
             return False
         sv = math.sqrt(max(0.5 * (tr.P[2, 2] + tr.P[3, 3]), 0.0))
         if tr.speed > self.cfg.moving_speed and tr.speed > 2.0 * sv:
@@ -455,6 +480,32 @@ class ObstacleTracker:
         """Per point of the last scan: True where it belongs to a moving track."""
         ids = np.array([tr.id for tr in self.moving()], dtype=np.int64)
         return np.isin(self.labels, ids) if ids.size else np.zeros(len(self.labels), bool)
+
+
+def swept_free(scan, points: np.ndarray, margin: float, need: int) -> bool:
+    """Whether at least ``need`` of ``points`` (N, 2) [m] lie where the earlier ``scan``
+    (t, origin (2,), bearings sorted (M,), ranges (M,)) saw free space: more than ``margin``
+    [m] nearer its origin than the return of the nearest beam in bearing, or on a bearing
+    with no return within 1.5 beam spacings (a beam that went out of range). None: False."""
+    if scan is None or len(points) < need:
+        return False
+    _, origin, bearing, rng = scan
+    rel = np.asarray(points, float) - origin
+    b = np.arctan2(rel[:, 1], rel[:, 0])
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    if len(bearing) == 0:
+        return len(points) >= need
+    spacing = float(np.median(np.diff(bearing))) if len(bearing) > 1 else math.pi
+    k = np.searchsorted(bearing, b)
+    best = np.full(len(b), np.inf)
+    earlier = np.full(len(b), np.inf)
+    for kk in (k - 1, k):                       # the neighbours in bearing, around +-pi
+        idx = np.mod(kk, len(bearing))
+        gap = np.abs(np.angle(np.exp(1j * (bearing[idx] - b))))
+        better = gap < best
+        best[better], earlier[better] = gap[better], rng[idx][better]
+    earlier[best > 1.5 * spacing] = np.inf
+    return int((d < earlier - margin).sum()) >= need
 
 
 def fit_sigma_vel(fit: list, v: np.ndarray, n: int) -> float | None:
