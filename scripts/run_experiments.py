@@ -467,7 +467,7 @@ def build_report(res: dict, out: Path, seeds: int, quick: bool) -> str:
         rows = algorithm_rows(by, 'mv', mcounts, ('travel_time_s', 'length_m'), replans=False)
         parts += ['## 4. Moving obstacles (not in the paper: its future work)', '',
                   f'Paper map, discs of radius 0.3 m crossing the A* reference path at 0.3 m/s '
-                  f'(bouncing off walls), {seeds} seeds per row. '
+                  f'(bouncing off the walls and off each other), {seeds} seeds per row. '
                   'The DWA treats the scan points as '
                   'static, so a disc that cuts in from the side can still hit the robot.', '',
                   md_table(['moving', 'algorithm', 'reached', 'travel time (s)', 'length (m)',

@@ -10,7 +10,12 @@ import pytest
 from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.maps.grid import GridMap
 from fusion_nav.core.navigation.config import TrackerConfig
-from fusion_nav.core.navigation.tracker import ObstacleTracker, cluster_scan, fit_circle
+from fusion_nav.core.navigation.tracker import (
+    ObstacleTracker,
+    cluster_scan,
+    fit_circle,
+    swept_free,
+)
 
 BEAMS = 360
 
@@ -99,6 +104,48 @@ def test_static_clutter_never_moving():
         trk.update(t, pose, cast(pose[:2], discs, boxes))
         assert trk.moving() == [], f't = {t:.1f}: {[(tr.id, tr.x) for tr in trk.moving()]}'
     assert any(tr.confirmed for tr in trk.tracks)         # they are tracked, as static
+
+
+def test_a_box_passed_closely_at_speed_is_never_moving():
+    """A 1 m box the robot rounds at 1 m/s, close to its corner: the faces it sees change
+    and the fitted centre drifts by 0.5 m, but no return of the box ever lies where an
+    earlier beam went through, so the box is never a moving track (its points stay
+    static points for the DWA)."""
+    box = (7.5, 5.5, 8.5, 6.5)
+    walls = [(0.0, 0.0, 30.0, 0.2), (0.0, 11.8, 30.0, 12.0), (0.0, 0.0, 0.2, 12.0),
+             (14.8, 0.0, 15.0, 12.0)]
+    route = np.array([(6.0, 3.9), (6.51, 5.42), (6.70, 6.03), (6.98, 6.52), (7.24, 6.83),
+                      (7.68, 7.21), (8.6, 7.4), (10.0, 7.4)])
+    seg = np.hypot(*np.diff(route, axis=0).T)
+    s_at = np.r_[0.0, np.cumsum(seg)]
+    trk = ObstacleTracker()
+    centres = []
+    for t in np.arange(0.0, s_at[-1], 0.1):               # 1 m/s along the route
+        xy = np.array([np.interp(t, s_at, route[:, 0]), np.interp(t, s_at, route[:, 1])])
+        trk.update(t, np.array([xy[0], xy[1], 0.0]), cast(xy, [], [box] + walls))
+        assert trk.moving() == [], f't = {t:.1f}: {[(tr.id, tr.x) for tr in trk.moving()]}'
+        centres += [tr.x[:2].copy() for tr in trk.tracks if tr.confirmed]
+    drift = np.ptp(np.array(centres), axis=0)
+    assert np.hypot(*drift) > 0.3                          # the apparent centre did move
+
+
+def test_swept_free_against_a_hand_made_earlier_scan():
+    """Earlier scan from the origin: one beam per degree, a wall 5 m away on bearings -30..30
+    deg, nothing (out of range) elsewhere."""
+    b = np.radians(np.arange(-30.0, 31.0))
+    scan = (0.0, np.zeros(2), b, np.full(len(b), 5.0))
+
+    def at(r, degs):
+        a = np.radians(np.asarray(degs, float))
+        return np.stack((r * np.cos(a), r * np.sin(a)), axis=1)
+    assert swept_free(scan, at(3.0, [-1, 0, 1]), 0.08, 3)           # in front of the wall
+    assert not swept_free(scan, at(3.0, [-1, 0]), 0.08, 3)          # too few
+    assert not swept_free(scan, at(5.05, [-1, 0, 1, 2]), 0.08, 3)   # behind it: unseen
+    assert not swept_free(scan, at(4.95, [-1, 0, 1, 2]), 0.08, 3)   # within the margin
+    assert swept_free(scan, at(4.90, [-1, 0, 1]), 0.08, 3)
+    assert swept_free(scan, at(8.0, [90, 91, 92]), 0.08, 3)        # no return there: free
+    assert not swept_free(scan, at(3.0, [29.0, 30.0, 30.4]) * [1, 1], 0.08, 4)
+    assert not swept_free(None, at(3.0, [-1, 0, 1]), 0.08, 3)
 
 
 def test_map_walls_are_not_tracked():
