@@ -485,8 +485,9 @@ class ObstacleTracker:
 def swept_free(scan, points: np.ndarray, margin: float, need: int) -> bool:
     """Whether at least ``need`` of ``points`` (N, 2) [m] lie where the earlier ``scan``
     (t, origin (2,), bearings sorted (M,), ranges (M,)) saw free space: more than ``margin``
-    [m] nearer its origin than the return of the nearest beam in bearing, or on a bearing
-    with no return within 1.5 beam spacings (a beam that went out of range). None: False."""
+    [m] nearer its origin than the nearer return of the two beams beside it in bearing (those
+    within 1.5 beam spacings), or on a bearing with no such return (the beams went out of
+    range). None: False."""
     if scan is None or len(points) < need:
         return False
     _, origin, bearing, rng = scan
@@ -497,14 +498,14 @@ def swept_free(scan, points: np.ndarray, margin: float, need: int) -> bool:
         return len(points) >= need
     spacing = float(np.median(np.diff(bearing))) if len(bearing) > 1 else math.pi
     k = np.searchsorted(bearing, b)
-    best = np.full(len(b), np.inf)
     earlier = np.full(len(b), np.inf)
     for kk in (k - 1, k):                       # the neighbours in bearing, around +-pi
         idx = np.mod(kk, len(bearing))
         gap = np.abs(np.angle(np.exp(1j * (bearing[idx] - b))))
-        better = gap < best
-        best[better], earlier[better] = gap[better], rng[idx][better]
-    earlier[best > 1.5 * spacing] = np.inf
+        near = gap <= 1.5 * spacing
+        # the nearer of the two returns: a face seen at a grazing angle changes its range
+        # fast from beam to beam
+        earlier[near] = np.minimum(earlier[near], rng[idx][near])
     return int((d < earlier - margin).sum()) >= need
 
 
