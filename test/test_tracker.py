@@ -148,6 +148,24 @@ def test_swept_free_against_a_hand_made_earlier_scan():
     assert not swept_free(None, at(3.0, [-1, 0, 1]), 0.08, 3)
 
 
+def test_a_face_seen_at_a_grazing_angle_is_not_swept():
+    """The top face of a box seen from 9 cm above its plane: from beam to beam its range
+    jumps by a decimetre; the same face seen again from a little farther on lies where the
+    earlier beams ended, not in front of them."""
+    box = [(1.0, -1.0, 3.0, 0.0)]
+    def scan_from(o):
+        pts = cast(o, [], box)
+        rel = pts - np.asarray(o)
+        b = np.arctan2(rel[:, 1], rel[:, 0])
+        k = np.argsort(b)
+        return pts, (0.0, np.asarray(o, float), b[k], np.hypot(*rel[k].T))
+    _, earlier = scan_from((0.0, 0.09))
+    later, _ = scan_from((0.4, 0.12))
+    top = later[np.abs(later[:, 1]) < 1e-9]
+    assert len(top) >= 8
+    assert not swept_free(earlier, top, 0.08, 3)
+
+
 def test_map_walls_are_not_tracked():
     data = np.zeros((60, 60), np.int8)
     data[:, 40] = 100                                     # a wall at x = 4.0-4.1 m
