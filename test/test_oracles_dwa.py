@@ -183,6 +183,19 @@ def scene(rng: np.random.Generator):
     return pose, vel, goal, obs
 
 
+def assert_equals_reference(planner, robot, cfg, pose, vel, goal, obs):
+    """The planner's samples, validity, terms and choice against the reference DWA's on one
+    scene; returns the reference's samples and validity."""
+    r = planner.compute(pose, vel, goal, obs)
+    samples, valid, scores, terms = reference_dwa(robot, cfg, pose, vel, goal, obs)
+    np.testing.assert_allclose(r.samples, samples, rtol=0, atol=1e-12)
+    assert r.valid.tolist() == valid.tolist()
+    check_terms(cfg, r, terms, scores, valid)
+    if valid.any():
+        assert (r.v, r.w) == pytest.approx(tuple(samples[np.argmax(scores)]), abs=1e-12)
+    return samples, valid
+
+
 @pytest.mark.parametrize('preset', sorted(ROBOTS))
 def test_planner_equals_the_reference_on_random_scenes(preset):
     robot, cfg = ROBOTS[preset]
@@ -192,13 +205,7 @@ def test_planner_equals_the_reference_on_random_scenes(preset):
     blocked_somewhere = slow_seen = 0
     for _ in range(12):
         pose, vel, goal, obs = scene(rng)
-        r = planner.compute(pose, vel, goal, obs)
-        samples, valid, scores, terms = reference_dwa(robot, cfg, pose, vel, goal, obs)
-        np.testing.assert_allclose(r.samples, samples, rtol=0, atol=1e-12)
-        assert r.valid.tolist() == valid.tolist()
-        check_terms(cfg, r, terms, scores, valid)
-        if valid.any():
-            assert (r.v, r.w) == pytest.approx(tuple(samples[np.argmax(scores)]), abs=1e-12)
+        samples, valid = assert_equals_reference(planner, robot, cfg, pose, vel, goal, obs)
         blocked_somewhere += int((~valid).any())
         slow_seen += int((samples[:, 0] < cfg.v_floor).any())
     assert blocked_somewhere >= 3 and slow_seen >= 3     # the scenes exercise both branches
@@ -237,13 +244,7 @@ def test_every_clearance_method_and_option_equals_the_reference(method, options)
     blocked_somewhere = 0
     for _ in range(3):
         pose, vel, goal, obs = scene(rng)
-        r = planner.compute(pose, vel, goal, obs)
-        samples, valid, scores, terms = reference_dwa(robot, cfg, pose, vel, goal, obs)
-        np.testing.assert_allclose(r.samples, samples, rtol=0, atol=1e-12)
-        assert r.valid.tolist() == valid.tolist()
-        check_terms(cfg, r, terms, scores, valid)
-        if valid.any():
-            assert (r.v, r.w) == pytest.approx(tuple(samples[np.argmax(scores)]), abs=1e-12)
+        samples, valid = assert_equals_reference(planner, robot, cfg, pose, vel, goal, obs)
         blocked_somewhere += int((~valid).any())
     assert blocked_somewhere >= 1
 
