@@ -71,19 +71,24 @@ def test_unknown_obstacle_on_the_path_is_avoided(stack_factory):
     stack.send_goal(*goal)
     assert stack.spin(30.0, lambda: stack.monitor.plans)
     first = np.asarray(stack.monitor.plans[0])
-    # the map does not know the box, so the first plan runs through (or right beside) it
-    dx = np.maximum(np.maximum(x0 - first[:, 0], first[:, 0] - x1), 0.0)
-    dy = np.maximum(np.maximum(y0 - first[:, 1], first[:, 1] - y1), 0.0)
-    assert np.hypot(dx, dy).min() < 0.5
+
+    def box_gap(xy):
+        dx = np.maximum(np.maximum(x0 - xy[:, 0], xy[:, 0] - x1), 0.0)
+        dy = np.maximum(np.maximum(y0 - xy[:, 1], xy[:, 1] - y1), 0.0)
+        return np.hypot(dx, dy)
+    # the map does not know the box: a plan on the map alone runs through (or beside) it
+    from fusion_nav.core import load_map, plan_path
+    blind = plan_path(load_map(PAPER), START[:2], goal).path
+    blind = np.concatenate([np.linspace(a, b, 50) for a, b in zip(blind[:-1], blind[1:])])
+    assert box_gap(blind).min() < 0.5
     outcome = stack.wait_outcome(SIM_BUDGET)
     m = stack.metrics(outcome)
     assert outcome == 'reached', _logs(stack)
     assert m['collisions'] == 0
-    track = np.asarray(m['track'])
-    dx = np.maximum(np.maximum(x0 - track[:, 0], track[:, 0] - x1), 0.0)
-    dy = np.maximum(np.maximum(y0 - track[:, 1], track[:, 1] - y1), 0.0)
-    assert np.hypot(dx, dy).min() > 0.2                    # the disc (0.25 m) never touched it
-    assert m['replans'] >= 1                               # the obstacle layer made it replan
+    assert box_gap(np.asarray(m['track'])).min() > 0.2   # the disc (0.25 m) never touched it
+    # the obstacle layer put the box into the plans: the first one (when the lidar saw it
+    # before the goal came) or a replan
+    assert box_gap(first).min() > 0.5 or m['replans'] >= 1
 
 
 def test_new_goal_while_driving_replaces_the_old_one(stack_factory):
