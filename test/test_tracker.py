@@ -133,7 +133,7 @@ def test_swept_free_against_a_hand_made_earlier_scan():
     """Earlier scan from the origin: one beam per degree, a wall 5 m away on bearings -30..30
     deg, nothing (out of range) elsewhere."""
     b = np.radians(np.arange(-30.0, 31.0))
-    scan = (0.0, np.zeros(2), b, np.full(len(b), 5.0), math.radians(1.0))
+    scan = (0.0, np.zeros(2), b, np.full(len(b), 5.0))
 
     def at(r, degs):
         a = np.radians(np.asarray(degs, float))
@@ -158,8 +158,7 @@ def test_a_face_seen_at_a_grazing_angle_is_not_swept():
         rel = pts - np.asarray(o)
         b = np.arctan2(rel[:, 1], rel[:, 0])
         k = np.argsort(b)
-        return pts, (0.0, np.asarray(o, float), b[k], np.hypot(*rel[k].T),
-                     float(np.median(np.diff(b[k]))))
+        return pts, (0.0, np.asarray(o, float), b[k], np.hypot(*rel[k].T))
     _, earlier = scan_from((0.0, 0.09))
     later, _ = scan_from((0.4, 0.12))
     top = later[np.abs(later[:, 1]) < 1e-9]

@@ -157,7 +157,7 @@ class ObstacleTracker:
         self.tracks: list[Track] = []
         self.labels = np.zeros(0, dtype=np.int64)     # per point of the last scan: track id, -1
         self._next_id = 1
-        self._scans: list = []      # (t, origin, bearings, ranges, spacing) of recent scans
+        self._scans: list = []                  # (t, origin, bearings, ranges) of recent scans
         self._static: np.ndarray | None = None
         self._occ: np.ndarray | None = None
         self._grid: GridMap | None = None
@@ -413,9 +413,7 @@ class ObstacleTracker:
         rel = pts[np.isfinite(pts).all(axis=1)] - pose[:2]
         bearing = np.arctan2(rel[:, 1], rel[:, 0])
         order = np.argsort(bearing)
-        bearing = bearing[order]
-        spacing = float(np.median(np.diff(bearing))) if len(bearing) > 1 else math.pi
-        self._scans.append((t, pose[:2].copy(), bearing, np.hypot(*rel[order].T), spacing))
+        self._scans.append((t, pose[:2].copy(), bearing[order], np.hypot(*rel[order].T)))
         self._scans = [s for s in self._scans if t - s[0] <= self.cfg.free_lag + 1.0]
 
     def _earlier(self, t: float):
@@ -425,10 +423,10 @@ class ObstacleTracker:
 
     # ------------------------------------------------------------------ outputs
     def is_moving(self, tr: Track) -> bool:
-        """Confirmed, swept (``swept_free``, unless ``free_lag`` is 0), faster than
-        moving_speed, and the speed is significant (more than two standard deviations of the
-        velocity estimate) - or it was so within ``moving_hold`` [s] of its last update (a
-        turn or a bounce makes the velocity unsure for a while; the obstacle still moves)."""
+        """Confirmed, faster than moving_speed, and the speed is significant (more than two
+        standard deviations of the velocity estimate) - or it was so within ``moving_hold``
+        [s] of its last update (a turn or a bounce makes the velocity unsure for a while; the
+        obstacle still moves)."""
         if not tr.confirmed or not (tr.swept or self.cfg.free_lag <= 0.0):
             return False
         sv = math.sqrt(max(0.5 * (tr.P[2, 2] + tr.P[3, 3]), 0.0))
@@ -486,18 +484,19 @@ class ObstacleTracker:
 
 def swept_free(scan, points: np.ndarray, margin: float, need: int) -> bool:
     """Whether at least ``need`` of ``points`` (N, 2) [m] lie where the earlier ``scan``
-    (t, origin (2,), bearings sorted (M,), ranges (M,), median beam spacing [rad]) saw free
-    space: more than ``margin`` [m] nearer its origin than the nearer return of the two beams
-    beside it in bearing (those within 1.5 beam spacings), or on a bearing with no such return
-    (the beams went out of range). None: False."""
+    (t, origin (2,), bearings sorted (M,), ranges (M,)) saw free space: more than ``margin``
+    [m] nearer its origin than the nearer return of the two beams beside it in bearing (those
+    within 1.5 beam spacings), or on a bearing with no such return (the beams went out of
+    range). None: False."""
     if scan is None or len(points) < need:
         return False
-    _, origin, bearing, rng, spacing = scan
-    if len(bearing) == 0:                       # every beam went out of range
-        return True
+    _, origin, bearing, rng = scan
     rel = np.asarray(points, float) - origin
     b = np.arctan2(rel[:, 1], rel[:, 0])
     d = np.hypot(rel[:, 0], rel[:, 1])
+    if len(bearing) == 0:
+        return len(points) >= need
+    spacing = float(np.median(np.diff(bearing))) if len(bearing) > 1 else math.pi
     k = np.searchsorted(bearing, b)
     earlier = np.full(len(b), np.inf)
     for kk in (k - 1, k):                       # the neighbours in bearing, around +-pi
