@@ -12,11 +12,14 @@ LOCALHOST discovery; ``both`` runs both and compares the outcomes. The summary c
 runs reached without collision, collisions, failures grouped by reason (numbers stripped),
 skipped scenarios (no path on the first plan, scenario not buildable) and the efficiency
 (planned length / v_max divided by the travel time) of the runs that reached the goal.
+``--baseline`` runs every counted sim run that has moving discs once more without them (same
+scenario otherwise) and compares the travel times of the runs reached in both.
 """
 from __future__ import annotations
 
 import argparse
-from dataclasses import asdict, dataclass
+from collections import deque
+from dataclasses import asdict, dataclass, replace
 import json
 import math
 import os
@@ -599,6 +602,42 @@ def agreement(sim_rows: Sequence[dict], ros_rows: Sequence[dict]) -> dict:
             'travel_time_ratio_max': _stat(ratios, np.max)}
 
 
+def baseline_summary(rows: Sequence[dict]) -> dict:
+    """Travel times of the sim runs with moving discs against the same scenarios without
+    them (``--baseline``), over the runs reached in both: the ratio of the two medians and
+    the median and mean of the per-run ratios; ``baseline_failed`` counts the runs without
+    discs that did not reach."""
+    based = [r for r in rows if 'baseline_outcome' in r]
+    both = [r for r in based if r['reached'] and r['travel_time_s']
+            and r['baseline_travel_time_s']]
+    with_discs = [float(r['travel_time_s']) for r in both]
+    without = [float(r['baseline_travel_time_s']) for r in both]
+    ratios = [a / b for a, b in zip(with_discs, without)]
+    med, base_med = _stat(with_discs, np.median), _stat(without, np.median)
+    return {'runs': len(based), 'compared': len(both),
+            'travel_time_median_s': med, 'baseline_travel_time_median_s': base_med,
+            'ratio_of_medians': med / base_med if med is not None and base_med else None,
+            'per_run_ratio_median': _stat(ratios, np.median),
+            'per_run_ratio_mean': _stat(ratios, np.mean),
+            'baseline_failed': sum(1 for r in based if r['baseline_travel_time_s'] is None)}
+
+
+def format_baseline(b: dict) -> list[str]:
+    if not b['compared']:
+        return ['travel time vs the same scenarios without moving discs: no run reached in '
+                f'both ({b["runs"]} run(s) with discs; {b["baseline_failed"]} without discs '
+                'did not reach)']
+    lines = ['travel time vs the same scenarios without moving discs: median '
+             f'{b["travel_time_median_s"]:.1f} s vs {b["baseline_travel_time_median_s"]:.1f} s '
+             f'({100.0 * (b["ratio_of_medians"] - 1.0):+.1f} %) over {b["compared"]} run(s) '
+             f'reached in both; per-run ratio median {b["per_run_ratio_median"]:.2f}, '
+             f'mean {b["per_run_ratio_mean"]:.2f}']
+    if b['baseline_failed']:
+        lines.append(f'  {b["baseline_failed"]} of {b["runs"]} run(s) without discs did not '
+                     'reach')
+    return lines
+
+
 def _f(v: float | None, fmt: str, unit: str = '') -> str:
     return '-' if v is None else f'{v:{fmt}}{unit}'
 
@@ -616,6 +655,11 @@ def format_row(r: dict) -> str:
             f"eff {_f(r['efficiency'], '.2f'):>4}  replans {_f(r['replans'], 'd')}")
     if r['outcome'] != 'success':
         tail += f"  ({r['reason']})"
+    if 'baseline_outcome' in r:
+        base = r['baseline_outcome']
+        tail += (f"  | no discs {base} {_f(r['baseline_travel_time_s'], '.1f', ' s')}"
+                 if base == 'success' else
+                 f"  | no discs {base} ({r.get('baseline_reason', '')})")
     return head + tail
 
 
@@ -733,6 +777,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--static-dwa', action='store_true',
                    help='sim mode: no moving-obstacle tracking (the DWA treats every scan '
                    'point as a still wall), for comparison')
+    p.add_argument('--baseline', action='store_true',
+                   help='sim runs: run every counted run with moving discs again without them '
+                   '(same scenario otherwise) and compare the travel times')
     p.add_argument('--timeout', type=positive(MAX_SIM_TIME, 's'), default=None,
                    help='simulated seconds per run (default 3 x distance / v_max + 60 s)')
     p.add_argument('--rtf', type=positive(MAX_RTF), default=4.0,
@@ -761,6 +808,7 @@ class Settings:
     sheet: str | None
     moving_speed: tuple[float, float] = (0.3, 0.6)
     predictive: bool = True
+    baseline: bool = False
 
 
 def _check_out(path: str | None, what: str, suffix: str | None = None) -> None:
@@ -786,6 +834,8 @@ def parse_settings(argv: Sequence[str] | None) -> Settings:
     lo, hi = args.moving_speed
     if not lo <= hi:
         raise CampaignError(f'--moving-speed needs 0 <= LO <= HI, got {lo} {hi}')
+    if args.baseline and args.mode == 'ros':
+        raise CampaignError('--baseline compares sim runs: give --mode sim or --mode both')
     try:
         robot, _ = load_preset(args.preset)
     except (FusionNavError, OSError) as exc:
@@ -813,7 +863,7 @@ def parse_settings(argv: Sequence[str] | None) -> Settings:
                     obstacles=list(args.obstacles),
                     moving=list(args.moving), timeout=args.timeout, rtf=float(args.rtf),
                     json=args.json, sheet=args.sheet, moving_speed=(float(lo), float(hi)),
-                    predictive=not args.static_dwa)
+                    predictive=not args.static_dwa, baseline=args.baseline)
 
 
 def _progress(total: int, desc: str):
@@ -851,6 +901,11 @@ class _Printer:
                 self._out(f'    rerun: {cmd}')
                 if r.get('log_dir'):
                     self._out(f'    logs: {r["log_dir"]}')
+            if r.get('baseline_outcome') not in (None, 'success', 'skipped'):
+                sc = Scenario(**{k: (tuple(r[k]) if k in ('start', 'goal') else r[k])
+                                 for k in Scenario.__dataclass_fields__})
+                self._out(f'    rerun without discs: '
+                          f'{sim_command(no_discs(sc), self.settings.preset)}')
             self.next += 1
 
 
@@ -860,30 +915,84 @@ def _sim_worker_init() -> None:
     signal.signal(signal.SIGHUP, signal.SIG_DFL)
 
 
-def _sim_job(args: tuple) -> dict:
-    sc, preset, v_max, predictive = args
-    return run_sim(sc, preset, v_max, predictive)
+def _sim_job(args: tuple) -> tuple[str, dict]:
+    kind, sc, preset, v_max, predictive = args
+    return kind, run_sim(sc, preset, v_max, predictive)
+
+
+def no_discs(sc: Scenario) -> Scenario:
+    """The same scenario without moving discs: same index, seed, start, goal, boxes (drawn
+    before the discs, see ``build_world``) and timeout."""
+    return replace(sc, moving=0)
+
+
+def needs_baseline(row: dict) -> bool:
+    """A counted sim run whose scenario has moving discs."""
+    return row['mode'] == 'sim' and row['outcome'] != 'skipped' and bool(row.get('moving'))
+
+
+def attach_baseline(row: dict, base: dict) -> dict:
+    """``row`` with the outcome and travel time (None unless reached) of its run without
+    moving discs, ``base``."""
+    row.update(baseline_outcome=base['outcome'], baseline_reason=base.get('reason', ''),
+               baseline_travel_time_s=(base['travel_time_s'] if base['reached'] else None))
+    return row
 
 
 def run_sim_mode(scenarios: Sequence[Scenario], settings: Settings) -> list[dict]:
+    """Every scenario through ``run_sim`` on ``settings.workers`` processes; with
+    ``settings.baseline`` each counted run with moving discs is followed, on the same pool,
+    by its scenario without discs, and its row is printed once both are in."""
     bar = _progress(len(scenarios), 'sim')
     printer = _Printer(settings, bar, [sc.index for sc in scenarios])
+    by_index = {sc.index: sc for sc in scenarios}
     rows: list[dict] = []
-    jobs = [(sc, settings.preset, settings.v_max, settings.predictive) for sc in scenarios]
+    waiting: dict[int, dict] = {}         # index -> row whose baseline run is under way
+
+    def job(kind: str, sc: Scenario) -> tuple:
+        return (kind, sc, settings.preset, settings.v_max, settings.predictive)
+
+    def take(kind: str, row: dict) -> tuple | None:
+        """Book a finished run; the baseline job to start next, if any."""
+        if kind == 'run' and settings.baseline and needs_baseline(row):
+            waiting[row['index']] = row
+            return job('baseline', no_discs(by_index[row['index']]))
+        if kind == 'baseline':
+            row = attach_baseline(waiting.pop(row['index']), row)
+        rows.append(row)
+        printer.add(row)
+        bar.update(1)
+        return None
+
+    # a baseline job goes to the front: a row is printed once its baseline is in, and the
+    # rows are printed in index order
+    jobs = deque(job('run', sc) for sc in scenarios)
     try:
         if settings.workers == 1 or len(jobs) == 1:
-            for job in jobs:
-                rows.append(_sim_job(job))
-                printer.add(rows[-1])
-                bar.update(1)
+            while jobs:
+                nxt = take(*_sim_job(jobs.popleft()))
+                if nxt is not None:
+                    jobs.appendleft(nxt)
         else:
             import multiprocessing as mp
-            pool = mp.get_context('fork').Pool(min(settings.workers, len(jobs)), _sim_worker_init)
+            import queue
+            done: queue.Queue = queue.Queue()
+            slots = min(settings.workers, len(jobs))
+            pool = mp.get_context('fork').Pool(slots, _sim_worker_init)
             try:
-                for row in pool.imap_unordered(_sim_job, jobs, chunksize=1):
-                    rows.append(row)
-                    printer.add(row)
-                    bar.update(1)
+                running = 0
+                while jobs or running:
+                    while jobs and running < slots:     # as many jobs as workers in the pool
+                        pool.apply_async(_sim_job, (jobs.popleft(),), callback=done.put,
+                                         error_callback=done.put)
+                        running += 1
+                    res = done.get()
+                    running -= 1
+                    if isinstance(res, BaseException):
+                        raise res
+                    nxt = take(*res)
+                    if nxt is not None:
+                        jobs.appendleft(nxt)
                 pool.close()
             except BaseException:
                 pool.terminate()
@@ -1005,8 +1114,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'{PROG}: interrupted; every run started was stopped', file=sys.stderr)
         return EXIT_INTERRUPTED
     summary = {mode: summarise(rows[mode]) for mode in modes}
+    if settings.baseline:
+        summary['sim']['baseline'] = baseline_summary(rows['sim'])
     for mode in modes:
         print('\n'.join(format_summary(mode, summary[mode])), flush=True)
+        if mode == 'sim' and settings.baseline:
+            print('\n'.join(format_baseline(summary['sim']['baseline'])), flush=True)
     if settings.mode == 'both':
         summary['agreement'] = agreement(rows['sim'], rows['ros'])
         print('\n'.join(format_agreement(summary['agreement'])), flush=True)
@@ -1016,7 +1129,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                             'v_max': settings.v_max, 'obstacles': settings.obstacles,
                             'moving': settings.moving, 'timeout': settings.timeout,
                             'rtf': settings.rtf, 'moving_speed': list(settings.moving_speed),
-                            'predictive': settings.predictive},
+                            'predictive': settings.predictive,
+                            'baseline': settings.baseline},
                'maps': [{'path': m.path, 'name': m.name, 'usable': m.usable, 'reason': m.reason,
                          'free_area_m2': m.free_area_m2}
                         for m in settings.maps + settings.skipped_maps],

@@ -4,6 +4,7 @@
     python scripts/campaign.py --mode sim --runs 60 --moving 0 --json out/campaign.json \
         --sheet out/campaign_failed.png
     python scripts/campaign.py --mode both --runs 10 --maps maps/paper_30x30.yaml
+    python scripts/campaign.py --mode sim --runs 60 --moving 2 4 --obstacles 0 --baseline
 """
 from pathlib import Path
 import sys

@@ -1,9 +1,11 @@
 """scripts/campaign.py: the start/goal sampler, the summary arithmetic, a tiny sim campaign
 end to end and the bad-input cases (ROS-free)."""
+import dataclasses
 import json
 import math
 import os
 from pathlib import Path
+import statistics
 import subprocess
 import sys
 
@@ -146,6 +148,33 @@ def test_agreement():
     assert a['travel_time_ratio_median'] == pytest.approx(1.3)      # of 1.1 and 1.5
 
 
+def test_baseline_summary_against_hand_computation():
+    def based(travel, base, outcome='success', base_outcome='success', index=0):
+        r = row(outcome, travel=travel, index=index)
+        r.update(moving=2, baseline_outcome=base_outcome, baseline_travel_time_s=base)
+        return r
+
+    rows = [based(30.0, 25.0), based(40.0, 20.0), based(22.0, 22.0), based(35.0, 28.0),
+            based(50.0, None, base_outcome='timeout'),          # no baseline arrival
+            based(None, 30.0, outcome='timeout'),               # no arrival with discs
+            row(travel=10.0), row('skipped')]                   # no discs, skipped: no baseline
+    b = campaign.baseline_summary(rows)
+    pairs = [(30.0, 25.0), (40.0, 20.0), (22.0, 22.0), (35.0, 28.0)]
+    med = statistics.median(a for a, _ in pairs)                # 32.5
+    base_med = statistics.median(c for _, c in pairs)           # 23.5
+    ratios = [a / c for a, c in pairs]
+    assert b['runs'] == 6 and b['compared'] == 4 and b['baseline_failed'] == 1
+    assert b['travel_time_median_s'] == pytest.approx(med)
+    assert b['baseline_travel_time_median_s'] == pytest.approx(base_med)
+    assert b['ratio_of_medians'] == pytest.approx(med / base_med)
+    assert b['per_run_ratio_median'] == pytest.approx(statistics.median(ratios))
+    assert b['per_run_ratio_mean'] == pytest.approx(statistics.mean(ratios))
+    line = campaign.format_baseline(b)[0]
+    assert f'median {med:.1f} s vs {base_med:.1f} s ({100 * (med / base_med - 1):+.1f} %)' \
+        in line and 'over 4 run(s)' in line
+    assert '1 of 6 run(s) without discs did not reach' in campaign.format_baseline(b)[1]
+
+
 def script(*args, timeout=300):
     return subprocess.run([sys.executable, str(ROOT / 'scripts' / 'campaign.py'), *args],
                           cwd=ROOT, env=os.environ.copy(), capture_output=True, text=True,
@@ -192,7 +221,7 @@ def bad_yaml(tmp_path):
     ['--obstacles', '-1'], ['--moving', '0', '-2'], ['--obstacles', '100000'], ['--seed', '-1'],
     ['--timeout', 'nan'], ['--timeout', '0'], ['--rtf', '0'], ['--rtf', 'inf'], ['--mode', 'fly'],
     ['--sheet', 'out.jpg'], ['--preset', 'no_such_preset'], ['--maps', 'no/such/map.yaml'],
-    ['--maps', 'BAD'], ['--maps'], ['--bogus'],
+    ['--maps', 'BAD'], ['--maps'], ['--bogus'], ['--mode', 'ros', '--baseline'],
 ])
 def test_bad_input_exits_2(args, bad_yaml, capsys):
     args = [bad_yaml if a == 'BAD' else a for a in args]
@@ -259,3 +288,36 @@ def test_ros_mode_skips_unbuildable_scenarios_without_launching(tmp_path):
     assert [r['outcome'] for r in doc['runs']] == ['skipped', 'skipped']
     assert all('scenario not buildable' in r['reason'] for r in doc['runs'])
     assert all(r['wall_time_s'] is None for r in doc['runs'])          # never launched
+
+
+def test_baseline_runs_each_moving_scenario_again_without_discs(tmp_path):
+    # two workers: the baseline runs are scheduled on the pool with the others
+    room = str(ROOT / 'maps' / 'room_10x10.yaml')
+    out = tmp_path / 'c.json'
+    p = script('--mode', 'sim', '--maps', room, '--runs', '2', '--moving', '1',
+               '--obstacles', '0', '--workers', '2', '--baseline', '--json', str(out))
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(out.read_text())
+    runs = doc['runs']
+    assert [r['index'] for r in runs] == [0, 1]
+    moving = [r for r in runs if r['outcome'] != 'skipped' and r['moving']]
+    assert len(moving) == 2
+    differs = False
+    for r in moving:
+        sc = campaign.Scenario(**{k: (tuple(r[k]) if k in ('start', 'goal') else r[k])
+                                  for k in campaign.Scenario.__dataclass_fields__})
+        direct = campaign.run_sim(dataclasses.replace(sc, moving=0), 'xq5', V_MAX)
+        assert r['baseline_outcome'] == direct['outcome']
+        if direct['reached']:
+            assert r['baseline_travel_time_s'] == pytest.approx(direct['travel_time_s'])
+        else:
+            assert r['baseline_travel_time_s'] is None
+        differs |= r['baseline_travel_time_s'] != r['travel_time_s']
+    # on these seeds a disc changes some run's time, so a baseline that kept the discs shows
+    assert differs
+    b = doc['summary']['sim']['baseline']
+    both = [r for r in moving if r['reached'] and r['baseline_travel_time_s'] is not None]
+    assert b['compared'] == len(both)
+    assert b['travel_time_median_s'] == pytest.approx(
+        statistics.median(r['travel_time_s'] for r in both))
+    assert 'travel time vs the same scenarios without moving discs: median' in p.stdout
