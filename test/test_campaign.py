@@ -156,6 +156,7 @@ def test_baseline_summary_against_hand_computation():
 
     rows = [based(30.0, 25.0), based(40.0, 20.0), based(22.0, 22.0), based(35.0, 28.0),
             based(50.0, None, base_outcome='timeout'),          # no baseline arrival
+            based(60.0, None, base_outcome='blocked'),
             based(None, 30.0, outcome='timeout'),               # no arrival with discs
             row(travel=10.0), row('skipped')]                   # no discs, skipped: no baseline
     b = campaign.baseline_summary(rows)
@@ -163,7 +164,7 @@ def test_baseline_summary_against_hand_computation():
     med = statistics.median(a for a, _ in pairs)                # 32.5
     base_med = statistics.median(c for _, c in pairs)           # 23.5
     ratios = [a / c for a, c in pairs]
-    assert b['runs'] == 6 and b['compared'] == 4 and b['baseline_failed'] == 1
+    assert b['runs'] == 7 and b['compared'] == 4 and b['baseline_failed'] == 2
     assert b['travel_time_median_s'] == pytest.approx(med)
     assert b['baseline_travel_time_median_s'] == pytest.approx(base_med)
     assert b['ratio_of_medians'] == pytest.approx(med / base_med)
@@ -172,7 +173,12 @@ def test_baseline_summary_against_hand_computation():
     line = campaign.format_baseline(b)[0]
     assert f'median {med:.1f} s vs {base_med:.1f} s ({100 * (med / base_med - 1):+.1f} %)' \
         in line and 'over 4 run(s)' in line
-    assert '1 of 6 run(s) without discs did not reach' in campaign.format_baseline(b)[1]
+    assert '2 of 7 run(s) without discs did not reach' in campaign.format_baseline(b)[1]
+    # which runs get a baseline run: counted sim runs with discs only
+    assert [campaign.needs_baseline(dict(r, moving=m)) for r, m in
+            ((row(), 2), (row('timeout'), 1), (row('error'), 4), (row(), 0),
+             (row('skipped'), 2), (dict(row(), mode='ros'), 2))] == \
+        [True, True, True, False, False, False]
 
 
 def script(*args, timeout=300):
@@ -221,7 +227,7 @@ def bad_yaml(tmp_path):
     ['--obstacles', '-1'], ['--moving', '0', '-2'], ['--obstacles', '100000'], ['--seed', '-1'],
     ['--timeout', 'nan'], ['--timeout', '0'], ['--rtf', '0'], ['--rtf', 'inf'], ['--mode', 'fly'],
     ['--sheet', 'out.jpg'], ['--preset', 'no_such_preset'], ['--maps', 'no/such/map.yaml'],
-    ['--maps', 'BAD'], ['--maps'], ['--bogus'], ['--mode', 'ros', '--baseline'],
+    ['--maps', 'BAD'], ['--maps'], ['--bogus']
 ])
 def test_bad_input_exits_2(args, bad_yaml, capsys):
     args = [bad_yaml if a == 'BAD' else a for a in args]
@@ -233,6 +239,19 @@ def test_bad_input_exits_2(args, bad_yaml, capsys):
     assert out == ''
     assert err.startswith('campaign: ') and err.count('\n') == 1, err
     assert 'Traceback' not in err
+
+
+def test_baseline_with_ros_mode_alone_exits_2(tmp_path, capsys):
+    # on this room no box fits (see the test below): were the flag accepted, the ROS runs
+    # would be skipped without a launch and the campaign would end at once with status 0
+    data = np.full((24, 64), 100, np.int8)
+    data[2:-2, 2:-2] = 0
+    save_map(GridMap(data, 0.1), tmp_path / 'narrow.yaml')
+    code = campaign.main(['--mode', 'ros', '--baseline', '--maps', str(tmp_path / 'narrow.yaml'),
+                          '--runs', '1', '--obstacles', '2', '--workers', '1'])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == ''
+    assert err.startswith('campaign: --baseline') and err.count('\n') == 1, err
 
 
 def test_missing_map_exits_2_before_running():
