@@ -3,6 +3,7 @@ written here - the window from the robot's limits, the paper's equations as loop
 points, distances by brute force, the Gaussian of the sigma smoothing from its formula."""
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ from test_oracles_dwa import reference_dwa
 
 from fusion_nav.core.control import dwa as D
 from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner
+from fusion_nav.core.control.predictive import MovingObstacles
 from fusion_nav.core.control.presets import load_preset
 from fusion_nav.core.control.robot import RobotConfig
 from fusion_nav.core.errors import ConfigError
@@ -652,6 +654,48 @@ def test_every_obstacle_within_reach_of_an_arc_counts(robot, vel, obstacle):
     want = np.array(want)
     assert want.min() < cap - planner.r_sum - 0.1           # the obstacle matters to some arc
     np.testing.assert_allclose(r.clearance, want, atol=1e-9)
+
+
+@pytest.mark.parametrize('method', ['kdtree', 'grid'])
+def test_a_disc_crossing_ahead_counts_on_the_real_arcs_not_on_the_v_floor_look_ahead(method):
+    """At rest, a disc crosses 0.9 m ahead: the (v_floor, w) look-ahead arcs run into its
+    predicted positions, the real (slow) arcs never come near it. Reported clearance, brute
+    force: start, the real arc's points against the wall and against the disc at each point's
+    time (radius + r_sum + margin), the look-ahead's points against the wall only."""
+    robot, cfg = load_preset('xq5')
+    planner = DWAPlanner(robot, replace(cfg, clearance_method=method))
+    wall = np.array([[-1.0, y] for y in np.linspace(-1.0, 1.0, 21)])     # behind the robot
+    x, y, vx, vy, rad, sp, sv = 1.2, -1.0, 0.0, 0.6, 0.3, 0.02, 0.05
+    moving = MovingObstacles(np.array([[x, y, vx, vy, rad, sp, sv]]))
+    r = planner.compute([0, 0, 0], [0.0, 0.0], [4.0, 0.0], wall, moving=moving)
+    dt, steps, cap = planner.dt, planner.steps, planner.upper
+
+    def static(arc):
+        return min(min(nearest(p, wall), cap) for p in arc[1:]) - planner.r_sum
+
+    def disc(arc):
+        out = math.inf
+        for k, (px, py, _) in enumerate(arc):
+            tau = k * dt
+            if k == 0 or tau > moving.horizon + 1e-9:
+                continue
+            margin = min(moving.margin_sigmas * math.hypot(sp, tau * sv), moving.max_margin)
+            out = min(out, math.hypot(px - x - vx * tau, py - y - vy * tau)
+                      - (rad + planner.r_sum + margin))
+        return out
+
+    c0 = min(nearest((0, 0), wall), cap) - planner.r_sum
+    want, old = [], []
+    for v, w in r.samples:
+        real = _eq6((0, 0, 0), [(v, w)], dt, steps)[0]
+        look = _eq6((0, 0, 0), [(planner.v_floor, w)], dt, steps)[0]
+        assert v < planner.v_floor
+        want.append(min(c0, static(real), disc(real), static(look)))
+        old.append(min(want[-1], disc(look)))
+    assert min(disc(_eq6((0, 0, 0), [(v, w)], dt, steps)[0]) for v, w in r.samples) > 0.0
+    assert min(old) < 0.0                     # the look-ahead arcs do run into the disc
+    np.testing.assert_allclose(r.clearance, want, atol=1e-9 if method == 'kdtree' else 0.02)
+    assert r.valid.any() and not r.colliding.any()
 
 
 def test_grid_clearance_is_the_bilinear_lookup_of_the_distance_field():

@@ -72,7 +72,10 @@ class DWAConfig:
     v_floor [m/s]: arcs (v, w) slower than this are also judged on the arc (v_floor, w) -
     where the robot goes if it speeds up - for dist, trajcost and eq. 9 (0 disables), so
     that creeping or standing still toward an obstacle does not look safer than driving
-    toward it; collisions are still tested on the real arcs. goal_radius [m]: arc points
+    toward it; collisions are still tested on the real arcs. The look-ahead arcs meet the
+    static points only, not the predicted moving discs: their poses are not where the robot
+    is at their times, and waiting while a disc crosses ahead is safe when the real arc
+    stays clear of it. goal_radius [m]: arc points
     within it of the local goal score full heading (an arc through the goal is not penalised for
     pointing past it).
     max_turn [rad]: arcs that would turn more than this over the horizon are left out of the
@@ -362,7 +365,7 @@ def _atan2(y, x):  # pragma: no cover - jit
 @njit(cache=True)
 def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper, r_sum, c0,
                   gx, gy, dist_cap, unwrap, h_scale, c_scale, goal_radius, tc_len,
-                  track_pts):  # pragma: no cover
+                  track_pts, n_timed):  # pragma: no cover
     """Per arc, in one pass over its points (start = index 0, clearance c0): the minimum
     clearance of points 1.. [m], the index of the first point with clearance <= 0 (-1: none),
     heading [deg] at the end and averaged, and trajcost - the formulas of
@@ -371,9 +374,9 @@ def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper
     ``goal_radius`` of the goal, it and the later points score heading 180. Point k is also
     checked against the moving discs at their predicted positions at its time,
     ``track_pts`` (K, T, 3): x, y and reach (disc radius + r_sum + margin, < 0 beyond the
-    horizon) from ``predictive.track_points`` (K = 0: no such check)."""
+    horizon) from ``predictive.track_points`` (K = 0: no such check); only the first
+    ``n_timed`` arcs are, the others are not rolled out in time."""
     n, t = trajs.shape[0], trajs.shape[1]
-    n_tracks = track_pts.shape[0]
     rows, cols = field.shape
     first_hit = np.full(n, -1, dtype=np.int64)
     gr2 = goal_radius * goal_radius
@@ -383,6 +386,7 @@ def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper
     tcost = np.empty(n)
     to_deg = 180.0 / np.pi
     for s in range(n):
+        n_tracks = track_pts.shape[0] if s < n_timed else 0
         m_arc = np.inf
         hsum = 0.0
         tsum = 0.0
@@ -557,11 +561,14 @@ class DWAPlanner:
 
     def _arc_terms(self, trajs: np.ndarray, obs: np.ndarray, goal: np.ndarray,
                    c0: float, tc_len: np.ndarray,
-                   moving: MovingObstacles | None = None) -> tuple[np.ndarray, ...]:
+                   moving: MovingObstacles | None = None,
+                   n_timed: int | None = None) -> tuple[np.ndarray, ...]:
         """Per arc of ``trajs`` (S >= 1 arcs, S, T, 3): min clearance of points 1.. [m] (static
-        points and predicted moving discs), first colliding point index (-1: none), heading
-        at the end and mean [deg], trajcost over points 0..tc_len (``_trajcost_points``)."""
+        points and, for the first ``n_timed`` arcs (None: all), predicted moving discs), first
+        colliding point index (-1: none), heading at the end and mean [deg], trajcost over
+        points 0..tc_len (``_trajcost_points``)."""
         cfg = self.cfg
+        n_timed = trajs.shape[0] if n_timed is None else n_timed
         track_pts = track_points(moving, trajs.shape[1], self.dt, self.r_sum)
         hs, cs = _trajcost_scales(cfg.trajcost_units, cfg.dist_cap)
         if cfg.clearance_method == 'grid':
@@ -584,12 +591,13 @@ class DWAPlanner:
                                  float(self.r_sum + margin), float(self.upper),
                                  float(self.r_sum), float(c0), float(goal[0]), float(goal[1]),
                                  float(cfg.dist_cap), cfg.heading_mode != 'end', hs, cs,
-                                 float(cfg.goal_radius), tc_len, track_pts)
+                                 float(cfg.goal_radius), tc_len, track_pts, n_timed)
         clear_pts = point_clearance(trajs[:, 1:, :2], obs, self.upper,
                                     cfg.clearance_method) - self.r_sum
-        if moving is not None and len(moving):
-            clear_pts = np.minimum(clear_pts, track_clearance(trajs, moving, self.dt,
-                                                              self.r_sum)[:, 1:])
+        if moving is not None and len(moving) and n_timed:
+            clear_pts[:n_timed] = np.minimum(
+                clear_pts[:n_timed], track_clearance(trajs[:n_timed], moving, self.dt,
+                                                     self.r_sum)[:, 1:])
         full = np.concatenate((np.full((trajs.shape[0], 1), c0), clear_pts), axis=1)
         head_pts = heading_score(trajs, goal,
                                  None if cfg.heading_mode == 'end' else trajs[0, 0, 2])
@@ -642,7 +650,10 @@ class DWAPlanner:
         # Arcs slower than v_floor are also judged on the arc (v_floor, w) - where the robot
         # goes if it speeds up - so creeping or standing still toward an obstacle does not
         # look safer than driving (dist, trajcost, eq. 9); collisions use the real arcs.
-        # Both sets are rolled out and scored in one pass over one distance field.
+        # Both sets are rolled out and scored in one pass over one distance field. The
+        # proxy arcs meet the static points only: their poses are not where the robot is at
+        # their times, and a predicted disc crossing ahead does not make waiting unsafe
+        # (the real arc of a slow sample is checked against the discs in time).
         slow = np.flatnonzero(samples[:, 0] < self.v_floor)
         geo = samples[slow].copy()
         geo[:, 0] = self.v_floor
@@ -654,7 +665,7 @@ class DWAPlanner:
         c0 = float(point_clearance(pose[None, :2], c0_obs, self.upper, 'brute')[0]) - self.r_sum
         tc_len = self._trajcost_points(np.concatenate((samples[:, 0], geo[:, 0])), v_lo)
         all_min, all_hit, all_head_end, all_head_mean, all_tc = self._arc_terms(
-            both, obs, goal, c0, tc_len, moving)
+            both, obs, goal, c0, tc_len, moving, n)
         arc_min, first_hit = all_min[:n], all_hit[:n]
         head_end, head_mean = all_head_end[:n], all_head_mean[:n]
         tc = all_tc[:n].copy()
