@@ -28,7 +28,7 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from ..errors import ConfigError
-from .predictive import MovingObstacles, track_clearance, track_points
+from .predictive import MovingObstacles, reach_standing, track_clearance, track_points
 from .robot import RobotConfig, _check_number, wrap_angle
 
 MAX_FIELD_CELLS = 250_000      # distance-field size cap (about 5 ms of EDT)
@@ -73,9 +73,10 @@ class DWAConfig:
     where the robot goes if it speeds up - for dist, trajcost and eq. 9 (0 disables), so
     that creeping or standing still toward an obstacle does not look safer than driving
     toward it; collisions are still tested on the real arcs. The look-ahead arcs meet the
-    static points only, not the predicted moving discs: their poses are not where the robot
-    is at their times, and waiting while a disc crosses ahead is safe when the real arc
-    stays clear of it. goal_radius [m]: arc points
+    static points and only those predicted moving discs that would reach the robot standing
+    where it is (``predictive.reach_standing``): the look-ahead's poses are not where the
+    robot is at their times, and waiting while a disc crosses ahead is safe when the real
+    arc stays clear of it, but not while one comes at the robot. goal_radius [m]: arc points
     within it of the local goal score full heading (an arc through the goal is not penalised for
     pointing past it).
     max_turn [rad]: arcs that would turn more than this over the horizon are left out of the
@@ -365,7 +366,7 @@ def _atan2(y, x):  # pragma: no cover - jit
 @njit(cache=True)
 def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper, r_sum, c0,
                   gx, gy, dist_cap, unwrap, h_scale, c_scale, goal_radius, tc_len,
-                  track_pts, n_timed):  # pragma: no cover
+                  track_pts, n_timed, track_look):  # pragma: no cover
     """Per arc, in one pass over its points (start = index 0, clearance c0): the minimum
     clearance of points 1.. [m], the index of the first point with clearance <= 0 (-1: none),
     heading [deg] at the end and averaged, and trajcost - the formulas of
@@ -375,8 +376,10 @@ def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper
     checked against the moving discs at their predicted positions at its time,
     ``track_pts`` (K, T, 3): x, y and reach (disc radius + r_sum + margin, < 0 beyond the
     horizon) from ``predictive.track_points`` (K = 0: no such check); only the first
-    ``n_timed`` arcs are, the others are not rolled out in time."""
+    ``n_timed`` arcs against every disc, the others (not rolled out in time) against the
+    discs of ``track_look`` (K,) only."""
     n, t = trajs.shape[0], trajs.shape[1]
+    n_tracks = track_pts.shape[0]
     rows, cols = field.shape
     first_hit = np.full(n, -1, dtype=np.int64)
     gr2 = goal_radius * goal_radius
@@ -386,7 +389,7 @@ def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper
     tcost = np.empty(n)
     to_deg = 180.0 / np.pi
     for s in range(n):
-        n_tracks = track_pts.shape[0] if s < n_timed else 0
+        timed = s < n_timed
         m_arc = np.inf
         hsum = 0.0
         tsum = 0.0
@@ -414,6 +417,8 @@ def _arc_terms_nb(trajs, field, lox, loy, cell, obs_x, obs_y, exact_below, upper
                     d = _nearest_sorted(x, y, obs_x, obs_y, exact_below, upper)
                 cl = min(d, upper) - r_sum
                 for j in range(n_tracks):
+                    if not (timed or track_look[j]):
+                        continue
                     reach = track_pts[j, k, 2]
                     lim = cl + reach
                     if reach >= 0.0 and lim > 0.0:
@@ -562,14 +567,18 @@ class DWAPlanner:
     def _arc_terms(self, trajs: np.ndarray, obs: np.ndarray, goal: np.ndarray,
                    c0: float, tc_len: np.ndarray,
                    moving: MovingObstacles | None = None,
-                   n_timed: int | None = None) -> tuple[np.ndarray, ...]:
+                   n_timed: int | None = None,
+                   look: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """Per arc of ``trajs`` (S >= 1 arcs, S, T, 3): min clearance of points 1.. [m] (static
-        points and, for the first ``n_timed`` arcs (None: all), predicted moving discs), first
-        colliding point index (-1: none), heading at the end and mean [deg], trajcost over
-        points 0..tc_len (``_trajcost_points``)."""
+        points and predicted moving discs: every disc for the first ``n_timed`` arcs (None:
+        all), the discs of ``look`` (K,) bool (None: none) for the others), first colliding
+        point index (-1: none), heading at the end and mean [deg], trajcost over points
+        0..tc_len (``_trajcost_points``)."""
         cfg = self.cfg
         n_timed = trajs.shape[0] if n_timed is None else n_timed
         track_pts = track_points(moving, trajs.shape[1], self.dt, self.r_sum)
+        look = np.zeros(track_pts.shape[0], dtype=np.bool_) if look is None \
+            else np.ascontiguousarray(look, dtype=np.bool_)
         hs, cs = _trajcost_scales(cfg.trajcost_units, cfg.dist_cap)
         if cfg.clearance_method == 'grid':
             x0, y0, x1, y1 = _bbox(trajs)
@@ -591,13 +600,16 @@ class DWAPlanner:
                                  float(self.r_sum + margin), float(self.upper),
                                  float(self.r_sum), float(c0), float(goal[0]), float(goal[1]),
                                  float(cfg.dist_cap), cfg.heading_mode != 'end', hs, cs,
-                                 float(cfg.goal_radius), tc_len, track_pts, n_timed)
+                                 float(cfg.goal_radius), tc_len, track_pts, n_timed, look)
         clear_pts = point_clearance(trajs[:, 1:, :2], obs, self.upper,
                                     cfg.clearance_method) - self.r_sum
-        if moving is not None and len(moving) and n_timed:
-            clear_pts[:n_timed] = np.minimum(
-                clear_pts[:n_timed], track_clearance(trajs[:n_timed], moving, self.dt,
-                                                     self.r_sum)[:, 1:])
+        if moving is not None and len(moving):
+            for arcs, which in ((slice(0, n_timed), slice(None)), (slice(n_timed, None), look)):
+                sub = moving.subset(which)
+                if len(sub) and len(clear_pts[arcs]):
+                    clear_pts[arcs] = np.minimum(
+                        clear_pts[arcs], track_clearance(trajs[arcs], sub, self.dt,
+                                                         self.r_sum)[:, 1:])
         full = np.concatenate((np.full((trajs.shape[0], 1), c0), clear_pts), axis=1)
         head_pts = heading_score(trajs, goal,
                                  None if cfg.heading_mode == 'end' else trajs[0, 0, 2])
@@ -653,7 +665,8 @@ class DWAPlanner:
         # Both sets are rolled out and scored in one pass over one distance field. The
         # proxy arcs meet the static points only: their poses are not where the robot is at
         # their times, and a predicted disc crossing ahead does not make waiting unsafe
-        # (the real arc of a slow sample is checked against the discs in time).
+        # (the real arc of a slow sample is checked against the discs in time) - except a
+        # disc that would reach the robot standing where it is (``reach_standing``).
         slow = np.flatnonzero(samples[:, 0] < self.v_floor)
         geo = samples[slow].copy()
         geo[:, 0] = self.v_floor
@@ -665,7 +678,8 @@ class DWAPlanner:
         c0 = float(point_clearance(pose[None, :2], c0_obs, self.upper, 'brute')[0]) - self.r_sum
         tc_len = self._trajcost_points(np.concatenate((samples[:, 0], geo[:, 0])), v_lo)
         all_min, all_hit, all_head_end, all_head_mean, all_tc = self._arc_terms(
-            both, obs, goal, c0, tc_len, moving, n)
+            both, obs, goal, c0, tc_len, moving, n,
+            reach_standing(moving, pose[:2], self.r_sum, self.dt))
         arc_min, first_hit = all_min[:n], all_hit[:n]
         head_end, head_mean = all_head_end[:n], all_head_mean[:n]
         tc = all_tc[:n].copy()

@@ -22,7 +22,7 @@ part of a prediction).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 
 import numpy as np
@@ -98,6 +98,18 @@ class MovingObstacles:
 
     def __len__(self) -> int:
         return len(self.rows)
+
+    def subset(self, which) -> MovingObstacles:
+        """The same obstacles restricted to the rows ``which`` (a (K,) bool mask or a slice);
+        the points stay."""
+        if isinstance(which, slice) and which == slice(None):
+            return self
+        pick = np.arange(len(self.rows))[which]
+        return replace(self, rows=self.rows[pick], ids=tuple(self.ids[i] for i in pick),
+                       paths=None if self.paths is None else self.paths[pick],
+                       spread=None if self.spread is None else self.spread[pick],
+                       plan_sigma_vel=None if self.plan_sigma_vel is None
+                       else self.plan_sigma_vel[pick])
 
     def centres(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Predicted centres (K, T, 2) [m] at times ``tau`` (T,) [s] and the extra margin
@@ -195,6 +207,21 @@ def track_clearance(trajs: np.ndarray, moving: MovingObstacles, dt: float,
         d = np.hypot(trajs[..., 0] - c[:, 0], trajs[..., 1] - c[:, 1])
         out = np.minimum(out, np.where(live, d - (r + r_sum + m), np.inf))
     return out
+
+
+def reach_standing(moving: MovingObstacles | None, xy: np.ndarray, r_sum: float,
+                   dt: float) -> np.ndarray:
+    """(K,) bool: the discs whose predicted centre comes within their reach (radius +
+    ``r_sum`` + the DWA's margin) of a robot standing at ``xy`` during ``guard_horizon`` [s],
+    sampled every ``dt`` [s]: waiting where it is does not let such a disc pass."""
+    if moving is None or not len(moving):
+        return np.zeros(0, dtype=bool)
+    tau = np.arange(int(math.ceil(moving.guard_horizon / dt - 1e-9)) + 1) * dt
+    centres, spread = moving.centres(tau)
+    reach = (moving.rows[:, 4:5] + r_sum + spread
+             + moving.margins(tau, moving.margin_sigmas, moving.max_margin, plan=True))
+    d = np.hypot(centres[..., 0] - xy[0], centres[..., 1] - xy[1])
+    return (d <= reach).any(axis=1)
 
 
 def track_points(moving: MovingObstacles | None, t: int, dt: float, r_sum: float) -> np.ndarray:
