@@ -11,6 +11,7 @@ import pytest
 from test_oracles_dwa import reference_dwa
 
 from fusion_nav.core.control import dwa as D
+from fusion_nav.core.control import predictive as P
 from fusion_nav.core.control.dwa import DWAConfig, DWAPlanner
 from fusion_nav.core.control.predictive import MovingObstacles
 from fusion_nav.core.control.presets import load_preset
@@ -656,17 +657,28 @@ def test_every_obstacle_within_reach_of_an_arc_counts(robot, vel, obstacle):
     np.testing.assert_allclose(r.clearance, want, atol=1e-9)
 
 
+# a disc passing 1.2 m ahead of a robot at rest (x = 1.2, y from -1 at 0.6 m/s: at 4 s it is
+# at y = 1.4, never nearer than 1.2 m to the robot, more than its reach of at most 0.3 + r_sum
+# + 0.4 m), and one coming straight at it (from 2.4 m at 0.6 m/s: there within 4 s)
+CROSSING = (1.2, -1.0, 0.0, 0.6, 0.3, 0.02, 0.05)
+ONCOMING = (2.4, 0.0, -0.6, 0.0, 0.3, 0.02, 0.05)
+
+
 @pytest.mark.parametrize('method', ['kdtree', 'grid'])
-def test_a_disc_crossing_ahead_counts_on_the_real_arcs_not_on_the_v_floor_look_ahead(method):
-    """At rest, a disc crosses 0.9 m ahead: the (v_floor, w) look-ahead arcs run into its
-    predicted positions, the real (slow) arcs never come near it. Reported clearance, brute
-    force: start, the real arc's points against the wall and against the disc at each point's
-    time (radius + r_sum + margin), the look-ahead's points against the wall only."""
+@pytest.mark.parametrize('disc_row, on_look_ahead', [(CROSSING, False), (ONCOMING, True)],
+                         ids=['crossing', 'oncoming'])
+def test_a_moving_disc_counts_on_the_v_floor_look_ahead_only_when_it_comes_at_the_robot(
+        method, disc_row, on_look_ahead):
+    """At rest, every sample is slower than v_floor. Reported clearance, brute force: start,
+    the real arc's points against the wall and against the disc at each point's time (radius
+    + r_sum + margin), the (v_floor, w) look-ahead's points against the wall - and against
+    the disc in time only when it would reach the robot standing where it is (the oncoming
+    disc; the crossing one passes ahead, and waiting for it is safe)."""
     robot, cfg = load_preset('xq5')
     planner = DWAPlanner(robot, replace(cfg, clearance_method=method))
     wall = np.array([[-1.0, y] for y in np.linspace(-1.0, 1.0, 21)])     # behind the robot
-    x, y, vx, vy, rad, sp, sv = 1.2, -1.0, 0.0, 0.6, 0.3, 0.02, 0.05
-    moving = MovingObstacles(np.array([[x, y, vx, vy, rad, sp, sv]]))
+    x, y, vx, vy, rad, sp, sv = disc_row
+    moving = MovingObstacles(np.array([disc_row]))
     r = planner.compute([0, 0, 0], [0.0, 0.0], [4.0, 0.0], wall, moving=moving)
     dt, steps, cap = planner.dt, planner.steps, planner.upper
 
@@ -685,17 +697,38 @@ def test_a_disc_crossing_ahead_counts_on_the_real_arcs_not_on_the_v_floor_look_a
         return out
 
     c0 = min(nearest((0, 0), wall), cap) - planner.r_sum
-    want, old = [], []
+    want, other = [], []
     for v, w in r.samples:
         real = _eq6((0, 0, 0), [(v, w)], dt, steps)[0]
         look = _eq6((0, 0, 0), [(planner.v_floor, w)], dt, steps)[0]
         assert v < planner.v_floor
-        want.append(min(c0, static(real), disc(real), static(look)))
-        old.append(min(want[-1], disc(look)))
-    assert min(disc(_eq6((0, 0, 0), [(v, w)], dt, steps)[0]) for v, w in r.samples) > 0.0
-    assert min(old) < 0.0                     # the look-ahead arcs do run into the disc
+        without = min(c0, static(real), disc(real), static(look))
+        with_disc = min(without, disc(look))
+        want.append(with_disc if on_look_ahead else without)
+        other.append(without if on_look_ahead else with_disc)
+    assert not np.allclose(want, other, atol=0.05)     # the look-ahead rule decides the scene
     np.testing.assert_allclose(r.clearance, want, atol=1e-9 if method == 'kdtree' else 0.02)
-    assert r.valid.any() and not r.colliding.any()
+
+
+def test_reach_standing_against_the_closest_approach_of_a_straight_line():
+    """Closed form: a disc moving straight at constant velocity comes nearest to a point at
+    tau* = clamp(-(p0 . v) / |v|^2, 0, T); it reaches a robot standing there when that
+    distance is at most its radius + r_sum + margin (here without sigmas: margin 0)."""
+    rng = np.random.default_rng(5)
+    n = 400
+    rows = np.column_stack((rng.uniform(-3, 3, (n, 2)), rng.uniform(-0.8, 0.8, (n, 2)),
+                            np.full(n, 0.3), np.zeros(n), np.zeros(n)))
+    moving = MovingObstacles(rows, guard_horizon=4.0)
+    got = P.reach_standing(moving, np.array([0.0, 0.0]), 0.3, 0.01)
+    want = []
+    for x, y, vx, vy, rad, _, _ in rows:
+        tau = min(max(-(x * vx + y * vy) / (vx * vx + vy * vy), 0.0), 4.0)
+        want.append(math.hypot(x + vx * tau, y + vy * tau) <= rad + 0.3)
+    assert 20 < sum(want) < 380
+    # sampled every 0.01 s: a closest approach within 1 cm of the reach may round either way
+    close = [abs(math.hypot(x + vx * t, y + vy * t) - 0.6) < 0.01 for x, y, vx, vy, *_ in rows
+             for t in [min(max(-(x * vx + y * vy) / (vx * vx + vy * vy), 0.0), 4.0)]]
+    assert [g for g, c in zip(got, close) if not c] == [w for w, c in zip(want, close) if not c]
 
 
 def test_grid_clearance_is_the_bilinear_lookup_of_the_distance_field():
