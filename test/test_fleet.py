@@ -147,9 +147,12 @@ def test_exchange_on_a_circle_sends_each_robot_to_the_opposite_point(n):
     assert not np.allclose(other, starts)
 
 
-def test_two_robots_swap_in_a_room_without_contact():
-    starts, goals = exchange_positions(ROOM, 2, 'circle', seed=1)
-    res = run_fleet(ROOM, starts, goals, seed=1)
+@pytest.mark.parametrize('seed', [1, 25])
+def test_two_robots_swap_in_a_room_without_contact(seed):
+    """Seed 25 meets head-on on the room's centre line: each robot is the other's oncoming
+    disc, and neither may wait for the other to pass."""
+    starts, goals = exchange_positions(ROOM, 2, 'circle', seed=seed)
+    res = run_fleet(ROOM, starts, goals, seed=seed)
     assert res.success, [(r.status, r.collisions) for r in res.robots]
     for r, g in zip(res.robots, goals):
         assert np.hypot(*(r.track[-1, :2] - g)) < 0.5
