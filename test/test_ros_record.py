@@ -68,8 +68,9 @@ def test_recorded_run_has_every_message_the_stack_sent(ros_env, tmp_path):
     # commands once per control period of simulated time while driving
     t_cmd = np.array([t for t, _ in msgs['/cmd_vel']]) * 1e-9
     period = np.median(np.diff(t_cmd))
-    # (a few periods around the first plan's arrival may have none)
-    assert len(t_cmd) == pytest.approx((t_cmd[-1] - t_cmd[0]) / period + 1, abs=5)
+    # (periods around the first plan's arrival may have none: 5 of 121 seen on a fresh clone;
+    # a controller at half or double the rate is far outside)
+    assert len(t_cmd) == pytest.approx((t_cmd[-1] - t_cmd[0]) / period + 1, rel=0.1)
     # what the monitor and the probe received is in the bag, equal
     recorded = [np.array([[p.pose.position.x, p.pose.position.y] for p in m.poses])
                 for _, m in msgs['/plan'] if m.poses]
