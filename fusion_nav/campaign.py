@@ -872,6 +872,12 @@ def _progress(total: int, desc: str):
     return progress(total=total, desc=desc, unit='run')
 
 
+def row_scenario(row: dict) -> Scenario:
+    """The scenario a result row was run on (its fields are in the row)."""
+    return Scenario(**{k: (tuple(row[k]) if k in ('start', 'goal') else row[k])
+                       for k in Scenario.__dataclass_fields__})
+
+
 class _Printer:
     """Prints rows in index order as they come in (runs finish out of order)."""
 
@@ -894,18 +900,15 @@ class _Printer:
             r = self.pending.pop(self.order[self.next])
             self._out(format_row(r))
             if r['outcome'] not in ('success', 'skipped'):
-                sc = Scenario(**{k: (tuple(r[k]) if k in ('start', 'goal') else r[k])
-                                 for k in Scenario.__dataclass_fields__})
+                sc = row_scenario(r)
                 cmd = (sim_command(sc, self.settings.preset) if r['mode'] == 'sim'
                        else ros_command(sc, self.settings.rtf))
                 self._out(f'    rerun: {cmd}')
                 if r.get('log_dir'):
                     self._out(f'    logs: {r["log_dir"]}')
             if r.get('baseline_outcome') not in (None, 'success', 'skipped'):
-                sc = Scenario(**{k: (tuple(r[k]) if k in ('start', 'goal') else r[k])
-                                 for k in Scenario.__dataclass_fields__})
                 self._out(f'    rerun without discs: '
-                          f'{sim_command(no_discs(sc), self.settings.preset)}')
+                          f'{sim_command(no_discs(row_scenario(r)), self.settings.preset)}')
             self.next += 1
 
 

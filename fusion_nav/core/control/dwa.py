@@ -604,8 +604,8 @@ class DWAPlanner:
         clear_pts = point_clearance(trajs[:, 1:, :2], obs, self.upper,
                                     cfg.clearance_method) - self.r_sum
         if moving is not None and len(moving):
-            for arcs, which in ((slice(0, n_timed), slice(None)), (slice(n_timed, None), look)):
-                sub = moving.subset(which)
+            for arcs, sub in ((slice(0, n_timed), moving),
+                              (slice(n_timed, None), moving.subset(look))):
                 if len(sub) and len(clear_pts[arcs]):
                     clear_pts[arcs] = np.minimum(
                         clear_pts[arcs], track_clearance(trajs[arcs], sub, self.dt,
@@ -679,7 +679,7 @@ class DWAPlanner:
         tc_len = self._trajcost_points(np.concatenate((samples[:, 0], geo[:, 0])), v_lo)
         all_min, all_hit, all_head_end, all_head_mean, all_tc = self._arc_terms(
             both, obs, goal, c0, tc_len, moving, n,
-            reach_standing(moving, pose[:2], self.r_sum, self.dt))
+            reach_standing(moving, pose[:2], self.r_sum, self.dt) if slow.size else None)
         arc_min, first_hit = all_min[:n], all_hit[:n]
         head_end, head_mean = all_head_end[:n], all_head_mean[:n]
         tc = all_tc[:n].copy()

@@ -99,12 +99,10 @@ class MovingObstacles:
     def __len__(self) -> int:
         return len(self.rows)
 
-    def subset(self, which) -> MovingObstacles:
-        """The same obstacles restricted to the rows ``which`` (a (K,) bool mask or a slice);
-        the points stay."""
-        if isinstance(which, slice) and which == slice(None):
-            return self
-        pick = np.arange(len(self.rows))[which]
+    def subset(self, which: np.ndarray) -> MovingObstacles:
+        """The same obstacles restricted to the rows of the (K,) bool mask ``which``; the
+        points stay."""
+        pick = np.flatnonzero(which)
         return replace(self, rows=self.rows[pick], ids=tuple(self.ids[i] for i in pick),
                        paths=None if self.paths is None else self.paths[pick],
                        spread=None if self.spread is None else self.spread[pick],
