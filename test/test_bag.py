@@ -17,7 +17,7 @@ from rosbags.rosbag2 import Reader  # noqa: E402
 
 from fusion_nav.bag import messages  # noqa: E402
 from fusion_nav.bag.cdr import read_odometry, tf_message  # noqa: E402
-from fusion_nav.bag.topics import TOPICS  # noqa: E402
+from fusion_nav.bag.topics import TOPICS, recording_gaps  # noqa: E402
 from fusion_nav.bag.writer import check_output, read_stats, typestore  # noqa: E402
 from fusion_nav.core.errors import RecordingError  # noqa: E402
 from fusion_nav.core.sim.frames import Frames, Transform2D  # noqa: E402
@@ -72,6 +72,27 @@ def test_cdr_reads_odometry_and_writes_tf_as_rosbags_does(odom_frame, base_frame
         mine = ts.deserialize_cdr(tf_message(tfs, t_ns), 'tf2_msgs/msg/TFMessage')
         ref = messages.tf_message(tfs, t_ns)
         assert mine == ref
+
+
+@pytest.mark.parametrize('status, shown, gaps', [
+    # nothing matched yet: every topic with a publisher on the graph is a gap
+    ({'odom': {'publishers': 0, 'received': False}, 'plan': {'publishers': 0, 'received': False}},
+     {'odom': 1, 'plan': 1}, ['odom', 'plan']),
+    # a latched topic matched is heard without a message; a stream needs one
+    ({'odom': {'publishers': 1, 'received': False}, 'plan': {'publishers': 1, 'received': False},
+      'scan': {'publishers': 1, 'received': False}}, {'odom': 1, 'plan': 1, 'scan': 1},
+     ['odom', 'scan']),
+    ({'odom': {'publishers': 1, 'received': True}, 'scan': {'publishers': 1, 'received': True},
+      'plan': {'publishers': 1, 'received': False}}, {'odom': 1, 'scan': 1, 'plan': 1}, []),
+    # two publishers on the graph, one matched
+    ({'cmd_vel': {'publishers': 1, 'received': True}}, {'cmd_vel': 2}, ['cmd_vel']),
+    # no publisher on the graph: nothing to wait for, stream or not
+    ({'scan': {'publishers': 0, 'received': False}, 'goal_pose': {'publishers': 0}}, {}, []),
+    # more matched than the graph shows yet (the graph lags): heard
+    ({'goal_pose': {'publishers': 1, 'received': False}}, {'goal_pose': 0}, []),
+])
+def test_recording_gaps_names_the_topics_the_recorder_does_not_hear(status, shown, gaps):
+    assert recording_gaps(status, shown) == gaps
 
 
 def test_bad_output_paths_are_refused(tmp_path):

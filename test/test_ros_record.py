@@ -1,8 +1,9 @@
 """The ROS stack's recorder (``--record``): a paper-map run recorded and read back with rosbags.
 
 Oracles: the simulator's rates (odometry every 1/odom_rate s of simulated time, a scan every
-1/scan_rate s; so no missing stamp means nothing was dropped), the plans the launcher's
-monitor received, the scans a probe node in the test received (same stamp, same ranges).
+1/scan_rate s; so no missing stamp means nothing was dropped), the goal's time (the recording
+starts before it), the plans the launcher's monitor received, the scans and commands a probe
+node in the test received (same stamp, same ranges; the same commands in the same order).
 """
 from __future__ import annotations
 
@@ -24,25 +25,29 @@ START = (5.0, 2.0, 1.57)
 GOAL = (12.0, 9.0)            # about 30 s of driving
 V_MAX = 0.4                   # [m/s] the XQ-5
 ODOM_DT, SCAN_DT = 1.0 / 50.0, 1.0 / 10.0   # sim_base's odom_rate and scan_rate defaults
+CONTROL_DT = 0.3              # [s] the local planner's control period (the XQ-5's)
 
 
 def test_recorded_run_has_every_message_the_stack_sent(ros_env, tmp_path):
+    from geometry_msgs.msg import Twist
     import rclpy
     from sensor_msgs.msg import LaserScan
 
-    from fusion_nav.nodes.qos import SENSOR_QOS
+    from fusion_nav.nodes.qos import POSE_QOS, SENSOR_QOS
     bag = tmp_path / 'run'
     opts = LaunchOptions(map=PAPER, start=START, goal=GOAL, rtf=4.0,
                          log_dir=str(tmp_path / 'logs'),
                          record=str(bag), extra={'sim_base': {'lockstep': True}})
     stack = Stack(opts, env=ros_env)
-    probe_scans = []
+    probe_scans, probe_cmds = [], []
     try:
         stack.start()
         probe = rclpy.create_node('scan_probe', context=stack.context)
         probe.create_subscription(LaserScan, 'scan', probe_scans.append, SENSOR_QOS)
+        probe.create_subscription(Twist, 'cmd_vel', probe_cmds.append, POSE_QOS)
         stack.executor.add_node(probe)
         stack.send_goal(*GOAL)
+        t_goal = stack.monitor.goal_sim_time
         outcome = stack.wait_outcome(120.0)
         plans = [p.copy() for p in stack.monitor.plans]
     finally:
@@ -62,15 +67,22 @@ def test_recorded_run_has_every_message_the_stack_sent(ros_env, tmp_path):
         steps = np.round(np.diff(t) / dt)
         assert (steps == 1).all(), (topic, np.unique(steps, return_counts=True))
         assert len(t) == round((t[-1] - t[0]) / dt) + 1
-        # the whole drive is in the bag: no drive is shorter than the straight line at v_max
-        assert t[-1] - t[0] >= math.hypot(GOAL[0] - START[0], GOAL[1] - START[1]) / V_MAX
+        # the whole drive is in the bag: the recorder heard the stream before the goal was
+        # sent, and no drive is shorter than the straight line at v_max
+        assert t[0] <= t_goal, (topic, t[0], t_goal)
+        assert t[-1] - t_goal >= math.hypot(GOAL[0] - START[0], GOAL[1] - START[1]) / V_MAX
     assert len(msgs['/tf']) == len(msgs['/odom'])
-    # commands once per control period of simulated time while driving
+    # commands at the control period of simulated time while driving (the median: a starved
+    # controller may miss a period; one at half or double the rate does not pass)
     t_cmd = np.array([t for t, _ in msgs['/cmd_vel']]) * 1e-9
-    period = np.median(np.diff(t_cmd))
-    # (periods around the first plan's arrival may have none: 5 of 121 seen on a fresh clone;
-    # a controller at half or double the rate is far outside)
-    assert len(t_cmd) == pytest.approx((t_cmd[-1] - t_cmd[0]) / period + 1, rel=0.1)
+    assert np.median(np.diff(t_cmd)) == pytest.approx(CONTROL_DT, abs=0.02)
+    # every command the probe received is in the bag, in order, none between them missing
+    bag_cmds = [(m.linear.x, m.angular.z) for _, m in msgs['/cmd_vel']]
+    heard = [(m.linear.x, m.angular.z) for m in probe_cmds]
+    assert len(heard) > 50
+    starts = [i for i in range(len(bag_cmds) - len(heard) + 1)
+              if bag_cmds[i:i + len(heard)] == heard]
+    assert starts, 'the commands the probe received are not a run of the recorded ones'
     # what the monitor and the probe received is in the bag, equal
     recorded = [np.array([[p.pose.position.x, p.pose.position.y] for p in m.poses])
                 for _, m in msgs['/plan'] if m.poses]

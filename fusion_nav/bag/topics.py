@@ -2,7 +2,7 @@
 types and the QoS their publishers offer (as ``nodes/qos`` declares them), without rclpy."""
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Mapping, NamedTuple
 
 
 class TopicQos(NamedTuple):
@@ -46,6 +46,28 @@ TOPICS = (
     Topic('sim/status', 'std_msgs/msg/String', LATCHED),
 )
 BY_NAME = {t.name: t for t in TOPICS}
+# published at a fixed rate from the simulator's start, before any goal
+STREAMS = ('odom', 'scan')
+# the recorder's latched JSON report: {topic: {"publishers": matched, "received": bool}}
+RECORDER_STATUS = 'recorder/status'
+
+
+def recording_gaps(status: Mapping[str, Mapping], publishers: Mapping[str, int]) -> list[str]:
+    """The recorded topics a recorder does not hear yet, in the order of ``status``.
+
+    ``status``: the recorder's report (``RECORDER_STATUS``); ``publishers``: how many
+    publishers of each topic the graph shows. A topic is heard once the recorder has matched
+    every publisher the graph shows, and, for a ``STREAMS`` topic that has a publisher, has
+    received a message (a match seen from the subscriber alone does not prove the publisher
+    sends to it yet).
+    """
+    gaps = []
+    for name, heard in status.items():
+        shown = int(publishers.get(name, 0))
+        if int(heard.get('publishers', 0)) < shown \
+                or (name in STREAMS and shown > 0 and not heard.get('received')):
+            gaps.append(name)
+    return gaps
 
 
 def absolute(name: str, namespace: str = '') -> str:

@@ -1,7 +1,8 @@
 """The launcher's in-process node: sends goals and records what the stack does (sim time).
 
 Follows ``/navigation_status``, ``/plan_info``, ``/odom``, ``/plan``, ``/sim/collisions`` and
-``/sim/world``; publishes ``/goal_pose``. An outcome counts only for the latest goal: a
+``/sim/world`` (and, with a recorder, ``/recorder/status``: the stack is ready once the
+recorder hears it); publishes ``/goal_pose``. An outcome counts only for the latest goal: a
 'failed' plan_info or a 'reached'/'failed' /navigation_status whose "goal" is that goal.
 """
 from __future__ import annotations
@@ -16,6 +17,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String, UInt32
 
+from fusion_nav.bag.topics import RECORDER_STATUS, recording_gaps
 from fusion_nav.nodes.convert import path_to_array, time_to_sec, yaw_to_quaternion
 from fusion_nav.nodes.qos import DEFAULT_QOS, POSE_QOS, STATUS_QOS
 
@@ -38,6 +40,10 @@ class Monitor(Node):
         self.create_subscription(String, 'sim/world', self._on_world, STATUS_QOS)
         self.create_subscription(String, 'sim/status', self._on_sim_status, STATUS_QOS)
         self.listeners = listeners         # nodes (recorder, ...) that must listen first
+        self.recorder_status: dict | None = None
+        if 'recorder' in listeners:
+            self.create_subscription(String, RECORDER_STATUS, self._on_recorder_status,
+                                     STATUS_QOS)
         self.min_clearance: float | None = None
         self.status: dict | None = None
         self.statuses: list[dict] = []
@@ -85,9 +91,20 @@ class Monitor(Node):
         if self.status is None or not self._has('plan', 'local_planner', True):
             out.append('local_planner on /plan and /navigation_status')
         for node in self.listeners:
-            if not (self._has('odom', node, True) and self._has('cmd_vel', node, True)):
+            if node == 'recorder':
+                out.extend(self._recorder_missing())
+            elif not (self._has('odom', node, True) and self._has('cmd_vel', node, True)):
                 out.append(f'{node} on /odom and /cmd_vel')
         return out
+
+    def _recorder_missing(self) -> list[str]:
+        if self.recorder_status is None:
+            return [f'recorder on {self.resolve_topic_name(RECORDER_STATUS)}']
+        shown = {n: len(self.get_publishers_info_by_topic(self.resolve_topic_name(n)))
+                 for n in self.recorder_status}
+        gaps = recording_gaps(self.recorder_status, shown)
+        return ['recorder hearing ' + ', '.join(self.resolve_topic_name(n) for n in gaps)] \
+            if gaps else []
 
     def stack_ready(self) -> bool:
         return not self.missing()
@@ -183,6 +200,14 @@ class Monitor(Node):
             self.min_clearance = float(json.loads(msg.data)['min_clearance_m'])
         except (ValueError, KeyError, TypeError):
             pass
+
+    def _on_recorder_status(self, msg: String) -> None:
+        try:
+            status = json.loads(msg.data)
+        except ValueError:
+            return
+        if isinstance(status, dict) and all(isinstance(v, dict) for v in status.values()):
+            self.recorder_status = status
 
     def _on_world(self, msg: String) -> None:
         try:

@@ -7,24 +7,31 @@ Timestamps are the receive time on the node's clock (simulated time under use_si
 Without tf2_msgs (the PyPI wheels) ``/tf`` and ``/tf_static`` are derived from ``/odom``
 and the frame parameters (``core.sim.frames``: the transforms sim_base broadcasts with tf2). At
 exit the counts (received, written, dropped per topic) and the recorder's CPU time are logged
-and stored in the bag's metadata (``bag.writer.read_stats``).
+and stored in the bag's metadata (``bag.writer.read_stats``). While it runs it publishes on
+``recorder/status`` (latched JSON, on change) how many publishers each subscription has matched
+and whether it has received a message: the launcher sends no goal before the recorder hears
+the stack (``bag.topics.recording_gaps``).
 """
 from __future__ import annotations
 
+import json
 import queue
 import resource
 import threading
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from std_msgs.msg import String
 
 from fusion_nav.bag.cdr import read_odometry, tf_message
-from fusion_nav.bag.topics import BY_NAME, TOPICS
+from fusion_nav.bag.topics import BY_NAME, RECORDER_STATUS, TOPICS
 from fusion_nav.bag.writer import BagWriter
 from fusion_nav.core.errors import ConfigError, RecordingError
 from fusion_nav.core.sim.frames import Frames, dynamic_transforms, static_transforms
 from fusion_nav.nodes import run_node
+from fusion_nav.nodes.qos import STATUS_QOS
 from fusion_nav.nodes.raw_topics import message_class, subscription_qos
 
 NAME = 'recorder'
@@ -73,6 +80,7 @@ class Recorder(Node):
         self.dropped = {n: 0 for n in names}
         self.write_error: str | None = None  # the bag could not be written (disk full, ...)
         self.derive_tf = False
+        self._subs = {}
         for name in names:
             topic = BY_NAME[name]
             cls = message_class(topic.msgtype)
@@ -82,11 +90,16 @@ class Recorder(Node):
             if cls is None:
                 self.get_logger().warning(f'{topic.msgtype} is not installed: {name} not recorded')
                 continue
-            self.create_subscription(cls, name, self._callback(name),
-                                     subscription_qos(topic.qos, int(p['depth'])), raw=True)
+            self._subs[name] = self.create_subscription(
+                cls, name, self._callback(name), subscription_qos(topic.qos, int(p['depth'])),
+                raw=True)
         if self.derive_tf:
             self.get_logger().info('tf2_msgs is not installed: /tf and /tf_static in the bag are '
                                    'derived from /odom')
+        self._status_pub = self.create_publisher(String, RECORDER_STATUS, STATUS_QOS)
+        self._reported: dict | None = None
+        # wall time: the report must come before the first /clock too
+        self.create_timer(0.2, self._report, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._thread = threading.Thread(target=self._write_loop, name='bag_writer', daemon=True)
         self._cpu0, self._wall0 = _cpu_s(), time.monotonic()
         self._thread.start()
@@ -104,6 +117,13 @@ class Recorder(Node):
             except queue.Full:
                 dropped[name] += 1
         return on_message
+
+    def _report(self) -> None:
+        status = {n: {'publishers': sub.get_publisher_count(), 'received': self.received[n] > 0}
+                  for n, sub in self._subs.items()}
+        if status != self._reported:
+            self._reported = status
+            self._status_pub.publish(String(data=json.dumps(status)))
 
     # ------------------------------------------------------------------ writer thread
     def _write_loop(self) -> None:
