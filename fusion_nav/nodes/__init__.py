@@ -26,8 +26,10 @@ def run_node(factory: Callable[[], object], name: str, args: list[str] | None = 
     """The Jazzy main pattern for one node; returns the process exit status.
 
     init / try spin / except (KeyboardInterrupt, ExternalShutdownException) / finally
-    ``node.on_exit()`` (if defined; the context is still valid, so a node can still publish,
-    e.g. a zero velocity) + destroy_node + try_shutdown. SIGINT and SIGTERM end the spin as a
+    ``node.finish()`` (if defined: work that must be done before rclpy's teardown, which can
+    outlast the launcher's stop timeouts, e.g. completing a bag) + ``node.on_exit()`` (if
+    defined; the context is still valid, so a node can still publish, e.g. a zero velocity)
+    + destroy_node + try_shutdown. SIGINT and SIGTERM end the spin as a
     KeyboardInterrupt (rclpy's own handlers would shut the context down first). A
     ``FusionNavError`` (a bad map, a bad configuration) or a ROS parameter error (``-p x:=4``
     for a double) is reported as one error line and exit status 1, not a traceback.
@@ -77,6 +79,12 @@ def run_node(factory: Callable[[], object], name: str, args: list[str] | None = 
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        finish = getattr(node, 'finish', None)
+        if finish is not None:
+            try:
+                finish()
+            except Exception as exc:  # noqa: BLE001 - the rest of the shutdown still runs
+                print(f'{name}: finish failed: {exc}', file=sys.stderr)
         if node is not None:
             on_exit = getattr(node, 'on_exit', None)
             if on_exit is not None and rclpy.ok():

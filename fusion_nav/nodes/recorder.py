@@ -189,6 +189,10 @@ class Recorder(Node):
             + f'; CPU {stats["cpu_s"]:.2f} s in {stats["wall_s"]:.1f} s '
               f'({100 * (stats["cpu_fraction"] or 0):.1f} % of one core)')
 
+    def finish(self) -> None:
+        """The bag completed first at exit (``run_node``), before rclpy's teardown."""
+        self.close()
+
     def destroy_node(self) -> None:
         self.close()
         super().destroy_node()
