@@ -147,7 +147,8 @@ class FleetStack(Stack):
             return all(m.outcome() is not None for m in ms) or \
                 ms[0].sim_time() - t_goal > sim_timeout
         self.spin(wall_timeout, done)
-        self.spin(10.0, lambda: all(m.caught_up() for m in ms))   # odometry up to the outcomes
+        # odometry up to the outcomes (on a loaded machine this process takes it late)
+        self.spin(60.0, lambda: all(m.caught_up() for m in ms))
         return [m.outcome() or 'timeout' for m in ms]
 
     def metrics(self, outcomes: list[str]) -> dict:

@@ -467,7 +467,8 @@ class Stack:
             return m.outcome() is not None or m.sim_time() - t_goal > sim_timeout
         self.spin(wall_timeout, done)
         if m.outcome() is not None:
-            self.spin(10.0, m.caught_up)       # the odometry up to the outcome
+            # the odometry up to the outcome (on a loaded machine this process takes it late)
+            self.spin(60.0, m.caught_up)
         return m.outcome() or 'timeout'
 
     def metrics(self, outcome: str) -> dict:

@@ -1,9 +1,10 @@
 """Faults during a full navigation run (fusion_nav.launcher.Stack on the paper map), each judged
 from the robot's outcome and the simulator's ground truth:
 
-- the lidar goes quiet for 3 s while driving (sim_base ``scan_dropout``): the robot stops
-  within the local planner's scan timeout plus one control period (plus the braking time the
-  base's acceleration limit needs), stays still, resumes and reaches the goal;
+- the lidar goes quiet for 4 s while driving (sim_base ``scan_dropout``): the robot stops
+  within the local planner's scan timeout plus one control period and the lockstep horizon
+  (plus the braking time the base's acceleration limit needs), stays still, resumes and
+  reaches the goal;
 - the local planner, then the global planner, is SIGKILLed mid-run with ``respawn``: each is
   restarted (one launcher line naming it) and the run still ends 'reached';
 - the map_loader reloads a map with a new wall across the planned path: the global planner
@@ -34,6 +35,7 @@ PAPER = str(REPO / 'maps' / 'paper_30x30.yaml')
 START = (5.0, 2.0, 1.57)
 GOAL = (3.0, 12.0)
 RTF = 8.0
+LOCKSTEP_HORIZON = 0.35     # [s] sim_base's lockstep_horizon default
 SIM_BUDGET = 150.0          # [s] simulated: ~10 m at 0.4 m/s is ~30 s, the faults add a few
 
 
@@ -147,7 +149,9 @@ def test_scan_dropout_stops_the_robot_then_it_resumes_and_arrives(make_stack):
     stack = make_stack()
     mon = stack.monitor
     odom, scans = [], []                   # (t, v, w) ground truth; scan stamps
-    deep = {r: QoSProfile(depth=2000, reliability=r)   # nothing lost while the test is busy
+    # nothing lost while the test is busy: at RTF 8 odometry comes at 400 Hz of wall time, and
+    # on a loaded machine this process takes it seconds late
+    deep = {r: QoSProfile(depth=20000, reliability=r)
             for r in (ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT)}
     mon.create_subscription(Odometry, 'odom', lambda m: odom.append(
         (time_to_sec(m.header.stamp), m.twist.twist.linear.x, m.twist.twist.angular.z)),
@@ -158,9 +162,9 @@ def test_scan_dropout_stops_the_robot_then_it_resumes_and_arrives(make_stack):
     robot, _ = load_preset(resolve_preset(lp['preset']))
     period = lp['control_period'] if lp['control_period'] > 0.0 else robot.dt
     scan_timeout = lp['scan_timeout']
-    # silent for longer than it takes to stop (scan_timeout + period + braking ~2.1 s for the
-    # XQ-5), so the robot is at rest before the scans return
-    dropout = 3.0
+    # silent for longer than it takes to stop (scan_timeout + period + lockstep horizon +
+    # braking ~2.5 s for the XQ-5), so the robot is at rest before the scans return
+    dropout = 4.0
 
     stack.send_goal(*GOAL)
     _moved(stack, 2.0)                     # driving at speed
@@ -168,6 +172,8 @@ def test_scan_dropout_stops_the_robot_then_it_resumes_and_arrives(make_stack):
     t0 = mon.sim_time() + 2.0              # ahead of the service call's latency
     _set_param(stack, 'sim_base', 'scan_dropout', [t0, dropout])
     assert stack.spin(120.0, lambda: scans and scans[-1] > t0 + dropout + 1.0), _logs(stack)
+    # this process may take the 400 Hz odometry well behind the scans: let it catch up
+    assert stack.spin(120.0, lambda: odom and odom[-1][0] > t0 + dropout + 1.0), _logs(stack)
     _finish(stack)
 
     t_scan = np.asarray(scans)
@@ -177,9 +183,11 @@ def test_scan_dropout_stops_the_robot_then_it_resumes_and_arrives(make_stack):
     scan_period = float(np.median(np.diff(t_scan)))
     eps = 1e-6                                       # stamps are whole nanoseconds
     assert t0 - scan_period - eps <= last <= t0 + eps   # silent from t0 ...
-    assert t0 + dropout - eps <= back <= t0 + dropout + scan_period + eps   # ... for 3 s
+    assert t0 + dropout - eps <= back <= t0 + dropout + scan_period + eps   # ... for 4 s
     track = np.asarray(odom)
     t, v, w = track.T
+    window = t[(t > last - 1.0) & (t < back + 1.0)]
+    assert len(window) > 1 and np.diff(window).max() < 0.1, 'odometry lost by the test'
     v_last = float(abs(v[t <= last][-1]))
     assert v_last > 0.3                              # it was driving when the lidar went quiet
     # it drives on with the last scan until that is older than scan_timeout ...
@@ -194,7 +202,8 @@ def test_scan_dropout_stops_the_robot_then_it_resumes_and_arrives(make_stack):
     while k > 0 and v[k - 1] > v[k]:
         k -= 1
     t_brake, t_stop = t[k], t[k_stop]
-    assert t_brake - last <= scan_timeout + period + 0.1, t_brake - last
+    # (in lockstep the physics may run LOCKSTEP_HORIZON past the last command it had)
+    assert t_brake - last <= scan_timeout + period + LOCKSTEP_HORIZON, t_brake - last
     # ... at its acceleration limit, at rest (ground truth) within v / acc_v_max
     brake = v_last / robot.acc_v_max
     print(f'after the last scan: braking at {t_brake - last:.2f} s, at rest at '
