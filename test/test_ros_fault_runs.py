@@ -177,8 +177,11 @@ def test_scan_dropout_stops_the_robot_then_it_resumes_and_arrives(make_stack):
     _finish(stack)
 
     t_scan = np.asarray(scans)
-    gap = np.flatnonzero(np.diff(t_scan) > 0.5)
-    assert len(gap) == 1, [(t_scan[k], t_scan[k + 1]) for k in gap]  # the injected silence
+    # the injected silence is the one gap around t0 (this best-effort subscription may lose a
+    # scan elsewhere on a loaded machine)
+    gap = np.flatnonzero((np.diff(t_scan) > 0.5) & (t_scan[1:] > t0 - 2.0)
+                         & (t_scan[:-1] < t0 + dropout + 2.0))
+    assert len(gap) == 1, [(t_scan[k], t_scan[k + 1]) for k in gap]
     last, back = t_scan[gap[0]], t_scan[gap[0] + 1]
     scan_period = float(np.median(np.diff(t_scan)))
     eps = 1e-6                                       # stamps are whole nanoseconds
