@@ -489,8 +489,10 @@ def test_global_planner_rejects_bad_goals_and_keeps_answering(children, rclpy_co
         maps = []
         node.create_subscription(OccupancyGrid, '/map', maps.append, MAP_QOS)
         assert spin_until(lambda: maps)
-        # the planner says so when it has the map
-        assert spin_until(lambda: any('map' in i for i in infos)), children.log_tail(planner, 20)
+        # the planner says so when it has the map, and that it has sim_base's pose: the
+        # launcher sends no goal before
+        assert spin_until(lambda: any('map' in i and i.get('pose') for i in infos)), \
+            children.log_tail(planner, 20)
         cases = [((math.nan, 3.0, 'map'), 'nan'), ((23.0, 25.0, 'base_link'), 'frame'),
                  ((40.0, 3.0, 'map'), 'outside'), ((25.0, 21.0, 'map'), 'blocked')]
         for (x, y, frame), word in cases:

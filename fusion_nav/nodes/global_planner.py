@@ -16,6 +16,9 @@ its search, which a simulation in lockstep waits for):
      search's wall time, "stamp": the plan's header stamp [s], "goal_yaw": [rad] | null,
      plus the scalar figures of core PlanResult.to_dict()}
 
+(a "ready" carries "map": [width, height, resolution] once the map has come, and
+"pose": true once a robot pose has come too).
+
 Every decision (when to plan, replan, give up) is the navigator's; this node converts
 messages, keeps the pose history that places each scan, and runs the search in a worker
 thread on the navigator's snapshot, never in a callback. Parameters are generated from the
@@ -129,6 +132,8 @@ class GlobalPlanner(Node):
         self.pub_planning = self.create_publisher(Bool, 'planning', STATUS_QOS)
         self._busy = False
         self._planned = False                   # a plan was published
+        self._map_info: list | None = None      # the map's width, height, resolution
+        self._said_map = self._said_ready = False   # 'ready' said with the map, with the pose
         self._requests = 0                      # plan requests made so far
         self._busy_lock = threading.Lock()
         self.create_subscription(OccupancyGrid, self.p['map_topic'], self._on_map, MAP_QOS)
@@ -294,6 +299,21 @@ class GlobalPlanner(Node):
             f'search {1e3 * res.search_time_s:.1f} ms, goal-to-plan {1e3 * latency:.1f} ms')
 
     # ------------------------------------------------------------------ worker
+    def _say_ready(self) -> None:
+        """The latched 'ready' plan_info once the map, and then once the map and a robot
+        pose, have come (a goal can be planned); the latched plan_info of a plan stays."""
+        if self._planned or self._map_info is None or self._said_ready:
+            return
+        pose = self.nav.pose is not None
+        if self._said_map and not pose:
+            return
+        self.pub_info.publish(String(data=json.dumps({
+            'status': 'ready', 'plan_id': 0, 'map': self._map_info, 'pose': pose,
+            'reason': 'planner warmed up, map and pose received' if pose
+            else 'planner warmed up, map received'})))
+        self._said_map = True
+        self._said_ready = pose
+
     def _warm_up(self) -> None:
         """Load (or compile) the numba searches and the post-processing once, before the first
         real goal (``plan_path`` loads every search on its first call)."""
@@ -320,10 +340,9 @@ class GlobalPlanner(Node):
                     self.nav.set_map(grid)
                     self.get_logger().info(f'map {grid.width} x {grid.height} at '
                                            f'{grid.resolution:g} m')
-                    if not self._planned:   # the latched plan_info of a plan stays
-                        self.pub_info.publish(String(data=json.dumps({
-                            'status': 'ready', 'reason': 'planner warmed up, map received',
-                            'plan_id': 0, 'map': [grid.width, grid.height, grid.resolution]})))
+                    self._map_info = [grid.width, grid.height, grid.resolution]
+                    self._said_map = self._said_ready = False
+                self._say_ready()
                 job = self.nav.take_job(self._now())
                 if job is None:
                     continue

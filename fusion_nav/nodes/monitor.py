@@ -86,10 +86,12 @@ class Monitor(Node):
             out.append('/clock')
         if self.goal_pub.get_subscription_count() < 1 \
                 or not self._has('scan', 'global_planner', True) \
-                or not any('map' in i for i in self.infos):
-            out.append('global_planner on /goal_pose and /plan_info (ready, with the map)')
-        if self.status is None or not self._has('plan', 'local_planner', True):
-            out.append('local_planner on /plan and /navigation_status')
+                or not any('map' in i and i.get('pose') for i in self.infos):
+            out.append('global_planner on /goal_pose and /plan_info (ready, with the map and '
+                       'a robot pose)')
+        if self.status is None or not self.status.get('pose') \
+                or not self._has('plan', 'local_planner', True):
+            out.append('local_planner on /plan and /navigation_status (with a robot pose)')
         for node in self.listeners:
             if node == 'recorder':
                 out.extend(self._recorder_missing())

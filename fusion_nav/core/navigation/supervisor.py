@@ -408,5 +408,6 @@ class LocalSupervisor:
                 'goal_id': self.goal_id, 'request': self.request,
                 'request_id': self.request_id, 'recovery': self.recovery,
                 'recoveries': self.recoveries,
-                'plan_id': None if self.plan is None else self.plan.plan_id}
+                'plan_id': None if self.plan is None else self.plan.plan_id,
+                'pose': self.odom is not None}
 
