@@ -79,13 +79,13 @@ def run_node(factory: Callable[[], object], name: str, args: list[str] | None = 
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        finish = getattr(node, 'finish', None)
-        if finish is not None:
-            try:
-                finish()
-            except Exception as exc:  # noqa: BLE001 - the rest of the shutdown still runs
-                print(f'{name}: finish failed: {exc}', file=sys.stderr)
         if node is not None:
+            finish = getattr(node, 'finish', None)
+            if finish is not None:
+                try:
+                    finish()
+                except Exception as exc:  # noqa: BLE001 - the rest of the shutdown still runs
+                    print(f'{name}: finish failed: {exc}', file=sys.stderr)
             on_exit = getattr(node, 'on_exit', None)
             if on_exit is not None and rclpy.ok():
                 try:

@@ -133,7 +133,7 @@ class GlobalPlanner(Node):
         self._busy = False
         self._planned = False                   # a plan was published
         self._map_info: list | None = None      # the map's width, height, resolution
-        self._said_map = self._said_ready = False   # 'ready' said with the map, with the pose
+        self._said_pose: bool | None = None     # the "pose" of the last 'ready' with this map
         self._requests = 0                      # plan requests made so far
         self._busy_lock = threading.Lock()
         self.create_subscription(OccupancyGrid, self.p['map_topic'], self._on_map, MAP_QOS)
@@ -302,17 +302,14 @@ class GlobalPlanner(Node):
     def _say_ready(self) -> None:
         """The latched 'ready' plan_info once the map, and then once the map and a robot
         pose, have come (a goal can be planned); the latched plan_info of a plan stays."""
-        if self._planned or self._map_info is None or self._said_ready:
-            return
         pose = self.nav.pose is not None
-        if self._said_map and not pose:
+        if self._planned or self._map_info is None or self._said_pose == pose:
             return
         self.pub_info.publish(String(data=json.dumps({
             'status': 'ready', 'plan_id': 0, 'map': self._map_info, 'pose': pose,
             'reason': 'planner warmed up, map and pose received' if pose
             else 'planner warmed up, map received'})))
-        self._said_map = True
-        self._said_ready = pose
+        self._said_pose = pose
 
     def _warm_up(self) -> None:
         """Load (or compile) the numba searches and the post-processing once, before the first
@@ -341,7 +338,7 @@ class GlobalPlanner(Node):
                     self.get_logger().info(f'map {grid.width} x {grid.height} at '
                                            f'{grid.resolution:g} m')
                     self._map_info = [grid.width, grid.height, grid.resolution]
-                    self._said_map = self._said_ready = False
+                    self._said_pose = None
                 self._say_ready()
                 job = self.nav.take_job(self._now())
                 if job is None:
