@@ -64,7 +64,8 @@ class ControllerConfig:
     goal lies farther off the robot's heading than this, the robot brakes and turns in place
     toward it until it is within rotate_exit_angle [rad], then the DWA drives (Nav2's rotation
     shim; without it a slow-turning base loops round a key point behind it). slow_near_goal:
-    cap v at sqrt(2 a_v d) so that the robot arrives at the goal slowly. progress_distance [m] /
+    cap v at sqrt(2 a_v d) so that the robot arrives at the goal slowly, and at the speed
+    whose tightest turn still passes through the goal (``arc_speed_limit``). progress_distance [m] /
     progress_time [s]: the progress checker; progress_metric 'goal' (the distance to the
     current key point - the goal in lookahead mode - must shrink, or the robot's projection
     onto the path must get farther along it; sliding along a wall is no progress) or
@@ -123,6 +124,19 @@ class ControlOutput:
     reason: str
     local_goal: np.ndarray | None = None
     dwa: DWAResult | None = None
+
+
+def arc_speed_limit(pose: np.ndarray, target: np.ndarray, w_max: float) -> float:
+    """The highest speed [m/s] at which the base can still drive through ``target`` (x, y):
+    the circle tangent to the heading through the target has radius d / (2 |sin a|) (d its
+    distance, a its bearing off the heading), and a turn rate of at most ``w_max`` follows it
+    only at v <= w_max x radius; faster, the base circles round a target inside its turn.
+    Infinite for a target straight ahead."""
+    dx, dy = float(target[0]) - float(pose[0]), float(target[1]) - float(pose[1])
+    side = abs(math.sin(math.atan2(dy, dx) - float(pose[2])))
+    if side < 1e-9:
+        return math.inf
+    return w_max * math.hypot(dx, dy) / (2.0 * side)
 
 
 def _points(name: str, value: object) -> np.ndarray:
@@ -435,8 +449,9 @@ class FusionController:
             return turn
         max_speed = None
         if self.cfg.slow_near_goal:
-            max_speed = math.sqrt(2.0 * self.robot.acc_v_max *
-                                  max(d_goal - 0.5 * self.cfg.xy_goal_tolerance, 0.0))
+            max_speed = min(math.sqrt(2.0 * self.robot.acc_v_max *
+                                      max(d_goal - 0.5 * self.cfg.xy_goal_tolerance, 0.0)),
+                            arc_speed_limit(p, goal, self.robot.w_max))
         slow = speed_limit(moving, xy)
         if math.isfinite(slow):
             max_speed = slow if max_speed is None else min(max_speed, slow)

@@ -118,8 +118,10 @@ class PlannerConfig:
 class NavigatorConfig:
     """When the global navigator plans, replans and gives up."""
 
-    replan_period: float = doc(0.0, 'replan every this many seconds while a goal is active; '
-                                    '0: never [s]')
+    replan_period: float = doc(2.0, 'look for a shorter route every this many seconds while '
+                                    'a goal is active; 0: never [s]')
+    shortcut_gain: float = doc(1.0, 'a periodic replan is followed only when it is at least '
+                                    'this much shorter than the rest of the current plan [m]')
     replan_min_interval: float = doc(2.0, 'at least this long between replans triggered by '
                                           'sensed obstacles on the path [s]')
     path_check_distance: float = doc(4.0, 'a sensed obstacle this far ahead along the plan '
@@ -130,7 +132,7 @@ class NavigatorConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, non_negative=('replan_period', 'replan_min_interval',
-                                         'input_wait'),
+                                         'input_wait', 'shortcut_gain'),
                      positive=('path_check_distance',), integers=('max_replan_failures',))
 
 

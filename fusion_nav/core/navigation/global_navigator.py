@@ -2,7 +2,9 @@
 
 ``GlobalNavigator`` owns the obstacle layer and decides when to plan: on a new goal, when a
 sensed obstacle covers the plan ahead, on a request of the local supervisor (its recovery
-ladder: ``clear_layer``, ``replan``), and every ``replan_period``. Planning runs on a
+ladder: ``clear_layer``, ``replan``), and every ``replan_period``, when the new route is
+followed only if it is ``shortcut_gain`` shorter (``route_cost``, turning counted) (a detour around an obstacle that has since
+gone, such as a moving one sensed before it was tracked, is left as soon as it is clear). Planning runs on a
 snapshot (``take_job`` under the lock, ``search`` outside it, ``finish`` under it again), so a
 thread can search while callbacks go on feeding scans and poses. Every method takes the
 caller's time ``t`` [s] (simulated time under ``use_sim_time``); nothing here reads a clock
@@ -82,6 +84,25 @@ def thin_path(path: np.ndarray, spacing: float) -> np.ndarray:
     if keep[-1] != len(path) - 1:
         keep = np.append(keep, len(path) - 1)
     return path[keep]
+
+
+def route_cost(path: np.ndarray, pose, turn_radius: float) -> float:
+    """What is left to drive along ``path`` (M, 2) from ``pose`` (x, y, yaw), in metres: the
+    distance to the path's nearest vertex, the arc length from there to the end, and
+    ``turn_radius`` [m] per radian the robot must turn to face the path (its point 0.5 m or
+    more away, past that vertex): a route behind the robot costs the time of turning round.
+    """
+    pts = np.asarray(path, float)
+    if not len(pts):
+        return math.inf
+    x, y, yaw = (float(v) for v in pose[:3])
+    d = np.hypot(pts[:, 0] - x, pts[:, 1] - y)
+    k = int(np.argmin(d))
+    rest = float(np.hypot(*np.diff(pts[k:], axis=0).T).sum()) if k < len(pts) - 1 else 0.0
+    far = np.flatnonzero(d[k:] >= 0.5)
+    aim = pts[k + int(far[0])] if len(far) else pts[-1]
+    turn = abs(math.remainder(math.atan2(aim[1] - y, aim[0] - x) - yaw, math.tau))
+    return float(d[k]) + rest + turn_radius * turn
 
 
 def exact_goal_end(points: np.ndarray, goal: np.ndarray, resolution: float) -> np.ndarray:
@@ -280,10 +301,21 @@ class GlobalNavigator:
 
     def finish(self, t: float, job: PlanJob, outcome) -> NavEvent | None:
         """Turn a search outcome into the navigator's decision (None: the goal changed while
-        planning, the outcome is dropped)."""
+        planning, or a periodic replan found no route ``shortcut_gain`` shorter than the rest
+        of the current plan: the outcome is dropped)."""
         with self._lock:
             if self.goal is None or self.goal['id'] != job.goal_id:
                 return None
+            if job.trigger == 'period' and self.plan is not None:
+                # a look for a shorter route: the current plan stays unless this one saves
+                # at least ``shortcut_gain`` (a search that fails is no failure of the goal)
+                if isinstance(outcome, FusionNavError):
+                    return None
+                turn = self.robot.v_max / self.robot.w_max
+                new = route_cost(self._follow_path(outcome, job.goal, job.grid.resolution),
+                                 job.pose, turn)
+                if new > route_cost(self.plan.path, job.pose, turn) - self.cfg.shortcut_gain:
+                    return None
             self._last_plan_t = t
             if isinstance(outcome, FusionNavError):
                 first = job.trigger == 'goal' or self.plan is None
@@ -306,9 +338,7 @@ class GlobalNavigator:
     def _make_plan(self, t: float, job: PlanJob, res: PlanResult) -> Plan:
         goal = np.asarray(job.goal, float)
         res_m = job.grid.resolution
-        follow = res.raw_path if self.planner.algorithm == 'astar' else res.path
-        path = exact_goal_end(thin_path(np.asarray(follow, float), self.planner.plan_spacing),
-                              goal, res_m)
+        path = self._follow_path(res, job.goal, res_m)
         keys = res.raw_path if self.planner.algorithm == 'astar' else res.key_points
         keys = exact_goal_end(np.asarray(keys, float), goal, res_m)
         info = {k: getattr(res, k) for k in res.__dataclass_fields__   # the scalar figures
@@ -320,6 +350,12 @@ class GlobalNavigator:
                     goal_yaw=job.goal_yaw, path=path, key_points=keys,
                     raw_path=np.asarray(res.raw_path, float), trigger=job.trigger,
                     start=tuple(float(v) for v in job.pose), result=res, info=info)
+
+    def _follow_path(self, res: PlanResult, goal, resolution: float) -> np.ndarray:
+        """The path (M, 2) the local planner follows for a search result."""
+        follow = res.raw_path if self.planner.algorithm == 'astar' else res.path
+        return exact_goal_end(thin_path(np.asarray(follow, float), self.planner.plan_spacing),
+                              np.asarray(goal, float), resolution)
 
     def adopt(self, plan: Plan) -> Plan:
         """Follow ``plan`` (given by the caller, e.g. a straight line) for the current goal
