@@ -411,6 +411,22 @@ def test_slow_near_goal_caps_v_at_the_braking_speed(dwa_calls):
     assert dwa_calls.calls[-1][1]['max_speed'] is None
 
 
+def test_a_goal_inside_the_turn_caps_v_so_the_tightest_turn_reaches_it(dwa_calls):
+    """The goal 1 m away, 60 deg to the left: the circle tangent to the heading through it has
+    radius 1 / (2 sin 60 deg) (a chord of length 2 R sin a), so v <= w_max x that radius;
+    the braking cap for 1 m is higher and the lower one is given to the DWA (the XQ-5, whose
+    turn at full speed is 0.76 m across)."""
+    robot, dwa = load_preset('xq5')
+    goal = np.array([[0.5, math.sqrt(0.75)]])
+    ctrl = FusionController(robot, dwa, ControllerConfig())
+    ctrl.set_path(goal, np.array([[0.0, 0.0], goal[0]]))
+    ctrl = dwa_calls(ctrl)
+    ctrl.update(0.0, [0.0, 0.0, 0.0], [0.3, 0.0], None)
+    radius = 1.0 / (2.0 * math.sin(math.pi / 3.0))
+    assert dwa_calls.calls[-1][1]['max_speed'] == pytest.approx(robot.w_max * radius, rel=1e-9)
+    assert robot.w_max * radius < math.sqrt(2 * robot.acc_v_max * (1.0 - 0.125))
+
+
 def test_a_near_moving_obstacle_caps_v_at_its_slow_speed(dwa_calls):
     """A disc 1 m to the side standing still, slow_distance 1 m: its edge (0.7 m) is within it,
     so v is capped at slow_speed; the lower of that and the braking cap wins."""

@@ -13,6 +13,7 @@ from fusion_nav.core.control.controller import (
     ControllerConfig,
     FusionController,
     NavStatus,
+    arc_speed_limit,
     segment_clear,
 )
 from fusion_nav.core.control.dwa import DWAResult
@@ -385,3 +386,31 @@ def test_guard_keeps_a_safe_command_and_replaces_one_into_a_closing_disc():
     assert dec.t_contact < 0.5
     dec = ctrl.guard(pose, vel, cmd, NONE, _disc(1.5, 0.0, -2.0, 0.0), None)
     assert dec.replaced and dec.t_contact < 0.5
+
+
+# --- arc_speed_limit -----------------------------------------------------------------------
+def _closest_approach(pose, v, w, target, t_end=30.0, dt=1e-3):
+    """Oracle: a unicycle integrated at constant (v, w); its least distance to ``target``."""
+    t = np.arange(0.0, t_end, dt)
+    x = pose[0] + v / w * (np.sin(pose[2] + w * t) - math.sin(pose[2]))
+    y = pose[1] - v / w * (np.cos(pose[2] + w * t) - math.cos(pose[2]))
+    return float(np.hypot(x - target[0], y - target[1]).min())
+
+
+@pytest.mark.parametrize('pose, target', [
+    ((0.0, 0.0, 0.0), (0.5, 0.4)),        # ahead, to the left
+    ((1.0, 2.0, 2.0), (0.4, 2.2)),        # heading up-left, target to its left
+    ((0.0, 0.0, 0.3), (0.3, -0.8)),       # to the right, behind the side
+])
+def test_arc_speed_limit_is_the_fastest_speed_whose_tightest_turn_passes_the_target(pose, target):
+    w_max = 0.5
+    v = arc_speed_limit(np.array(pose), np.array(target), w_max)
+    side = math.copysign(1.0, math.sin(math.atan2(target[1] - pose[1], target[0] - pose[0])
+                                       - pose[2]))
+    assert _closest_approach(pose, v, side * w_max, target) < 2e-3
+    # 10 % faster at the same turn rate the arc is wider and misses the target
+    assert _closest_approach(pose, 1.1 * v, side * w_max, target) > 0.02
+
+
+def test_arc_speed_limit_straight_ahead_is_unlimited():
+    assert arc_speed_limit(np.array([0.0, 0.0, 0.0]), np.array([2.0, 0.0]), 0.5) == math.inf

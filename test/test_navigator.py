@@ -224,6 +224,59 @@ def test_replan_failures_keep_the_plan_then_give_up():
     assert nav.goal is None
 
 
+# ---------------------------------------------------------------- looking for shortcuts
+def _detour_plan(goal_id: int) -> Plan:
+    """From (2, 5) up to y = 8, across and down to (8, 5): 3 + 6 + 3 = 12 m."""
+    corners = np.array([[2.0, 5.0], [2.0, 8.0], [8.0, 8.0], [8.0, 5.0]])
+    path = np.concatenate([np.linspace(a, b, 31)[:-1] for a, b in zip(corners, corners[1:])]
+                          + [corners[-1:]])
+    return Plan(7, goal_id, 0.0, (8.0, 5.0), None, path, corners, path, 'goal',
+                (2.0, 5.0, math.pi / 2))
+
+
+def _navigator_on_detour(**cfg) -> GlobalNavigator:
+    nav = GlobalNavigator(ROBOT, nav=NavigatorConfig(**cfg))
+    nav.set_map(_room())
+    nav.set_pose(0.0, (2.0, 5.0, 0.0))
+    goal_id = nav.set_goal(0.0, (8.0, 5.0))
+    assert nav.step(0.0).kind == 'planned'
+    nav.adopt(_detour_plan(goal_id))
+    return nav
+
+
+def test_a_periodic_replan_follows_a_route_shortcut_gain_shorter_and_keeps_the_plan_otherwise():
+    nav = _navigator_on_detour(replan_period=2.0, shortcut_gain=1.0)
+    assert not nav.tick(1.9)                          # the period counts from the goal
+    assert nav.tick(2.0)
+    ev = nav.step(2.0)
+    # the straight 6 m against the 12 m detour: followed
+    assert ev.kind == 'planned' and ev.plan.trigger == 'period'
+    assert abs(np.hypot(*np.diff(ev.plan.path, axis=0).T).sum() - 6.0) < 0.3
+    straight = nav.plan
+    assert nav.tick(4.0) and nav.step(4.0) is None    # nothing shorter: the plan stays
+    assert nav.plan is straight and nav.replans == 1
+    # facing up the detour, the straight route to the right costs a quarter turn as well,
+    # pi / 2 x v_max / w_max = 1.2 m: it saves 12 - 6 - 1.2 = 4.8 m
+    for gain, follows in ((5.2, False), (4.4, True)):
+        nav = _navigator_on_detour(replan_period=2.0, shortcut_gain=gain)
+        nav.set_pose(1.0, (2.0, 5.0, math.pi / 2))
+        assert nav.tick(2.0)
+        ev = nav.step(2.0)
+        assert (ev is not None and ev.plan.trigger == 'period') == follows, gain
+    nav = _navigator_on_detour(replan_period=0.0)
+    assert not nav.tick(100.0)                        # period 0: never
+
+
+def test_a_periodic_replan_that_finds_no_way_keeps_the_plan_and_is_no_failure():
+    nav = _navigator_on_detour(replan_period=1.0, max_replan_failures=2)
+    detour = nav.plan
+    nav.layer.marked[:, 20] = True                    # sensed marks cut the room in two
+    nav.layer.seen[:, 20] = 10.0
+    for t in (1.0, 2.0, 3.0, 4.0):
+        assert nav.tick(t) and nav.step(t) is None
+    assert nav.plan is detour and nav.goal is not None
+
+
 # ---------------------------------------------------------------- moving obstacles
 def _disc_scan(origin, cx, cy, r, beams=360):
     """Returns of a full-turn scan from ``origin`` against one disc (world points)."""

@@ -198,6 +198,7 @@ class GlobalNavigator:
             self.plan = None
             self._failures = 0
             self._deferred = None
+            self._last_period_t = t
             self.replans = 0
             if self.layer is not None:
                 self.layer.reset()
