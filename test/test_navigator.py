@@ -252,8 +252,14 @@ def test_a_periodic_replan_follows_a_route_shortcut_gain_shorter_and_keeps_the_p
     # the straight 6 m against the 12 m detour: followed
     assert ev.kind == 'planned' and ev.plan.trigger == 'period'
     assert abs(np.hypot(*np.diff(ev.plan.path, axis=0).T).sum() - 6.0) < 0.3
+    # made on the static map alone (no sensed marks): no shorter way can appear, no looking
+    assert not ev.plan.info['marked'] and not nav.tick(4.0) and not nav.tick(6.0)
+    # made with a sensed mark (far off the way): looked for again, nothing shorter, kept
+    nav = _navigator_on_detour(replan_period=2.0, shortcut_gain=1.0)
+    nav.layer.marked[35, 35], nav.layer.seen[35, 35] = True, 0.0
+    assert nav.tick(2.0) and nav.step(2.0).plan.info['marked']
     straight = nav.plan
-    assert nav.tick(4.0) and nav.step(4.0) is None    # nothing shorter: the plan stays
+    assert nav.tick(4.0) and nav.step(4.0) is None
     assert nav.plan is straight and nav.replans == 1
     # facing up the detour, the straight route to the right costs a quarter turn as well,
     # pi / 2 x v_max / w_max = 1.2 m: it saves 12 - 6 - 1.2 = 4.8 m

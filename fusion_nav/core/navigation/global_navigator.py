@@ -2,9 +2,10 @@
 
 ``GlobalNavigator`` owns the obstacle layer and decides when to plan: on a new goal, when a
 sensed obstacle covers the plan ahead, on a request of the local supervisor (its recovery
-ladder: ``clear_layer``, ``replan``), and every ``replan_period``, when the new route is
-followed only if it is ``shortcut_gain`` shorter (``route_cost``, turning counted) (a detour around an obstacle that has since
-gone, such as a moving one sensed before it was tracked, is left as soon as it is clear). Planning runs on a
+ladder: ``clear_layer``, ``replan``), and every ``replan_period`` while the plan was made
+around sensed marks; such a periodic plan is followed only if it is ``shortcut_gain`` shorter
+(``route_cost``, turning counted), so a detour around an obstacle that has gone since (a
+moving one sensed before it was tracked) is left once the way is clear. Planning runs on a
 snapshot (``take_job`` under the lock, ``search`` outside it, ``finish`` under it again), so a
 thread can search while callbacks go on feeding scans and poses. Every method takes the
 caller's time ``t`` [s] (simulated time under ``use_sim_time``); nothing here reads a clock
@@ -57,6 +58,7 @@ class PlanJob:
     grid: GridMap
     blocked: np.ndarray
     pose: np.ndarray
+    marked: bool = False        # sensed marks were in the blocked mask
 
 
 @dataclass(frozen=True)
@@ -256,6 +258,8 @@ class GlobalNavigator:
             if self.cfg.replan_period <= 0.0 or t - self._last_period_t < self.cfg.replan_period:
                 return False
             self._last_period_t = t
+            if self.plan is None or not self.plan.info.get('marked', True):
+                return False            # a plan on the static map alone has no shorter way
             return self._ask('period', 0.0, t)
 
     # ------------------------------------------------------------------ planning
@@ -282,7 +286,7 @@ class GlobalNavigator:
             return PlanJob(goal_id=self.goal['id'], goal=self.goal['xy'],
                            goal_yaw=self.goal['yaw'],
                            trigger=req['trigger'], grid=self.layer.grid, blocked=blocked,
-                           pose=self.pose.copy())
+                           pose=self.pose.copy(), marked=bool(self.layer.marked.any()))
 
     def search(self, job: PlanJob) -> PlanResult | FusionNavError:
         """Search on the job's snapshot (no lock held, no shared state). When the sensed
@@ -346,7 +350,8 @@ class GlobalNavigator:
                 if not isinstance(getattr(res, k), (np.ndarray, tuple))}
         info.update(plan_id=self._plan_id, trigger=job.trigger,
                     goal=[float(v) for v in job.goal], start=[float(v) for v in job.pose],
-                    goal_yaw=job.goal_yaw, key_points=len(keys), path_points=len(path))
+                    goal_yaw=job.goal_yaw, key_points=len(keys), path_points=len(path),
+                    marked=job.marked)
         return Plan(plan_id=self._plan_id, goal_id=job.goal_id, stamp=t, goal=job.goal,
                     goal_yaw=job.goal_yaw, path=path, key_points=keys,
                     raw_path=np.asarray(res.raw_path, float), trigger=job.trigger,
