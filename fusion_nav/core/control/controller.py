@@ -66,8 +66,9 @@ class ControllerConfig:
     shim; without it a slow-turning base loops round a key point behind it). slow_near_goal:
     cap v at sqrt(2 a_v d) so that the robot arrives at the goal slowly, and at the speed
     whose tightest turn still passes through the goal (``arc_speed_limit``).
-    progress_distance [m] / progress_time [s]: the progress checker; progress_metric 'goal' (the distance to the
-    current key point - the goal in lookahead mode - must shrink, or the robot's projection
+    progress_distance [m] / progress_time [s]: the progress checker; progress_metric 'goal'
+    (the distance to the current key point - the goal in lookahead mode - must shrink, or the
+    robot's projection
     onto the path must get farther along it; sliding along a wall is no progress) or
     'displacement' (Nav2's: distance from the checkpoint pose). progress_reach [m]: the
     robot's progress along the path is its projection onto the path, counted only where that
