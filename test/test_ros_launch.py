@@ -65,6 +65,9 @@ def _logs(stack) -> str:
 def test_unknown_obstacle_on_the_path_is_avoided(stack_factory):
     goal = (12.0, 9.0)                      # a box on its path with seed 2 (30 s simulated)
     stack = stack_factory(goal=goal, obstacles=1, seed=2)
+    # up means the local planner has matched the global planner's plan topics (a plan it
+    # has not matched yet arrives late, and the physics runs on meanwhile)
+    assert stack.monitor.status.get('plans_linked') is True
     world = stack.monitor.world
     assert world is not None and len(world['boxes']) == 1
     x0, y0, x1, y1 = world['boxes'][0]

@@ -115,10 +115,14 @@ class LocalPlanner(Node):
         self.pub_status = self.create_publisher(String, 'navigation_status', STATUS_QOS)
         self.pub_cand = (self.create_publisher(MarkerArray, 'local_plan_candidates', DEFAULT_QOS)
                          if p['publish_candidates'] else None)
-        self.create_subscription(Path, 'plan', lambda m: self._on_part('path', m), STATUS_QOS)
-        self.create_subscription(Path, 'plan_key_points', lambda m: self._on_part('keys', m),
-                                 STATUS_QOS)
-        self.create_subscription(String, 'plan_info', self._on_info, STATUS_QOS)
+        # a plan comes in three parts; until every part's subscription has matched the global
+        # planner's publisher a plan can arrive late (``plans_linked`` in the status)
+        self._plan_subs = (
+            self.create_subscription(Path, 'plan', lambda m: self._on_part('path', m),
+                                     STATUS_QOS),
+            self.create_subscription(Path, 'plan_key_points', lambda m: self._on_part('keys', m),
+                                     STATUS_QOS),
+            self.create_subscription(String, 'plan_info', self._on_info, STATUS_QOS))
         self.create_subscription(Odometry, p['odom_topic'], self._on_odom, DEFAULT_QOS)
         if p['pose_type'] == 'pose_with_covariance':
             self.create_subscription(PoseWithCovarianceStamped, p['pose_topic'], self._on_pose,
@@ -281,6 +285,7 @@ class LocalPlanner(Node):
 
     def _publish_status(self) -> None:
         status = self.sup.status_dict()
+        status['plans_linked'] = all(sub.get_publisher_count() > 0 for sub in self._plan_subs)
         key = json.dumps(status, sort_keys=True)
         if key == self._published:
             return

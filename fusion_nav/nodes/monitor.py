@@ -90,8 +90,10 @@ class Monitor(Node):
             out.append('global_planner on /goal_pose and /plan_info (ready, with the map and '
                        'a robot pose)')
         if self.status is None or not self.status.get('pose') \
+                or not self.status.get('plans_linked') \
                 or not self._has('plan', 'local_planner', True):
-            out.append('local_planner on /plan and /navigation_status (with a robot pose)')
+            out.append('local_planner on /plan and /navigation_status (with a robot pose, '
+                       "matched to the global planner's plan topics)")
         for node in self.listeners:
             if node == 'recorder':
                 out.extend(self._recorder_missing())
