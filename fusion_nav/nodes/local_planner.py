@@ -14,7 +14,8 @@ admissible arcs as a MarkerArray on ``local_plan_candidates``. ``navigation_stat
     {"status": "idle" | "following" | "recovering" | "blocked" | "reached" | "failed",
      "reason": str, "goal": [x, y] | null, "goal_id": int, "request": "clear_layer" |
      "replan" | null, "request_id": int, "recovery": str | null, "recoveries": int,
-     "plan_id": int | null, "pose": bool (it has odometry)}
+     "plan_id": int | null, "pose": bool (it has odometry), "plans_linked": bool (its
+     subscriptions to plan, plan_key_points and plan_info have each matched a publisher)}
 
 published whenever it changes. Staleness is judged from the header stamps against the node's
 clock (simulated time under use_sim_time): zero velocity when the pose or the scan is older

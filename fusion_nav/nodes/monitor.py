@@ -89,9 +89,9 @@ class Monitor(Node):
                 or not any('map' in i and i.get('pose') for i in self.infos):
             out.append('global_planner on /goal_pose and /plan_info (ready, with the map and '
                        'a robot pose)')
+        # plans_linked: the local planner's own plan subscriptions have matched a publisher
         if self.status is None or not self.status.get('pose') \
-                or not self.status.get('plans_linked') \
-                or not self._has('plan', 'local_planner', True):
+                or not self.status.get('plans_linked'):
             out.append('local_planner on /plan and /navigation_status (with a robot pose, '
                        "matched to the global planner's plan topics)")
         for node in self.listeners:

@@ -311,15 +311,16 @@ class GlobalNavigator:
         with self._lock:
             if self.goal is None or self.goal['id'] != job.goal_id:
                 return None
+            path = None if isinstance(outcome, FusionNavError) \
+                else self._follow_path(outcome, job.goal, job.grid.resolution)
             if job.trigger == 'period' and self.plan is not None:
                 # a look for a shorter route: the current plan stays unless this one saves
                 # at least ``shortcut_gain`` (a search that fails is no failure of the goal)
-                if isinstance(outcome, FusionNavError):
+                if path is None:
                     return None
                 turn = self.robot.v_max / self.robot.w_max
-                new = route_cost(self._follow_path(outcome, job.goal, job.grid.resolution),
-                                 job.pose, turn)
-                if new > route_cost(self.plan.path, job.pose, turn) - self.cfg.shortcut_gain:
+                if route_cost(path, job.pose, turn) > \
+                        route_cost(self.plan.path, job.pose, turn) - self.cfg.shortcut_gain:
                     return None
             self._last_plan_t = t
             if isinstance(outcome, FusionNavError):
@@ -337,13 +338,13 @@ class GlobalNavigator:
             self._plan_id += 1
             if job.trigger != 'goal':
                 self.replans += 1
-            self.plan = self._make_plan(t, job, outcome)
+            self.plan = self._make_plan(t, job, outcome, path)
             return NavEvent('planned', plan=self.plan, goal=job.goal, trigger=job.trigger)
 
-    def _make_plan(self, t: float, job: PlanJob, res: PlanResult) -> Plan:
+    def _make_plan(self, t: float, job: PlanJob, res: PlanResult, path: np.ndarray) -> Plan:
+        """The plan of a search result ``res`` whose followed path is ``path``."""
         goal = np.asarray(job.goal, float)
         res_m = job.grid.resolution
-        path = self._follow_path(res, job.goal, res_m)
         keys = res.raw_path if self.planner.algorithm == 'astar' else res.key_points
         keys = exact_goal_end(np.asarray(keys, float), goal, res_m)
         info = {k: getattr(res, k) for k in res.__dataclass_fields__   # the scalar figures
