@@ -28,13 +28,14 @@ def _grid(width_m: float, height_m: float, res: float = 0.1) -> GridMap:
     return GridMap(data, res)
 
 
-def test_plans_follow_the_simulated_base():
+@pytest.mark.parametrize('hold', [1, 3])
+def test_plans_follow_the_simulated_base(hold):
     """Oracle: the simulator's base (limits, acceleration window, eq. 6 in sub-steps) given
-    the same command each control period."""
+    the first command for ``hold`` control periods, then the target each period."""
     first = np.array([[0.4, 0.3], [-0.4, 0.0], [0.0, -0.5]])
     targets = np.array([[-0.4, 0.5], [0.2, -0.5], [0.0, 0.0]])
     pose, vel = np.array([1.0, 2.0, 0.4]), np.array([0.25, -0.2])
-    plans = rollout_plans(ROBOT, pose, vel, first, targets, horizon=2.1)
+    plans = rollout_plans(ROBOT, pose, vel, first, targets, horizon=2.1, hold=hold)
     world = World(_grid(40.0, 40.0))
     for c in range(len(first)):
         for e in range(len(targets)):
@@ -42,7 +43,7 @@ def test_plans_follow_the_simulated_base():
             sim._vel = vel.copy()
             k = 0
             for p in range(7):
-                cmd = first[c] if p == 0 else targets[e]
+                cmd = first[c] if p < hold else targets[e]
                 sim.begin_step(cmd[0], cmd[1], ROBOT.dt)
                 for _ in range(3):
                     sim.move(0.1)
@@ -124,6 +125,48 @@ def test_guard_replaces_a_standstill_in_a_discs_way_and_keeps_it_out_of_one():
     wall = np.array([[-r_sum - 0.02, y] for y in np.linspace(-2, 2, 81)])
     dec = guard(ROBOT, pose, vel, (0.0, 0.0), _disc(1.4, 0.0, -0.6, 0.0), wall, r_sum)
     assert dec.v >= 0.0 and dec.t_contact < 1.5
+
+
+def _escape_after(wait: int, y0: float, speed: float) -> bool:
+    """Ground truth: a robot at rest at the origin stands still for ``wait`` control periods
+    while a disc at (0, y0) comes straight at it at ``speed``; then some escape target (held
+    to 4 s from now) keeps it clear. The simulator's world moves the disc and measures the
+    distance; the disc is given the guard margin on its radius."""
+    from fusion_nav.core.control.escape import escape_targets
+    world = World(_grid(40.0, 40.0), moving=[MovingObstacle(20.0, 20.0 + y0, DISC_R + 0.05,
+                                                            0.0, -speed)])
+    for v, w in escape_targets(ROBOT):
+        world.reset()
+        sim = Simulator(world, ROBOT, LidarConfig(beams=8), initial_pose=(20.0, 20.0, 0.0))
+        for p in range(int(round(4.0 / ROBOT.dt))):
+            sim.step(0.0, 0.0, ROBOT.dt) if p < wait else sim.step(v, w, ROBOT.dt)
+            if sim.collisions:
+                break
+        if not sim.collisions:
+            return True
+    return False
+
+
+def test_guard_hold_turns_away_that_many_periods_before_the_last_moment():
+    """Standing still in the way of a disc coming head-on at 0.5 m/s: the simulator finds, for
+    each distance, how many periods the robot may still stand before no escape is left. The
+    guard keeps the standstill when an escape is left after its hold (one period, or three
+    with ``guard_hold`` 0.9 s) and replaces it when none is."""
+    pose, vel, r_sum = np.zeros(3), np.zeros(2), ROBOT.radius + DWA.obstacle_radius
+    none = np.zeros((0, 2))
+    speed = 0.5
+    cases = {}
+    for y0 in np.arange(1.0, 2.05, 0.1):
+        ok = [_escape_after(k, y0, speed) for k in range(7)]
+        last = ok.index(False) - 1 if False in ok else 6
+        if not any(ok[last + 1:]) and last < 6:
+            cases.setdefault(last, float(y0))
+    assert {0, 2, 4}.issubset(cases)
+    for last, y0 in cases.items():
+        for hold_s, hold in ((0.3, 1), (0.9, 3)):
+            moving = _disc(0.0, y0, 0.0, -speed, sp=0.0, sv=0.0, guard_hold=hold_s)
+            dec = guard(ROBOT, pose, vel, (0.0, 0.0), moving, none, r_sum)
+            assert dec.replaced == (last < hold), (y0, last, hold)
 
 
 def _min_gap(res) -> float:

@@ -4,8 +4,12 @@ The DWA looks ``MovingObstacles.horizon`` ahead along arcs of constant (v, w); a
 brakes, creeps or turns in place inside a faster disc's future path is safe for that arc and
 still gets hit later, when nothing it can do in time gets it out of the way. The guard
 judges a command the way an inevitable-collision-state check does: a command is *safe* when,
-after one control period of it, some escape manoeuvre keeps the robot clear of every
-predicted moving disc and of the static points for the rest of ``guard_horizon`` [s]. The
+after ``MovingObstacles.guard_hold`` [s] of it (whole control periods, at least one), some
+escape manoeuvre keeps the robot clear of every predicted moving disc and of the static
+points for the rest of ``guard_horizon`` [s]. Holding for longer than the one period the
+command really lasts keeps a reserve: the guard turns away while an escape is still some
+periods off its last moment, so that a disc seen late, a bounce or a new track does not find
+the robot where no escape is left. The
 escape manoeuvres are the targets (v, w) of ``escape_targets`` - forward and reverse at full
 and half speed, straight and turning at full rate either way, and standing still - reached
 at the base's acceleration limits and then held; the robot's state is integrated as the base
@@ -66,9 +70,10 @@ def _limit(robot: RobotConfig, v0: np.ndarray, w0: np.ndarray, vt: np.ndarray, w
 
 
 def rollout_plans(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, first: np.ndarray,
-                  targets: np.ndarray, horizon: float, sub_dt: float = 0.1) -> np.ndarray:
-    """Poses (C, E, S + 1, 3) of plans 'command ``first[c]`` for one control period, then
-    head for ``targets[e]``' from ``pose`` at velocity ``vel``, at times s * h (h: the
+                  targets: np.ndarray, horizon: float, sub_dt: float = 0.1,
+                  hold: int = 1) -> np.ndarray:
+    """Poses (C, E, S + 1, 3) of plans 'command ``first[c]`` for ``hold`` control periods,
+    then head for ``targets[e]``' from ``pose`` at velocity ``vel``, at times s * h (h: the
     period split into sub-steps of at most ``sub_dt``), S * h >= ``horizon``."""
     period = robot.dt
     n_sub = max(1, int(math.ceil(period / sub_dt - 1e-9)))
@@ -85,7 +90,7 @@ def rollout_plans(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, first: 
     out[:, :, 0] = pose
     k = 1
     for p in range(n_per):
-        if p == 0:
+        if p < hold:
             vt, wt = first[:, 0:1] + 0.0 * v, first[:, 1:2] + 0.0 * w
         else:
             vt, wt = targets[None, :, 0] + 0.0 * v, targets[None, :, 1] + 0.0 * w
@@ -151,7 +156,9 @@ def guard(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, command: tuple[
     targets = escape_targets(robot)
     alt = np.zeros((0, 2)) if alternatives is None else np.asarray(alternatives, float)
     first = np.concatenate(([[v_c, w_c]], alt.reshape(-1, 2), targets))
-    plans = rollout_plans(robot, pose, vel, first, targets, horizon, sub_dt)
+    hold = max(1, int(math.floor(moving.guard_hold / robot.dt + 1e-9)))
+    plans = rollout_plans(robot, pose, vel, first, targets, max(horizon, hold * robot.dt),
+                          sub_dt, hold)
     h = robot.dt / max(1, int(math.ceil(robot.dt / sub_dt - 1e-9)))
     t_hit, least = first_contacts(plans, h, moving, near, robot.radius, r_sum)
     # per first command: the escape whose contact comes last, then the shallowest

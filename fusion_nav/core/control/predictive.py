@@ -50,6 +50,7 @@ class MovingObstacles:
     guard_horizon: float = 4.0
     guard_margin: float = 0.05
     guard_sigmas: float = 1.0
+    guard_hold: float = 0.0
     plan_sigma_vel: np.ndarray | None = None
 
     def __post_init__(self) -> None:
@@ -88,7 +89,7 @@ class MovingObstacles:
         object.__setattr__(self, 'rows', np.ascontiguousarray(rows))
         object.__setattr__(self, 'points', np.ascontiguousarray(pts[np.isfinite(pts).all(axis=1)]))
         for name in ('horizon', 'margin_sigmas', 'max_margin', 'slow_distance', 'guard_horizon',
-                     'guard_margin', 'guard_sigmas'):
+                     'guard_margin', 'guard_sigmas', 'guard_hold'):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ConfigError(f'MovingObstacles.{name} must be a finite number >= 0, '

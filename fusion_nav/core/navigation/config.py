@@ -254,6 +254,9 @@ class TrackerConfig:
     guard_margin: float = doc(0.05, "the escape guard's margin around a moving obstacle [m]")
     guard_sigmas: float = doc(1.0, 'plus this many standard deviations of its predicted '
                                    'position')
+    guard_hold: float = doc(0.9, 'the escape guard judges a command as if it were held this '
+                                 'long before the escape (whole control periods, at least '
+                                 'one): it turns away that much before the last moment [s]')
     free_lag: float = doc(0.5, 'a track becomes moving only once some of its points lie where '
                                'the scan this long before saw free space [s]; 0: no such test')
     free_margin: float = doc(0.08, 'that much nearer than the earlier return on their bearing '
@@ -271,7 +274,7 @@ class TrackerConfig:
                                    'coast_time',
                                    'margin_sigmas', 'max_margin', 'slow_distance', 'slow_speed',
                                    'bounce_margin', 'guard_margin', 'guard_sigmas',
-                                   'fit_sigma_floor', 'free_lag', 'free_margin'))
+                                   'guard_hold', 'fit_sigma_floor', 'free_lag', 'free_margin'))
         if self.confirm_hits < 1 or self.min_points < 1:
             raise ConfigError('TrackerConfig.confirm_hits and min_points must be >= 1, got '
                               f'{self.confirm_hits!r}, {self.min_points!r}')

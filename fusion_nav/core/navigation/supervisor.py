@@ -271,6 +271,7 @@ class LocalSupervisor:
                                       path_dt=dt, guard_horizon=tcfg.guard_horizon,
                                       guard_margin=tcfg.guard_margin,
                                       guard_sigmas=tcfg.guard_sigmas,
+                                      guard_hold=tcfg.guard_hold,
                                       plan_sigma_vel=self.tracker.measured_sigma_vel(rows))
         return static
 
