@@ -31,11 +31,16 @@ def _grid(width_m: float, height_m: float, res: float = 0.1) -> GridMap:
 @pytest.mark.parametrize('hold', [1, 3])
 def test_plans_follow_the_simulated_base(hold):
     """Oracle: the simulator's base (limits, acceleration window, eq. 6 in sub-steps) given
-    the first command for ``hold`` control periods, then the target each period."""
+    the first command for ``hold`` control periods, then the target each period: held, or
+    (v1, w1) for t seconds after the hold and then (v2, w2)."""
     first = np.array([[0.4, 0.3], [-0.4, 0.0], [0.0, -0.5]])
-    targets = np.array([[-0.4, 0.5], [0.2, -0.5], [0.0, 0.0]])
+    targets = np.array([[-0.4, 0.5, np.inf, -0.4, 0.5], [0.2, -0.5, np.inf, 0.2, -0.5],
+                        [0.0, 0.0, np.inf, 0.0, 0.0], [0.4, 0.52, 0.6, 0.4, 0.0],
+                        [-0.4, -0.52, 0.9, 0.1, 0.3]])
     pose, vel = np.array([1.0, 2.0, 0.4]), np.array([0.25, -0.2])
     plans = rollout_plans(ROBOT, pose, vel, first, targets, horizon=2.1, hold=hold)
+    held = rollout_plans(ROBOT, pose, vel, first, targets[:3, :2], horizon=2.1, hold=hold)
+    assert np.array_equal(held, plans[:, :3])
     world = World(_grid(40.0, 40.0))
     for c in range(len(first)):
         for e in range(len(targets)):
@@ -43,7 +48,8 @@ def test_plans_follow_the_simulated_base(hold):
             sim._vel = vel.copy()
             k = 0
             for p in range(7):
-                cmd = first[c] if p < hold else targets[e]
+                late = (p - hold) * ROBOT.dt >= targets[e, 2] - 1e-9
+                cmd = first[c] if p < hold else targets[e, 3:] if late else targets[e, :2]
                 sim.begin_step(cmd[0], cmd[1], ROBOT.dt)
                 for _ in range(3):
                     sim.move(0.1)
@@ -129,17 +135,19 @@ def test_guard_replaces_a_standstill_in_a_discs_way_and_keeps_it_out_of_one():
 
 def _escape_after(wait: int, y0: float, speed: float) -> bool:
     """Ground truth: a robot at rest at the origin stands still for ``wait`` control periods
-    while a disc at (0, y0) comes straight at it at ``speed``; then some escape target (held
-    to 4 s from now) keeps it clear. The simulator's world moves the disc and measures the
+    while a disc at (0, y0) comes straight at it at ``speed``; then some escape manoeuvre
+    (to 4 s from now) keeps it clear. The simulator's world moves the disc and measures the
     distance; the disc is given the guard margin on its radius."""
-    from fusion_nav.core.control.escape import escape_targets
+    from fusion_nav.core.control.escape import escape_plans
     world = World(_grid(40.0, 40.0), moving=[MovingObstacle(20.0, 20.0 + y0, DISC_R + 0.05,
                                                             0.0, -speed)])
-    for v, w in escape_targets(ROBOT):
+    for v, w, switch, v2, w2 in escape_plans(ROBOT):
         world.reset()
         sim = Simulator(world, ROBOT, LidarConfig(beams=8), initial_pose=(20.0, 20.0, 0.0))
         for p in range(int(round(4.0 / ROBOT.dt))):
-            sim.step(0.0, 0.0, ROBOT.dt) if p < wait else sim.step(v, w, ROBOT.dt)
+            late = (p - wait) * ROBOT.dt >= switch - 1e-9
+            cmd = (0.0, 0.0) if p < wait else (v2, w2) if late else (v, w)
+            sim.step(cmd[0], cmd[1], ROBOT.dt)
             if sim.collisions:
                 break
         if not sim.collisions:
@@ -219,13 +227,16 @@ def test_robot_waits_outside_the_line_of_a_crossing_disc():
 
 def test_escape_choice_prefers_clearance_then_the_command_then_no_turning():
     """Oracle: the documented choice among the safe escape targets, computed here from the
-    plans and their contacts: clearance up to 0.3 m, minus 0.05 per unit of normalised
-    distance from the command, minus 0.1 per w_max of turning."""
-    from fusion_nav.core.control.escape import _limit, escape_targets
+    plans and their contacts: for each target its best safe continuation by clearance on the
+    way (up to 0.3 m) plus clearance of its end pose from the disc over 3 s more (straight
+    lines here, up to 0.3 m), minus 0.05 per unit of normalised distance from the command,
+    minus 0.1 per w_max of turning."""
+    from fusion_nav.core.control.escape import _limit, escape_plans, escape_targets
     rng = np.random.default_rng(11)
     r_sum = ROBOT.radius + DWA.obstacle_radius
     none = np.zeros((0, 2))
     targets = escape_targets(ROBOT)
+    manoeuvres = escape_plans(ROBOT)
     checked = turned_down = 0
     for _ in range(300):
         ang = rng.uniform(-math.pi, math.pi)
@@ -240,11 +251,20 @@ def test_escape_choice_prefers_clearance_then_the_command_then_no_turning():
         if not dec.replaced or 'first contact' in dec.reason:
             continue
         first = np.concatenate(([cmd], targets))
-        plans = rollout_plans(ROBOT, np.zeros(3), vel, first, targets, moving.guard_horizon)
+        plans = rollout_plans(ROBOT, np.zeros(3), vel, first, manoeuvres,
+                              moving.guard_horizon)
         t_hit, least = first_contacts(plans, 0.1, moving, none, ROBOT.radius, r_sum)
+        # out of the disc's way at the end: standing at the last pose for 3 s more
+        t_end = (plans.shape[2] - 1) * 0.1
+        tau = t_end + np.arange(31) * 0.1
+        cx, cy = x + moving.rows[0, 2] * tau, y + moving.rows[0, 3] * tau
+        end = plans[:, :, -1, :2]
+        gap = (np.hypot(end[..., 0, None] - cx, end[..., 1, None] - cy).min(axis=-1)
+               - DISC_R - ROBOT.radius - moving.guard_margin)
+        value = np.minimum(least, 0.3) + np.minimum(gap, 0.3)
         safe = np.isinf(t_hit[1:]).any(axis=1)
-        clear = np.where(np.isinf(t_hit[1:]), least[1:], -np.inf).max(axis=1)
-        score = np.minimum(clear, 0.3) - 0.05 * np.hypot(
+        clear = np.where(np.isinf(t_hit[1:]), value[1:], -np.inf).max(axis=1)
+        score = clear - 0.05 * np.hypot(
             (targets[:, 0] - cmd[0]) / ROBOT.v_max, (targets[:, 1] - cmd[1]) / ROBOT.w_max) \
             - 0.1 * np.abs(targets[:, 1]) / ROBOT.w_max
         score[~safe] = -np.inf
@@ -253,8 +273,49 @@ def test_escape_choice_prefers_clearance_then_the_command_then_no_turning():
                       ROBOT.dt)
         assert (dec.v, dec.w) == pytest.approx((float(want[0][0]), float(want[1][0])))
         checked += 1
-        plain = np.minimum(clear, 0.3) - 0.05 * np.hypot(
+        plain = clear - 0.05 * np.hypot(
             (targets[:, 0] - cmd[0]) / ROBOT.v_max, (targets[:, 1] - cmd[1]) / ROBOT.w_max)
         plain[~safe] = -np.inf
         turned_down += int(targets[int(np.argmax(plain)), 1] != targets[i, 1])
     assert checked >= 10 and turned_down >= 1
+
+
+
+def _end_pose_gap(commands, disc_x: float, speed: float) -> float:
+    """Ground truth: a robot at the origin at 0.2 m/s drives ``commands`` (one (v, w) per
+    control period, 4 s) while a disc comes up behind it at ``speed``; then it stands where it
+    ended. Least distance [m] of the disc's edge from that pose over the next 3 s, less the
+    robot radius and the guard margin."""
+    world = World(_grid(40.0, 40.0), moving=[MovingObstacle(20.0 + disc_x, 20.0, DISC_R,
+                                                            speed, 0.0)])
+    sim = Simulator(world, ROBOT, LidarConfig(beams=8), initial_pose=(20.0, 20.0, 0.0))
+    sim._vel = np.array([0.2, 0.0])
+    for v, w in commands:
+        sim.step(v, w, ROBOT.dt)
+    end = sim.pose[:2].copy()
+    gaps = []
+    for _ in range(30):
+        world.advance(0.1)
+        gaps.append(float(np.hypot(*(world.moving[0, :2] - end))))
+    return min(gaps) - DISC_R - ROBOT.radius - 0.05
+
+
+def test_guard_escapes_out_of_the_line_of_a_faster_disc_from_behind():
+    """A disc 1.2 m behind at 0.5 m/s, faster than the robot, and a command to stop: every
+    escape straight ahead ends in the disc's way, where it catches the robot soon after
+    (ground truth), so the guard turns out of its line: held with the guard hold, then turning
+    for TURN_TIME and straight on, the chosen side ends clear of the disc."""
+    from fusion_nav.core.control.escape import TURN_TIME
+    r_sum = ROBOT.radius + DWA.obstacle_radius
+    moving = _disc(-1.2, 0.0, 0.5, 0.0, guard_hold=0.9)
+    dec = guard(ROBOT, np.zeros(3), np.array([0.2, 0.0]), (0.0, 0.0), moving, np.zeros((0, 2)),
+                r_sum)
+    n = int(round(4.0 / ROBOT.dt))
+    ahead = [(ROBOT.v_max, 0.0)] * n
+    assert _end_pose_gap(ahead, -1.2, 0.5) < 0.0
+    assert dec.replaced and dec.reason.startswith('emergency: escaping') and dec.v > 0.0
+    assert abs(dec.w) > 0.0
+    turn = math.copysign(ROBOT.w_max, dec.w)
+    k = 3 + int(round(TURN_TIME / ROBOT.dt))
+    side = [(ROBOT.v_max, turn)] * k + [(ROBOT.v_max, 0.0)] * (n - k)
+    assert _end_pose_gap(side, -1.2, 0.5) > 0.0

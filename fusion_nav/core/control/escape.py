@@ -10,17 +10,21 @@ points for the rest of ``guard_horizon`` [s]. Holding for longer than the one pe
 command really lasts keeps a reserve: the guard turns away while an escape is still some
 periods off its last moment, so that a disc seen late, a bounce or a new track does not find
 the robot where no escape is left. The
-escape manoeuvres are the targets (v, w) of ``escape_targets`` - forward and reverse at full
-and half speed, straight and turning at full rate either way, and standing still - reached
-at the base's acceleration limits and then held; the robot's state is integrated as the base
-does (the command of each control period reached at once within acc * dt, then held for the
-period, eq. 6 in sub-steps of ``sub_dt``).
+escape manoeuvres (``escape_plans``) are the targets (v, w) of ``escape_targets`` - forward
+and reverse at full and half speed, straight and turning at full rate either way, and
+standing still - reached at the base's acceleration limits and then held, and forward or
+reverse at full speed turning at full rate for ``TURN_TIME`` and then straight on (out of a
+disc's line for a base too slow to outrun the disc or to turn first); the robot's state is
+integrated as the base does (the command of each control period reached at once within
+acc * dt, then held for the period, eq. 6 in sub-steps of ``sub_dt``).
 
 ``guard`` keeps the controller's command when it is safe; otherwise it takes the best-scoring
 safe DWA sample (slowing down or swerving before the disc's line), else the safe escape target
-with most clearance (up to 0.3 m; nearest the command and, by 0.1 m per w_max, least turning,
-so that the robot stays on its path's heading), and when none is safe the one whose first
-contact comes last (then the shallowest). The disc margin is ``guard_margin`` plus
+whose best manoeuvre has most clearance on the way (up to 0.3 m) plus most clearance at its
+end, from a robot standing there 3 s more (``end_gaps``, up to 0.3 m: out of the disc's way,
+not running ahead of it), less 0.05 m per unit of distance from the command and 0.1 m per
+w_max of turning (so that the robot stays on its path's heading), and when none is safe the
+one whose first contact comes last (then the shallowest). The disc margin is ``guard_margin`` plus
 ``guard_sigmas`` standard deviations of the predicted position (at most ``max_margin``) plus
 the bounce spread of the prediction. Static points count as contact at the robot radius +
 obstacle radius (when the robot is already closer, only going closer counts).
@@ -51,12 +55,28 @@ class GuardDecision:
     clearance: float          # [m] least predicted clearance of the chosen plan
 
 
+TURN_TIME = 1.5       # [s] the turn of a turn-then-straight escape
+
+
 def escape_targets(robot: RobotConfig) -> np.ndarray:
     """(E, 2) escape targets (v [m/s], w [rad/s]): v in {-v_max, -v_max/2, 0, v_max/2,
     v_max} x w in {-w_max, 0, w_max}."""
     vs = np.array([-1.0, -0.5, 0.0, 0.5, 1.0]) * robot.v_max
     ws = np.array([-1.0, 0.0, 1.0]) * robot.w_max
     return np.stack(np.meshgrid(vs, ws, indexing='ij'), axis=-1).reshape(-1, 2)
+
+
+def escape_plans(robot: RobotConfig) -> np.ndarray:
+    """(E, 5) escape manoeuvres (v1, w1, t, v2, w2): head for (v1, w1) for t [s], then for
+    (v2, w2). The targets of ``escape_targets`` held (t = inf), and forward or reverse at
+    full speed turning at full rate either way for ``TURN_TIME``, then straight on: a way
+    out of a disc's line for a base too slow to outrun it and too slow to turn first."""
+    held = escape_targets(robot)
+    plans = [np.column_stack((held, np.full(len(held), np.inf), held))]
+    for v in (robot.v_max, -robot.v_max):
+        for w in (robot.w_max, -robot.w_max):
+            plans.append(np.array([[v, w, TURN_TIME, v, 0.0]]))
+    return np.concatenate(plans)
 
 
 def _limit(robot: RobotConfig, v0: np.ndarray, w0: np.ndarray, vt: np.ndarray, wt: np.ndarray,
@@ -74,11 +94,16 @@ def rollout_plans(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, first: 
                   hold: int = 1) -> np.ndarray:
     """Poses (C, E, S + 1, 3) of plans 'command ``first[c]`` for ``hold`` control periods,
     then head for ``targets[e]``' from ``pose`` at velocity ``vel``, at times s * h (h: the
-    period split into sub-steps of at most ``sub_dt``), S * h >= ``horizon``."""
+    period split into sub-steps of at most ``sub_dt``), S * h >= ``horizon``. ``targets``:
+    (E, 2) held (v, w), or (E, 5) manoeuvres (v1, w1, t, v2, w2) of ``escape_plans``, the
+    switch t [s] counted from the end of the hold."""
     period = robot.dt
     n_sub = max(1, int(math.ceil(period / sub_dt - 1e-9)))
     h = period / n_sub
     n_per = max(1, int(math.ceil(horizon / period - 1e-9)))
+    targets = np.asarray(targets, float)
+    if targets.shape[1] == 2:
+        targets = np.column_stack((targets, np.full(len(targets), np.inf), targets))
     c, e = len(first), len(targets)
     shape = (c, e)
     x = np.full(shape, float(pose[0]))
@@ -93,7 +118,9 @@ def rollout_plans(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, first: 
         if p < hold:
             vt, wt = first[:, 0:1] + 0.0 * v, first[:, 1:2] + 0.0 * w
         else:
-            vt, wt = targets[None, :, 0] + 0.0 * v, targets[None, :, 1] + 0.0 * w
+            late = (p - hold) * period >= targets[:, 2] - 1e-9
+            vt = np.where(late, targets[:, 3], targets[:, 0])[None, :] + 0.0 * v
+            wt = np.where(late, targets[:, 4], targets[:, 1])[None, :] + 0.0 * w
         v, w = _limit(robot, v, w, vt, wt, period)
         for _ in range(n_sub):
             x = x + v * h * np.cos(th)
@@ -134,6 +161,19 @@ def first_contacts(plans: np.ndarray, h: float, moving: MovingObstacles, static:
     return first.reshape(lead), clear.min(axis=1).reshape(lead)
 
 
+def end_gaps(final: np.ndarray, moving: MovingObstacles, t0: float, robot_radius: float,
+             extra: float = 3.0, step: float = 0.25) -> np.ndarray:
+    """Clearance [m] of a robot standing at ``final`` (..., 2) from time ``t0`` [s] on for
+    ``extra`` [s] to the predicted discs (radius + ``robot_radius`` + the guard margin):
+    how far out of the discs' way a plan ends. Returns (...)."""
+    tau = t0 + np.arange(int(math.ceil(extra / step - 1e-9)) + 1) * step
+    centres, _ = moving.centres(tau)
+    reach = moving.rows[:, 4] + robot_radius + moving.guard_margin
+    xy = np.asarray(final, float)[..., None, None, :]
+    d2 = ((xy[..., 0] - centres[..., 0]) ** 2 + (xy[..., 1] - centres[..., 1]) ** 2).min(-1)
+    return (np.sqrt(d2) - reach).min(axis=-1)
+
+
 def guard(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, command: tuple[float, float],
           moving: MovingObstacles | None, static: np.ndarray, r_sum: float,
           alternatives: np.ndarray | None = None, sub_dt: float = 0.1) -> GuardDecision:
@@ -153,19 +193,23 @@ def guard(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, command: tuple[
         *moving.rows[:, 2:4].T) * horizon
     if not relevant.any():
         return GuardDecision(v_c, w_c, False, '', math.inf, math.inf)
-    targets = escape_targets(robot)
+    targets = escape_plans(robot)
     alt = np.zeros((0, 2)) if alternatives is None else np.asarray(alternatives, float)
-    first = np.concatenate(([[v_c, w_c]], alt.reshape(-1, 2), targets))
+    first = np.concatenate(([[v_c, w_c]], alt.reshape(-1, 2), escape_targets(robot)))
     hold = max(1, int(math.floor(moving.guard_hold / robot.dt + 1e-9)))
     plans = rollout_plans(robot, pose, vel, first, targets, max(horizon, hold * robot.dt),
                           sub_dt, hold)
     h = robot.dt / max(1, int(math.ceil(robot.dt / sub_dt - 1e-9)))
     t_hit, least = first_contacts(plans, h, moving, near, robot.radius, r_sum)
-    # per first command: the escape whose contact comes last, then the shallowest
-    key = np.where(np.isinf(t_hit), 1e9, t_hit) + 1e-3 * np.tanh(least)
+    gap = end_gaps(plans[:, :, -1, :2], moving, (plans.shape[2] - 1) * h, robot.radius)
+    # per first command: the safe escape with most clearance on the way (up to 0.3 m) and
+    # out of the discs' way at its end (up to 0.3 m), else the one whose contact comes last
+    key = np.where(np.isinf(t_hit), 1e9 + np.minimum(least, 0.3) + np.minimum(gap, 0.3),
+                   t_hit + 1e-3 * np.tanh(least))
     best_e = key.argmax(axis=1)
     rows = np.arange(len(first))
     t_best, c_best = t_hit[rows, best_e], least[rows, best_e]
+    g_best = gap[rows, best_e]
     safe = np.isinf(t_best)
     k = len(moving)
     rel_d = np.hypot(*rel.T) - moving.rows[:, 4]
@@ -178,7 +222,7 @@ def guard(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, command: tuple[
         why = f'yielding to {who}'
     elif safe[1 + n_alt:].any():
         idx = 1 + n_alt + np.flatnonzero(safe[1 + n_alt:])
-        score = np.minimum(c_best[idx], 0.3) - 0.05 * np.hypot(
+        score = np.minimum(c_best[idx], 0.3) + np.minimum(g_best[idx], 0.3) - 0.05 * np.hypot(
             (first[idx, 0] - v_c) / robot.v_max, (first[idx, 1] - w_c) / robot.w_max) \
             - 0.1 * np.abs(first[idx, 1]) / robot.w_max
         i = int(idx[int(np.argmax(score))])
