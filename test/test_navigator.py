@@ -297,13 +297,15 @@ def _disc_scan(origin, cx, cy, r, beams=360):
 
 
 def test_a_disc_coming_head_on_gives_an_emergency_in_the_status_and_bad_input_stops():
-    """A disc drives at the robot at 0.6 m/s: the supervisor stops or backs away and says
-    'emergency' in its status; NaN/inf points are dropped; odometry that stops: stop."""
+    """A disc drives at the robot at 0.6 m/s: the supervisor stops, backs away or swerves,
+    says 'emergency' in its status, and the robot (moved as a unicycle by each command) never
+    comes within the two radii of the disc; NaN/inf points are dropped; odometry that stops:
+    stop."""
     sup = LocalSupervisor(ROBOT, DWA)
     sup.set_map(_room())
     sup.on_plan(0.0, _plan())
     pose, vel, reasons = np.array([2.0, 5.0, 0.0]), np.array([0.0, 0.0]), []
-    for k in range(12):
+    for k in range(20):
         t = 0.3 * k
         sup.set_odom(t, pose, vel)
         pts = _disc_scan(pose[:2], 5.5 - 0.6 * t, 5.0, 0.3)
@@ -312,12 +314,14 @@ def test_a_disc_coming_head_on_gives_an_emergency_in_the_status_and_bad_input_st
         sup.set_scan(t, pts)
         cmd = sup.step(t)
         reasons.append(sup.status_dict()['reason'])
-        if cmd.reason.startswith('emergency'):
-            assert cmd.v <= 0.0
         vel = np.array([cmd.v, cmd.w])
-        pose = pose + [cmd.v * 0.3, 0.0, 0.0]
+        for _ in range(3):
+            pose = pose + [cmd.v * 0.1 * math.cos(pose[2]), cmd.v * 0.1 * math.sin(pose[2]),
+                           cmd.w * 0.1]
+            tau = t + 0.1 * (_ + 1)
+            assert math.hypot(pose[0] - (5.5 - 0.6 * tau), pose[1] - 5.0) > 0.3 + ROBOT.radius
     assert any(r.startswith('emergency') for r in reasons), reasons
-    cmd = sup.step(3.3 + 1.0)                   # odometry stopped 1 s ago
+    cmd = sup.step(5.7 + 1.0)                   # odometry stopped 1 s ago
     assert (cmd.v, cmd.w) == (0.0, 0.0) and 'pose' in cmd.reason and 'stale' in cmd.reason
 
 
