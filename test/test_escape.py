@@ -139,11 +139,11 @@ def _escape_after(wait: int, y0: float, speed: float) -> bool:
     (to 4 s from now) keeps it clear. The simulator's world moves the disc and measures the
     distance; the disc is given the guard margin on its radius."""
     from fusion_nav.core.control.escape import escape_plans
-    world = World(_grid(40.0, 40.0), moving=[MovingObstacle(20.0, 20.0 + y0, DISC_R + 0.05,
+    world = World(_grid(12.0, 12.0), moving=[MovingObstacle(6.0, 6.0 + y0, DISC_R + 0.05,
                                                             0.0, -speed)])
     for v, w, switch, v2, w2 in escape_plans(ROBOT):
         world.reset()
-        sim = Simulator(world, ROBOT, LidarConfig(beams=8), initial_pose=(20.0, 20.0, 0.0))
+        sim = Simulator(world, ROBOT, LidarConfig(beams=8), initial_pose=(6.0, 6.0, 0.0))
         for p in range(int(round(4.0 / ROBOT.dt))):
             late = (p - wait) * ROBOT.dt >= switch - 1e-9
             cmd = (0.0, 0.0) if p < wait else (v2, w2) if late else (v, w)
@@ -165,9 +165,10 @@ def test_guard_hold_turns_away_that_many_periods_before_the_last_moment():
     speed = 0.5
     cases = {}
     for y0 in np.arange(1.0, 2.05, 0.1):
-        ok = [_escape_after(k, y0, speed) for k in range(7)]
-        last = ok.index(False) - 1 if False in ok else 6
-        if not any(ok[last + 1:]) and last < 6:
+        last = -1                  # waiting longer never helps against a disc coming closer
+        while last < 6 and _escape_after(last + 1, y0, speed):
+            last += 1
+        if last < 6:
             cases.setdefault(last, float(y0))
     assert {0, 2, 4}.issubset(cases)
     for last, y0 in cases.items():

@@ -9,9 +9,10 @@ escape manoeuvre keeps the robot clear of every predicted moving disc and of the
 points for the rest of ``guard_horizon`` [s]. Holding for longer than the one period the
 command really lasts keeps a reserve: the guard turns away while an escape is still some
 periods off its last moment, so that a disc seen late, a bounce or a new track does not find
-the robot where no escape is left. The
-escape manoeuvres (``escape_plans``) are the targets (v, w) of ``escape_targets`` - forward
-and reverse at full and half speed, straight and turning at full rate either way, and
+the robot where no escape is left.
+
+The escape manoeuvres (``escape_plans``) are the targets (v, w) of ``escape_targets`` -
+forward and reverse at full and half speed, straight and turning at full rate either way, and
 standing still - reached at the base's acceleration limits and then held, and forward or
 reverse at full speed turning at full rate for ``TURN_TIME`` and then straight on (out of a
 disc's line for a base too slow to outrun the disc or to turn first); the robot's state is
@@ -24,12 +25,11 @@ whose best manoeuvre has most clearance on the way (up to 0.3 m) plus most clear
 end, from a robot standing there 3 s more (``end_gaps``, up to 0.3 m: out of the disc's way,
 not running ahead of it), less 0.05 m per unit of distance from the command and 0.1 m per
 w_max of turning (so that the robot stays on its path's heading), and when none is safe the
-one whose first contact comes last (then the shallowest). The disc margin is ``guard_margin`` plus
-``guard_sigmas`` standard deviations of the predicted position (at most ``max_margin``) plus
-the bounce spread of the prediction. Static points count as contact at the robot radius +
-obstacle radius (when the robot is already closer, only going closer counts).
-``first_contacts`` is the rollout and the check for any set of (first command, escape target)
-pairs.
+one whose first contact comes last (then the shallowest). The disc margin is
+``guard_margin`` plus ``guard_sigmas`` standard deviations of the predicted position (at most
+``max_margin``) plus the bounce spread of the prediction. Static points count as contact at
+the robot radius + obstacle radius (when the robot is already closer, only going closer
+counts). ``first_contacts`` is the check for any set of (first command, escape) plans.
 """
 from __future__ import annotations
 
