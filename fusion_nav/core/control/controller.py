@@ -68,8 +68,8 @@ class ControllerConfig:
     whose tightest turn still passes through the goal (``arc_speed_limit``).
     progress_distance [m] / progress_time [s]: the progress checker; progress_metric 'goal'
     (the distance to the current key point - the goal in lookahead mode - must shrink, or the
-    robot's projection
-    onto the path must get farther along it; sliding along a wall is no progress) or
+    robot's projection onto the path must get farther along it; sliding along a wall is no
+    progress) or
     'displacement' (Nav2's: distance from the checkpoint pose). progress_reach [m]: the
     robot's progress along the path is its projection onto the path, counted only where that
     point is this near and in sight (off the path, no progress). no_admissible_time [s]:

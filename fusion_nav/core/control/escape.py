@@ -195,27 +195,34 @@ def guard(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, command: tuple[
         return GuardDecision(v_c, w_c, False, '', math.inf, math.inf)
     targets = escape_plans(robot)
     alt = np.zeros((0, 2)) if alternatives is None else np.asarray(alternatives, float)
-    first = np.concatenate(([[v_c, w_c]], alt.reshape(-1, 2), escape_targets(robot)))
+    held = targets[np.isinf(targets[:, 2]), :2]          # the targets of escape_targets
+    first = np.concatenate(([[v_c, w_c]], alt.reshape(-1, 2), held))
     hold = max(1, int(math.floor(moving.guard_hold / robot.dt + 1e-9)))
     plans = rollout_plans(robot, pose, vel, first, targets, max(horizon, hold * robot.dt),
                           sub_dt, hold)
     h = robot.dt / max(1, int(math.ceil(robot.dt / sub_dt - 1e-9)))
     t_hit, least = first_contacts(plans, h, moving, near, robot.radius, r_sum)
-    gap = end_gaps(plans[:, :, -1, :2], moving, (plans.shape[2] - 1) * h, robot.radius)
-    # per first command: the safe escape with most clearance on the way (up to 0.3 m) and
-    # out of the discs' way at its end (up to 0.3 m), else the one whose contact comes last
-    key = np.where(np.isinf(t_hit), 1e9 + np.minimum(least, 0.3) + np.minimum(gap, 0.3),
-                   t_hit + 1e-3 * np.tanh(least))
-    best_e = key.argmax(axis=1)
-    rows = np.arange(len(first))
-    t_best, c_best = t_hit[rows, best_e], least[rows, best_e]
-    g_best = gap[rows, best_e]
+    t_end = (plans.shape[2] - 1) * h
+
+    def best(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per first command of ``rows``: the safe escape with most clearance on the way (up
+        to 0.3 m) and out of the discs' way at its end (up to 0.3 m), else the one whose
+        contact comes last; its contact time, clearance and end clearance."""
+        gap = end_gaps(plans[rows, :, -1, :2], moving, t_end, robot.radius)
+        t, c = t_hit[rows], least[rows]
+        key = np.where(np.isinf(t), 1e9 + np.minimum(c, 0.3) + np.minimum(gap, 0.3),
+                       t + 1e-3 * np.tanh(c))
+        e = key.argmax(axis=1)
+        r = np.arange(len(rows))
+        return t[r, e], c[r, e], gap[r, e]
+
+    if np.isinf(t_hit[0]).any():          # the command is safe: only its own escapes matter
+        return GuardDecision(v_c, w_c, False, '', math.inf, float(best(np.array([0]))[1][0]))
+    t_best, c_best, g_best = best(np.arange(len(first)))
     safe = np.isinf(t_best)
     k = len(moving)
     rel_d = np.hypot(*rel.T) - moving.rows[:, 4]
     who = f'moving obstacle {moving.ids[int(np.argmin(rel_d))]}' if k else 'an obstacle'
-    if safe[0]:
-        return GuardDecision(v_c, w_c, False, '', math.inf, float(c_best[0]))
     n_alt = len(alt.reshape(-1, 2))
     if n_alt and safe[1:1 + n_alt].any():
         i = 1 + int(np.flatnonzero(safe[1:1 + n_alt])[0])
