@@ -136,7 +136,7 @@ def test_two_robots_swap_places_in_a_room(ros_env, tmp_path):
     from fusion_nav.core.sim.fleet_scenario import exchange_positions
     from fusion_nav.fleet_launch import FleetOptions, FleetStack
     starts, goals = exchange_positions(load_map(ROOM), 2, 'circle', seed=1)
-    base = LaunchOptions(map=ROOM, rtf=2.0, seed=1, log_dir=str(tmp_path / 'logs'),
+    base = LaunchOptions(map=ROOM, rtf=6.0, seed=1, log_dir=str(tmp_path / 'logs'),
                          extra={'sim_base': {'lockstep': True}})
     opts = FleetOptions(base, starts=starts.tolist(), goals=goals.tolist())
     with FleetStack(opts, env=ros_env) as stack:

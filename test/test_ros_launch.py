@@ -26,7 +26,7 @@ from fusion_nav.launcher import LaunchOptions, Stack, node_command  # noqa: E402
 PAPER = str(REPO / 'maps' / 'paper_30x30.yaml')
 START = (5.0, 2.0, 1.57)
 GOAL = (23.0, 25.0)
-RTF = 4.0
+RTF = 8.0
 SIM_BUDGET = 260.0          # [s] simulated; the XQ-5 (0.4 m/s) needs about 100 s for ~36 m
 
 
