@@ -111,6 +111,35 @@ def test_predicted_paths_bounce_like_the_simulated_discs():
     assert np.abs(straight - truth).max() > 1.0            # the bounces matter
 
 
+def test_predicted_discs_bounce_off_each_other_as_solid_discs():
+    """Two discs head-on along x, 2.05 m apart at 0.5 m/s each: worked out here, they would
+    touch after (2.05 - 2 r) / 1.0 = 1.45 s, so the move to 1.5 s is not made (the world's
+    rule: back to the centres before the move, the velocities reversed) and they go back the
+    way they came; a third far off is left alone. The simulator's world moves them the same
+    way. Without ``each_other`` they pass through each other."""
+    rows = np.array([[0.0, 0.0, 0.5, 0.0, DISC_R, 0.0, 0.0],
+                     [2.05, 0.0, -0.5, 0.0, DISC_R, 0.0, 0.0],
+                     [0.0, 5.0, 0.0, 0.3, DISC_R, 0.0, 0.0]])
+    dt, steps = 0.1, 40
+    paths, spread = predict_paths(rows, None, dt, steps, bounce_margin=0.1, each_other=True)
+    t = np.arange(steps + 1) * dt
+    x0 = 0.5 * np.minimum(t, 1.4) - 0.5 * np.maximum(t - 1.5, 0.0)
+    assert np.allclose(paths[0, :, 0], x0, atol=1e-9)
+    assert np.allclose(paths[1, :, 0], 2.05 - x0, atol=1e-9)
+    assert np.allclose(paths[2], np.column_stack([np.zeros_like(t), 5.0 + 0.3 * t]))
+    assert (spread[:2, -1] == 0.1).all() and (spread[:2, 0] == 0.0).all()
+    assert (spread[2] == 0.0).all()
+    world = World(_grid(40.0, 40.0, 0.5), moving=[MovingObstacle(x + 10.0, y + 10.0, r, vx, vy)
+                                                    for x, y, vx, vy, r, *_ in rows])
+    truth = [world.moving[:, :2].copy()]
+    for _ in range(steps):
+        world.advance(dt)
+        truth.append(world.moving[:, :2].copy())
+    assert np.allclose(paths + 10.0, np.stack(truth, axis=1), atol=1e-9)
+    through, _ = predict_paths(rows, None, dt, steps)
+    assert through[0, -1, 0] == pytest.approx(2.0)          # straight on through the other
+
+
 def _disc(x, y, vx, vy, sp=0.02, sv=0.03, **kw):
     return MovingObstacles(np.array([[x, y, vx, vy, DISC_R, sp, sv]]), **kw)
 

@@ -28,6 +28,7 @@ import numpy as np
 from ..errors import ConfigError
 from .dwa import DWAConfig, DWAPlanner, DWAResult
 from .escape import GuardDecision, guard
+from .passage import Passage, plan_passage, way_ahead
 from .predictive import MovingObstacles, speed_limit
 from .robot import RobotConfig, _check_number, wrap_angle
 
@@ -178,6 +179,9 @@ def _visible(p: np.ndarray, targets: np.ndarray, obstacles: np.ndarray,
     return (gap2 >= radius * radius).all(axis=0)
 
 
+PASSAGE_AFTER = 10.0      # [s] a timed way takes over only this soon after an emergency
+
+
 class FusionController:
     """Drive along a global path with the DWA; see the module docstring."""
 
@@ -214,6 +218,8 @@ class FusionController:
         self._checkpoint: tuple[float, np.ndarray, float, float] | None = None
         self._no_adm_since: float | None = None
         self._turning = False
+        self._last_passage: tuple[float, Passage] | None = None
+        self._emergency_t = -math.inf
 
     def set_path(self, key_points: object, path: object, goal_yaw: float | None = None) -> None:
         """Follow a new global path: key points (K, 2) and path samples (M, 2) [m], both in
@@ -404,6 +410,7 @@ class FusionController:
         dec = self.guard(p, vel, (out.v, out.w), obs, moving, out.dwa)
         if not dec.replaced:
             return out
+        self._emergency_t = t
         self.reason = dec.reason
         return ControlOutput(dec.v, dec.w, out.status, dec.reason, out.local_goal, out.dwa)
 
@@ -444,6 +451,15 @@ class FusionController:
             local = self._lookahead_goal(xy, obs)
         if self.index != before:
             self._set_checkpoint(t, p)
+        passage = self._passage(t, xy, obs, moving)
+        if passage is not None:
+            local, timed = passage.target(moving.passage_lead, self.robot.v_max,
+                                          self.robot.acc_v_max)
+            if passage.reached:             # a way exists: waiting for it is progress
+                self._set_checkpoint(t, p)
+                self._no_adm_since = None
+            why = why or ('waiting for a moving obstacle to pass' if timed == 0.0
+                          else 'timing the passage past moving obstacles')
         turn = self._rotate_first(p, vel, local)
         if turn is not None:
             self._progress(t, p)
@@ -454,6 +470,8 @@ class FusionController:
                                       max(d_goal - 0.5 * self.cfg.xy_goal_tolerance, 0.0)),
                             arc_speed_limit(p, goal, self.robot.w_max))
         slow = speed_limit(moving, xy)
+        if passage is not None:
+            slow = min(slow, timed)
         if math.isfinite(slow):
             max_speed = slow if max_speed is None else min(max_speed, slow)
         res = self.dwa.compute(p, vel, local, obs, max_speed=max_speed, moving=moving)
@@ -483,6 +501,32 @@ class FusionController:
         reason = why or ('following path' if res.admissible else 'no admissible velocity: stop')
         self.reason = reason
         return ControlOutput(res.v, res.w, NavStatus.FOLLOWING, reason, np.array(local), res)
+
+    def _passage(self, t: float, xy: np.ndarray, obs: np.ndarray,
+                 moving: MovingObstacles | None) -> Passage | None:
+        """The timed way past the moving discs (``core.control.passage``), or None. It takes
+        over when the discs hold the robot up by at least ``passage_delay`` [s] on the way
+        ahead within ``PASSAGE_AFTER`` [s] of the escape guard's last emergency, and keeps
+        it (the way to the horizon's end when it reaches no farther) until the way is no
+        longer late, or there is none. The last step's way, while it lasts, is the one to
+        keep near."""
+        last, self._last_passage = self._last_passage, None
+        if moving is None or not len(moving) or moving.passage_horizon <= 0.0:
+            return None
+        previous = None if last is None else (lambda tau: last[1].at(tau + t - last[0]))
+        route = way_ahead(self.path, self._path_s, self._s, moving.passage_ahead)
+        way = plan_passage(xy, route, obs, moving, self.r_sum, self.robot.v_max,
+                           moving.passage_horizon, previous=previous)
+        if way is None:
+            return None
+        if last is None:
+            if not way.reached or way.delay < moving.passage_delay \
+                    or t - self._emergency_t > PASSAGE_AFTER:
+                return None
+        elif way.reached and way.delay == 0.0:
+            return None
+        self._last_passage = (t, way)
+        return way
 
     # --- goal and progress ----------------------------------------------------------
     def _window_w(self, vel: np.ndarray, w: float) -> float:

@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from ..errors import ConfigError
+from ..motion import collide_discs
 
 N_COLUMNS = 7
 
@@ -51,6 +52,10 @@ class MovingObstacles:
     guard_margin: float = 0.05
     guard_sigmas: float = 1.0
     guard_hold: float = 0.0
+    passage_horizon: float = 0.0
+    passage_ahead: float = 6.0
+    passage_lead: float = 1.0
+    passage_delay: float = 1.0
     plan_sigma_vel: np.ndarray | None = None
 
     def __post_init__(self) -> None:
@@ -144,14 +149,17 @@ class MovingObstacles:
 
 
 def predict_paths(rows: np.ndarray, static_distance, dt: float, steps: int,
-                  bounce_margin: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+                  bounce_margin: float = 0.1,
+                  each_other: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Centres (K, steps + 1, 2) [m] of discs ``rows`` (K, >= 5: x, y, vx, vy, radius) at
     times k * dt [s], each keeping its velocity and bouncing off the static obstacles as the
     simulated discs do: a move along one axis that would bring the centre nearer than the
     radius to an obstacle (``static_distance(points (N, 2)) -> (N,)`` [m], None: nothing to
     bounce off) is not made and that axis' velocity is reversed; a disc that already touches
-    one moves freely. Returns the centres and the extra margin (K, steps + 1): 0 before a
-    disc's first predicted bounce, ``bounce_margin`` [m] from it on."""
+    one moves freely. With ``each_other`` the discs also bounce off one another
+    (``core.motion.collide_discs``). Returns the centres and the extra margin
+    (K, steps + 1): 0 before a disc's first predicted bounce, ``bounce_margin`` [m] from it
+    on."""
     rows = np.asarray(rows, float).reshape(-1, N_COLUMNS)
     k = len(rows)
     pos, vel, rad = rows[:, :2].copy(), rows[:, 2:4].copy(), rows[:, 4]
@@ -173,6 +181,11 @@ def predict_paths(rows: np.ndarray, static_distance, dt: float, steps: int,
                 pos[~hit, axis] = trial[~hit, axis]
                 vel[hit, axis] *= -1.0
                 bounced |= hit
+        if each_other and k > 1:
+            discs = np.column_stack((pos, rad, vel))
+            collide_discs(discs, out[:, s - 1])
+            bounced |= (discs[:, 3:5] != vel).any(axis=1)
+            pos, vel = discs[:, :2], discs[:, 3:5]
         out[:, s] = pos
         spread[:, s] = np.where(bounced, bounce_margin, 0.0)
     return out, spread

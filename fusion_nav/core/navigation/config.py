@@ -249,6 +249,8 @@ class TrackerConfig:
     bounces: bool = doc(True, 'moving obstacles bounce off the static map (in the tracking '
                               'model) and off the static points too (in the predictions)')
     bounce_margin: float = doc(0.1, 'extra margin from a predicted bounce on [m]')
+    bounce_each_other: bool = doc(True, 'the predicted moving obstacles bounce off each other '
+                                        'too (as solid discs)')
     guard_horizon: float = doc(4.0, 'the escape guard keeps a way out of every predicted '
                                     'moving obstacle this long [s]')
     guard_margin: float = doc(0.05, "the escape guard's margin around a moving obstacle [m]")
@@ -257,6 +259,13 @@ class TrackerConfig:
     guard_hold: float = doc(0.9, 'the escape guard judges a command as if it were held this '
                                  'long before the escape (whole control periods, at least '
                                  'one): it turns away that much before the last moment [s]')
+    passage_horizon: float = doc(15.0, 'the controller times its way past the moving obstacles '
+                                       'on the way ahead this far [s] (a space-time '
+                                       'wavefront, core.control.passage); 0: never')
+    passage_ahead: float = doc(4.0, 'the way ahead it times [m]')
+    passage_lead: float = doc(1.0, 'the DWA heads for where that way is this long from now [s]')
+    passage_delay: float = doc(1.0, 'only when the moving obstacles hold the robot up at least '
+                                    'this long on it [s]')
     free_lag: float = doc(0.5, 'a track becomes moving only once some of its points lie where '
                                'the scan this long before saw free space [s]; 0: no such test')
     free_margin: float = doc(0.08, 'that much nearer than the earlier return on their bearing '
@@ -264,17 +273,19 @@ class TrackerConfig:
     free_points: int = doc(3, 'at least this many such points')
 
     def __post_init__(self) -> None:
-        check_fields(self, flags=('enabled', 'bounces'),
+        check_fields(self, flags=('enabled', 'bounces', 'bounce_each_other'),
                      integers=('min_points', 'confirm_hits', 'fit_window', 'free_points'),
                      positive=('max_range', 'cluster_gap', 'max_extent', 'split_extent',
                                'split_depth', 'meas_std',
                                'accel_std', 'gate', 'maneuver_gate', 'max_speed',
-                               'max_missed_time', 'min_radius', 'horizon', 'guard_horizon'),
+                               'max_missed_time', 'min_radius', 'horizon', 'guard_horizon',
+                               'passage_ahead', 'passage_lead'),
                      non_negative=('static_tolerance', 'moving_speed', 'moving_hold',
                                    'coast_time',
                                    'margin_sigmas', 'max_margin', 'slow_distance', 'slow_speed',
                                    'bounce_margin', 'guard_margin', 'guard_sigmas',
-                                   'guard_hold', 'fit_sigma_floor', 'free_lag', 'free_margin'))
+                                   'guard_hold', 'passage_horizon', 'passage_delay',
+                                   'fit_sigma_floor', 'free_lag', 'free_margin'))
         if self.confirm_hits < 1 or self.min_points < 1:
             raise ConfigError('TrackerConfig.confirm_hits and min_points must be >= 1, got '
                               f'{self.confirm_hits!r}, {self.min_points!r}')

@@ -260,9 +260,11 @@ class LocalSupervisor:
         paths = spread = None
         dt = self.ctrl.dwa.dt
         if tcfg.bounces and len(rows):
-            steps = int(math.ceil(max(tcfg.horizon, tcfg.guard_horizon) / dt)) + 4
+            steps = int(math.ceil(max(tcfg.horizon, tcfg.guard_horizon,
+                                      tcfg.passage_horizon) / dt)) + 4
             paths, spread = predict_paths(rows, self._static_distance(static, rows, steps * dt),
-                                          dt, steps, tcfg.bounce_margin)
+                                          dt, steps, tcfg.bounce_margin,
+                                          each_other=tcfg.bounce_each_other)
         self.moving = MovingObstacles(rows, pts[mask], ids,
                                       horizon=tcfg.horizon, margin_sigmas=tcfg.margin_sigmas,
                                       max_margin=tcfg.max_margin,
@@ -272,6 +274,10 @@ class LocalSupervisor:
                                       guard_margin=tcfg.guard_margin,
                                       guard_sigmas=tcfg.guard_sigmas,
                                       guard_hold=tcfg.guard_hold,
+                                      passage_horizon=tcfg.passage_horizon,
+                                      passage_ahead=tcfg.passage_ahead,
+                                      passage_lead=tcfg.passage_lead,
+                                      passage_delay=tcfg.passage_delay,
                                       plan_sigma_vel=self.tracker.measured_sigma_vel(rows))
         return static
 
