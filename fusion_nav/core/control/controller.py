@@ -511,7 +511,8 @@ class FusionController:
         longer late, or there is none. The last step's way, while it lasts, is the one to
         keep near."""
         last, self._last_passage = self._last_passage, None
-        if moving is None or not len(moving) or moving.passage_horizon <= 0.0:
+        if moving is None or not len(moving) or moving.passage_horizon <= 0.0 \
+                or (last is None and t - self._emergency_t > PASSAGE_AFTER):
             return None
         previous = None if last is None else (lambda tau: last[1].at(tau + t - last[0]))
         route = way_ahead(self.path, self._path_s, self._s, moving.passage_ahead)
@@ -520,8 +521,7 @@ class FusionController:
         if way is None:
             return None
         if last is None:
-            if not way.reached or way.delay < moving.passage_delay \
-                    or t - self._emergency_t > PASSAGE_AFTER:
+            if not way.reached or way.delay < moving.passage_delay:
                 return None
         elif way.reached and way.delay == 0.0:
             return None
