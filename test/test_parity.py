@@ -37,7 +37,7 @@ def test_sim_and_ros_stack_agree(ros_env, tmp_path, name, start, goal, boxes, se
     sim = run_navigation(load_map(map_yaml), start, goal, preset='xq5', obstacles=boxes,
                          seed=seed)
     opts = LaunchOptions(map=map_yaml, start=start, goal=goal, obstacles=boxes, seed=seed,
-                         rtf=10.0, log_dir=str(tmp_path / 'logs'),
+                         rtf=4.0, log_dir=str(tmp_path / 'logs'),
                          extra={'sim_base': {'lockstep': True}})
     with Stack(opts, env=ros_env) as stack:
         stack.start()
