@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from fusion_nav.core.control.escape import first_contacts, guard, rollout_plans
+from fusion_nav.core.control.escape import first_contacts, guard, guard_span, rollout_plans
 from fusion_nav.core.control.predictive import MovingObstacles, predict_paths
 from fusion_nav.core.control.presets import load_preset
 from fusion_nav.core.maps.grid import GridMap
@@ -349,3 +349,26 @@ def test_guard_escapes_out_of_the_line_of_a_faster_disc_from_behind():
     k = 3 + int(round(TURN_TIME / ROBOT.dt))
     side = [(ROBOT.v_max, turn)] * k + [(ROBOT.v_max, 0.0)] * (n - k)
     assert _end_pose_gap(side, -1.2, 0.5) > 0.0
+
+
+@pytest.mark.parametrize('hold, horizon', [(0.9, 4.0), (0.0, 4.0), (6.0, 4.0), (0.9, 2.5)])
+def test_guard_span_covers_every_prediction_the_guard_reads(hold, horizon):
+    """The supervisor predicts the discs only as far as ``guard_span`` when no timed way may
+    be planned: the guard, rolling out a command that is not safe (every escape checked, the
+    end clearance included), never asks for a later time. Recorded here from the guard's own
+    calls."""
+    asked = []
+
+    class Recording(MovingObstacles):
+        def centres(self, tau):
+            asked.append(float(np.max(tau)))
+            return super().centres(tau)
+    rows = np.array([[1.2, 0.0, -0.5, 0.0, DISC_R, 0.02, 0.03],
+                     [0.0, 1.5, 0.0, -0.4, DISC_R, 0.02, 0.03]])
+    moving = Recording(rows, guard_horizon=horizon, guard_hold=hold, guard_margin=0.05)
+    dec = guard(ROBOT, np.zeros(3), np.zeros(2), (0.3, 0.0), moving, np.zeros((0, 2)),
+                ROBOT.radius + DWA.obstacle_radius)
+    assert dec.replaced and asked
+    span = guard_span(horizon, hold, ROBOT.dt)
+    assert max(asked) <= span + 1e-9
+    assert max(asked) >= span - 0.25 - 1e-9                 # and it is not far beyond

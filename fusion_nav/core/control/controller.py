@@ -502,6 +502,11 @@ class FusionController:
         self.reason = reason
         return ControlOutput(res.v, res.w, NavStatus.FOLLOWING, reason, np.array(local), res)
 
+    def may_time_passage(self, t: float) -> bool:
+        """Whether the control step at time t [s] may plan a timed way (``_passage``): one
+        is kept, or the escape guard had an emergency within ``PASSAGE_AFTER`` [s]."""
+        return self._last_passage is not None or t - self._emergency_t <= PASSAGE_AFTER
+
     def _passage(self, t: float, xy: np.ndarray, obs: np.ndarray,
                  moving: MovingObstacles | None) -> Passage | None:
         """The timed way past the moving discs (``core.control.passage``), or None. It takes
@@ -510,10 +515,11 @@ class FusionController:
         it (the way to the horizon's end when it reaches no farther) until the way is no
         longer late, or there is none. The last step's way, while it lasts, is the one to
         keep near."""
-        last, self._last_passage = self._last_passage, None
         if moving is None or not len(moving) or moving.passage_horizon <= 0.0 \
-                or (last is None and t - self._emergency_t > PASSAGE_AFTER):
+                or not self.may_time_passage(t):
+            self._last_passage = None
             return None
+        last, self._last_passage = self._last_passage, None
         previous = None if last is None else (lambda tau: last[1].at(tau + t - last[0]))
         route = way_ahead(self.path, self._path_s, self._s, moving.passage_ahead)
         way = plan_passage(xy, route, obs, moving, self.r_sum, self.robot.v_max,

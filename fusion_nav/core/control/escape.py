@@ -56,6 +56,7 @@ class GuardDecision:
 
 
 TURN_TIME = 1.5       # [s] the turn of a turn-then-straight escape
+END_EXTRA = 3.0       # [s] how long a robot standing at a plan's end is checked (end_gaps)
 
 
 def escape_targets(robot: RobotConfig) -> np.ndarray:
@@ -161,8 +162,21 @@ def first_contacts(plans: np.ndarray, h: float, moving: MovingObstacles, static:
     return first.reshape(lead), clear.min(axis=1).reshape(lead)
 
 
+def hold_periods(guard_hold: float, period: float) -> int:
+    """The whole control periods (at least one) the guard holds a command for."""
+    return max(1, int(math.floor(guard_hold / period + 1e-9)))
+
+
+def guard_span(guard_horizon: float, guard_hold: float, period: float) -> float:
+    """The latest time [s] from now at which the guard reads the predicted discs: its
+    rollouts' end (``guard_horizon``, or the hold when longer, in whole control periods of
+    ``period`` [s]) plus the ``END_EXTRA`` of ``end_gaps``."""
+    horizon = max(guard_horizon, hold_periods(guard_hold, period) * period)
+    return max(1, math.ceil(horizon / period - 1e-9)) * period + END_EXTRA
+
+
 def end_gaps(final: np.ndarray, moving: MovingObstacles, t0: float, robot_radius: float,
-             extra: float = 3.0, step: float = 0.25) -> np.ndarray:
+             extra: float = END_EXTRA, step: float = 0.25) -> np.ndarray:
     """Clearance [m] of a robot standing at ``final`` (..., 2) from time ``t0`` [s] on for
     ``extra`` [s] to the predicted discs (radius + ``robot_radius`` + the guard margin):
     how far out of the discs' way a plan ends. Returns (...)."""
@@ -197,7 +211,7 @@ def guard(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, command: tuple[
     alt = np.zeros((0, 2)) if alternatives is None else np.asarray(alternatives, float)
     held = targets[np.isinf(targets[:, 2]), :2]          # the targets of escape_targets
     first = np.concatenate(([[v_c, w_c]], alt.reshape(-1, 2), held))
-    hold = max(1, int(math.floor(moving.guard_hold / robot.dt + 1e-9)))
+    hold = hold_periods(moving.guard_hold, robot.dt)
     plans = rollout_plans(robot, pose, vel, first, targets, max(horizon, hold * robot.dt),
                           sub_dt, hold)
     h = robot.dt / max(1, int(math.ceil(robot.dt / sub_dt - 1e-9)))

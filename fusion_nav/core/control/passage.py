@@ -200,12 +200,11 @@ def plan_passage(xy: np.ndarray, route: np.ndarray, static: np.ndarray,
     steps = max(1, int(horizon / dt))
     tau = np.arange(steps + 1) * dt
     centres, _ = moving.centres(tau)
-    reach = np.broadcast_to(moving.rows[:, 4:5] + r_sum + moving.guard_margin,
-                            centres.shape[:2])                                   # (K, T)
+    reach = moving.rows[:, 4] + r_sum + moving.guard_margin
     gap = np.full((steps + 1, h * w), np.inf)
     for c, rr in zip(centres, reach):
         dist = np.hypot(flat[None, :, 0] - c[:, None, 0], flat[None, :, 1] - c[:, None, 1])
-        gap = np.minimum(gap, dist - rr[:, None])
+        gap = np.minimum(gap, dist - rr)
     taken = (gap <= 0.0).reshape(steps + 1, h, w)
 
     prev = None if previous is None else np.asarray(previous(tau), float)

@@ -53,7 +53,7 @@ class MovingObstacles:
     guard_sigmas: float = 1.0
     guard_hold: float = 0.0
     passage_horizon: float = 0.0
-    passage_ahead: float = 6.0
+    passage_ahead: float = 4.0
     passage_lead: float = 1.0
     passage_delay: float = 1.0
     plan_sigma_vel: np.ndarray | None = None

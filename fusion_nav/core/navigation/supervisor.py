@@ -27,6 +27,7 @@ from scipy.spatial import cKDTree
 
 from ..control.controller import ControllerConfig, FusionController, NavStatus, segment_clear
 from ..control.dwa import DWAConfig, DWAResult
+from ..control.escape import guard_span
 from ..control.predictive import MovingObstacles, predict_paths
 from ..control.robot import RobotConfig, wrap_angle
 from ..maps.grid import GridMap
@@ -260,8 +261,12 @@ class LocalSupervisor:
         paths = spread = None
         dt = self.ctrl.dwa.dt
         if tcfg.bounces and len(rows):
-            steps = int(math.ceil(max(tcfg.horizon, tcfg.guard_horizon,
-                                      tcfg.passage_horizon) / dt)) + 4
+            # as far as the DWA, the guard and (when it may plan this step) the timed way read
+            span = max(tcfg.horizon, guard_span(tcfg.guard_horizon, tcfg.guard_hold,
+                                                self.ctrl.robot.dt))
+            if self.ctrl.may_time_passage(t):
+                span = max(span, tcfg.passage_horizon)
+            steps = int(math.ceil(span / dt)) + 4
             paths, spread = predict_paths(rows, self._static_distance(static, rows, steps * dt),
                                           dt, steps, tcfg.bounce_margin,
                                           each_other=tcfg.bounce_each_other)
