@@ -39,6 +39,7 @@ import numpy as np
 from scipy import ndimage
 
 from fusion_nav.cli.args import (
+    MAX_MOVING_SPEED,
     MAX_RTF,
     MAX_SIM_TIME,
     StrictParser,
@@ -241,7 +242,12 @@ def sim_command(sc: Scenario, preset: str) -> str:
     return ' '.join([_python(), '-m fusion_nav sim', '--map', _rel(sc.map_path), '--start',
                      *map(_num, sc.start), '--goal', *map(_num, sc.goal), '--preset', preset,
                      '--obstacles', str(sc.obstacles), '--moving', str(sc.moving),
-                     '--seed', str(sc.seed), '--timeout', _num(sc.timeout_s)])
+                     *_speed_args(sc), '--seed', str(sc.seed), '--timeout', _num(sc.timeout_s)])
+
+
+def _speed_args(sc: Scenario) -> list[str]:
+    """``--moving-speed V`` of a run with moving discs (none without: the speed is moot)."""
+    return ['--moving-speed', _num(sc.moving_speed)] if sc.moving else []
 
 
 def launch_argv(sc: Scenario, rtf: float, metrics: str | None = None,
@@ -249,7 +255,8 @@ def launch_argv(sc: Scenario, rtf: float, metrics: str | None = None,
     """The ``scripts/launch.py`` arguments of this scenario's ROS run."""
     argv = ['--map', str(sc.map_path), '--start', *map(_num, sc.start), '--goal',
             *map(_num, sc.goal), '--obstacles', str(sc.obstacles), '--moving', str(sc.moving),
-            '--seed', str(sc.seed), '--rtf', _num(rtf), '--timeout', _num(sc.timeout_s)]
+            *_speed_args(sc), '--seed', str(sc.seed), '--rtf', _num(rtf),
+            '--timeout', _num(sc.timeout_s)]
     if metrics:
         argv += ['--metrics', metrics]
     if log_dir:
@@ -770,10 +777,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--moving', type=count(0, MAX_MOVING, 'moving discs per run'), nargs='+',
                    default=[0, 2], metavar='N',
                    help='moving disc counts to cycle over (default 0 2; 0 for none)')
-    p.add_argument('--moving-speed', type=bounded(0.0, 10.0, unit='m/s'), nargs=2,
+    p.add_argument('--moving-speed', type=bounded(0.0, MAX_MOVING_SPEED, unit='m/s'), nargs=2,
                    default=[0.3, 0.6],
                    metavar=('LO', 'HI'), help='moving disc speed drawn per run in [LO, HI] '
-                   "m/s (default 0.3 0.6; sim mode; ROS runs use sim_base's moving_speed)")
+                   'm/s (default 0.3 0.6)')
     p.add_argument('--static-dwa', action='store_true',
                    help='sim mode: no moving-obstacle tracking (the DWA treats every scan '
                    'point as a still wall), for comparison')

@@ -239,6 +239,7 @@ class LaunchOptions:
     world: str | None = None                  # world map of the simulator (default: map)
     obstacles: int = 0
     moving: int = 0
+    moving_speed: float = 0.3                 # [m/s] of every random moving disc
     seed: int = 0
     rtf: float | None = None                  # None: 4 with a goal (headless), 1 without
     namespace: str = ''                       # '' or e.g. 'robot1': every node and topic
@@ -267,6 +268,7 @@ def launch_values(opts: LaunchOptions) -> dict:
             'world': opts.world or '', 'start': [float(v) for v in opts.start],
             'obstacle_goal': [float(v) for v in opts.goal[:2]] if opts.goal else [],
             'obstacles': int(opts.obstacles), 'moving': int(opts.moving),
+            'moving_speed': float(opts.moving_speed),
             'seed': int(opts.seed), 'rtf': opts.real_time_factor, 'record': opts.record or '',
             'foxglove': int(opts.foxglove or 0), 'foxglove_host': opts.foxglove_host,
             'respawn': int(opts.respawn)}
@@ -543,7 +545,7 @@ def format_summary(m: dict) -> str:
 
 
 def build_parser():
-    from fusion_nav.cli.args import count, finite, port, positive, seed
+    from fusion_nav.cli.args import MAX_MOVING_SPEED, bounded, count, finite, port, positive, seed
     from fusion_nav.cli.sim_fleet import add_fleet_arguments
     p = StrictParser(prog=PROG, description=(
         'Start the fusion_nav nodes (map_loader, sim_base, global_planner, local_planner) and '
@@ -564,6 +566,9 @@ def build_parser():
     p.add_argument('--obstacles', type=count(0), default=0,
                    help='random unknown obstacles on the path')
     p.add_argument('--moving', type=count(0), default=0, help='random moving obstacles')
+    p.add_argument('--moving-speed', type=bounded(0.0, MAX_MOVING_SPEED, unit='m/s'),
+                   default=0.3, metavar='V',
+                   help='speed of every random moving obstacle [m/s] (default 0.3)')
     p.add_argument('--seed', type=seed, default=0)
     p.add_argument('--rtf', type=positive(MAX_RTF), default=None,
                    help='real-time factor of the simulation (default 4 with --goal, 1 without)')
@@ -648,8 +653,9 @@ def options_from_args(args, single: bool = True) -> LaunchOptions:
     goal = _first(args.goal) if single else (0.0, 0.0)
     return LaunchOptions(map=args.map, params=args.params, start=start,
                          goal=goal, world=args.world,
-                         obstacles=args.obstacles, moving=args.moving, seed=args.seed,
-                         rtf=args.rtf, timeout=args.timeout, metrics=args.metrics,
+                         obstacles=args.obstacles, moving=args.moving,
+                         moving_speed=args.moving_speed, seed=args.seed, rtf=args.rtf,
+                         timeout=args.timeout, metrics=args.metrics,
                          plot=args.plot, log_dir=args.log_dir, verbose=args.verbose,
                          namespace=args.namespace, use_sim_time=args.use_sim_time == 'true',
                          record=args.record, foxglove=args.foxglove,

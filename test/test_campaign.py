@@ -206,6 +206,32 @@ def test_tiny_sim_campaign_end_to_end(tmp_path):
     assert 'reached without collision' in p.stdout
 
 
+def test_rerun_line_repeats_a_run_with_moving_discs():
+    """Ground truth: the campaign's own run of a scenario whose discs move at the speed it
+    drew (0.55 m/s, not the simulator's 0.3 m/s default). The rerun line it prints, run
+    as a user would, gives the same arrival, contacts and travel time."""
+    info = campaign.prepare_map(PAPER, CLEARANCE)
+    sc = campaign.make_scenario(10, 3, [info], [0], [2], V_MAX, moving_speed=(0.55, 0.55))
+    assert sc.moving == 2 and sc.moving_speed == 0.55
+    row = campaign.run_sim(sc, 'xq5', V_MAX)
+    assert row['outcome'] != 'skipped'
+    module, *args = campaign.sim_command(sc, 'xq5').split(' -m ', 1)[1].split()
+    p = subprocess.run([sys.executable, '-m', module, *args, '--json'], cwd=os.getcwd(),
+                       env=os.environ.copy(), capture_output=True, text=True, timeout=300)
+    assert p.returncode in (0, 1), p.stderr
+    got = json.loads(p.stdout.strip().splitlines()[-1])
+    assert (got['reached'], got['collisions']) == (row['reached'], row['collisions'])
+    assert got['travel_time_s'] == pytest.approx(row['travel_time_s'], abs=0.01)
+
+
+def test_launch_argv_carries_the_disc_speed_to_sim_base():
+    from fusion_nav.launcher import build_parser, node_overrides, options_from_args
+    sc = dataclasses.replace(scenario(), moving=2, moving_speed=0.45)
+    opts = options_from_args(build_parser().parse_args(campaign.launch_argv(sc, 4.0)))
+    sim_base = node_overrides(opts)['sim_base']
+    assert (sim_base['random_moving'], sim_base['moving_speed']) == (2, 0.45)
+
+
 def test_map_without_pair_exits_2_via_script(tmp_path):
     save_map(GridMap(np.zeros((20, 20), np.int8), 0.1), tmp_path / 'small.yaml')
     p = script('--maps', str(tmp_path / 'small.yaml'), '--runs', '1', timeout=60)

@@ -110,7 +110,8 @@ def test_every_argument_is_a_launcher_option():
 @pytest.mark.parametrize('args', [
     {},
     {'map': 'maps/warehouse.yaml', 'world': 'maps/paper_30x30.yaml', 'namespace': 'robot1',
-     'obstacles': '3', 'moving': '1', 'seed': '7', 'rtf': '2.5', 'use_sim_time': 'false',
+     'obstacles': '3', 'moving': '1', 'moving_speed': '0.45', 'seed': '7', 'rtf': '2.5',
+     'use_sim_time': 'false',
      'start': '[3.0, 3.0, 0.0]', 'obstacle_goal': '[96.0, 56.0]',
      'params_file': 'config/fusion_nav.yaml', 'respawn': '2'},
 ])
@@ -157,6 +158,7 @@ def test_launch_file_and_launcher_start_the_same_nodes(monkeypatch, args):
         assert ns == '/robot1' and opts.respawn == 2
         sim = next(n[3] for n in nodes if n[0] == 'sim_base')
         assert sim['random_obstacles'] == 3 and sim['seed'] == 7 and sim['real_time_factor'] == 2.5
+        assert sim['random_moving'] == 1 and sim['moving_speed'] == 0.45
         assert sim['publish_clock'] is False and sim['obstacle_goal'] == [96.0, 56.0]
         assert sim['map_yaml'].endswith('paper_30x30.yaml')
         assert next(n[3] for n in nodes if n[0] == 'map_loader')['yaml_filename'].endswith(

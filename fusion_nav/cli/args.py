@@ -17,6 +17,7 @@ EXIT_BAD_INPUT = 2
 SEED_MAX = 2 ** 32 - 1
 MAX_RTF = 1000.0              # real-time factor cap: beyond it the nodes cannot keep up
 MAX_SIM_TIME = 86400.0        # [s] simulated: one day, far beyond any building
+MAX_MOVING_SPEED = 10.0       # [m/s] of a random moving disc
 MAX_WORKERS = max(2, os.cpu_count() or 1)   # parallel processes: one per core (2 at least)
 MAX_PORT = 65535
 

@@ -13,7 +13,7 @@ import json
 import sys
 
 from ..core.errors import ConfigError, FusionNavError, InvalidEndpointError, MapError, NoPathError
-from .args import MAX_SIM_TIME, bounded, count, fail, finite, positive, seed
+from .args import MAX_MOVING_SPEED, MAX_SIM_TIME, bounded, count, fail, finite, positive, seed
 from .sim_fleet import add_fleet_arguments, run_fleet_cli, wants_fleet
 
 PROG = 'fusion_nav sim'
@@ -51,6 +51,9 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help='random unknown obstacles on the path')
     p.add_argument('--moving', type=count(0), default=0,
                    help='random moving obstacles crossing the path')
+    p.add_argument('--moving-speed', type=bounded(0.0, MAX_MOVING_SPEED, unit='m/s'),
+                   default=0.3, metavar='V',
+                   help='speed of every random moving obstacle [m/s] (default 0.3)')
     p.add_argument('--seed', type=seed, default=0)
     p.add_argument('--passage-margin', type=bounded(0.0, 10.0, unit='m'), default=0.15,
                    metavar='M',
@@ -101,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
         result = run_navigation(grid, args.start, args.goal, planner=args.planner,
                                 preset=args.preset, theta=args.theta, obstacles=args.obstacles,
                                 moving=args.moving, seed=args.seed, timeout_s=args.timeout,
+                                moving_speed=args.moving_speed,
                                 passage_margin=args.passage_margin,
                                 replan=not args.no_replan,
                                 lidar_cfg=LidarConfig(noise_std=args.lidar_noise),

@@ -49,6 +49,7 @@ def fleet_ends(args: argparse.Namespace, grid):
     spec = None
     if args.obstacles or args.moving:
         spec = ScenarioSpec(obstacles=args.obstacles, moving=args.moving,
+                            moving_speed=args.moving_speed,
                             passage_margin=args.passage_margin)
     if args.exchange:
         if args.robots is None:
