@@ -87,8 +87,9 @@ def test_first_contact_is_the_first_pose_within_reach():
 
 
 def test_predicted_paths_bounce_like_the_simulated_discs():
-    """Oracle: the simulator's world moving its discs; with its own static distance the
-    prediction is exact, with the tracker's map distance within a few centimetres."""
+    """Oracle: the simulator's world moving its discs; the prediction is exact with the
+    world's own static distance and with the tracker's map distance (the same exact distance
+    to the cell squares: a disc bounces where the simulated one does)."""
     from fusion_nav.core.navigation.tracker import ObstacleTracker
     grid = _grid(6.0, 4.0)
     specs = [MovingObstacle(1.0, 2.0, DISC_R, -0.5, 0.3),
@@ -105,8 +106,8 @@ def test_predicted_paths_bounce_like_the_simulated_discs():
     assert (spread[:, -1] == 0.1).all() and (spread[:, 0] == 0.0).all()
     trk = ObstacleTracker()
     trk.set_map(grid)
-    approx, _ = predict_paths(rows, trk.map_distance, 0.1, 60)
-    assert np.abs(approx - truth).max() <= 0.12
+    tracked, _ = predict_paths(rows, trk.map_distance, 0.1, 60)
+    assert np.allclose(tracked, truth, atol=1e-12)
     straight, _ = predict_paths(rows, None, 0.1, 60)
     assert np.abs(straight - truth).max() > 1.0            # the bounces matter
 

@@ -368,3 +368,38 @@ def test_a_disc_on_a_straight_line_gets_a_measured_sigma_a_turn_the_kalman_one()
     turned = [(kal, dwa) for t, kal, dwa in seen if 3.9 <= t <= 3.6 + 0.3 * (cfg.fit_window - 1)]
     assert turned and all(dwa == pytest.approx(kal) for kal, dwa in turned)
     assert seen[-1][2] == pytest.approx(cfg.fit_sigma_floor)
+
+
+def _brute_map_distance(data, res, origin, p):
+    """Oracle: distance [m] from p to every occupied cell square and to the map's edge (yaw 0)."""
+    x, y = p[0] - origin[0], p[1] - origin[1]
+    h, w = data.shape
+    if not (0.0 <= x < w * res and 0.0 <= y < h * res):
+        return 0.0
+    best = min(x, w * res - x, y, h * res - y)
+    for j, i in zip(*np.nonzero(data == 100)):
+        dx = max(i * res - x, 0.0, x - (i + 1) * res)
+        dy = max(j * res - y, 0.0, y - (j + 1) * res)
+        best = min(best, math.hypot(dx, dy))
+    return best
+
+
+def test_map_distance_is_exact_near_the_map():
+    """The tracker's bounce model measures to the map as the simulated world does: exactly to
+    the occupied cell squares and the map edge (brute force here) wherever a disc can touch
+    them; a point off the map is at 0."""
+    rng = np.random.default_rng(5)
+    data = np.zeros((40, 60), np.int8)
+    data[rng.random(data.shape) < 0.03] = 100
+    data[10:14, 20:35] = 100
+    res, origin = 0.1, (-1.3, 2.2)
+    tracker = ObstacleTracker()
+    tracker.set_map(GridMap(data, res, (*origin, 0.0)))
+    pts = np.column_stack((rng.uniform(origin[0] - 0.2, origin[0] + 6.2, 400),
+                           rng.uniform(origin[1] - 0.2, origin[1] + 4.2, 400)))
+    want = np.array([_brute_map_distance(data, res, origin, p) for p in pts])
+    got = tracker.map_distance(pts)
+    near = want < 0.9
+    assert near.sum() > 300
+    np.testing.assert_allclose(got[near], want[near], rtol=0, atol=1e-9)
+    assert (np.abs(got - want) <= res).all()

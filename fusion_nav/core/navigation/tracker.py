@@ -44,10 +44,13 @@ import numpy as np
 from scipy import ndimage
 from scipy.optimize import linear_sum_assignment
 
+from ..maps.distance import map_distance as exact_distance
 from ..maps.grid import GridMap
 from .config import TrackerConfig
 
 TRACK_COLUMNS = ('x', 'y', 'vx', 'vy', 'radius', 'sigma_pos', 'sigma_vel')
+# [m] nearer the map than this (by the cell's distance) map_distance measures exactly
+EXACT_WITHIN = 1.0
 
 
 @dataclass
@@ -179,7 +182,7 @@ class ObstacleTracker:
         if grid is None:
             self._static = None
             return
-        occ = grid.occupied_mask()
+        occ = np.ascontiguousarray(grid.occupied_mask())
         self._occ = occ
         # distance [m] from each cell centre to the nearest occupied cell's square, the map's
         # edge counted as a wall (the border ring of the padded transform)
@@ -193,8 +196,10 @@ class ObstacleTracker:
             self._static = occ
 
     def map_distance(self, points: np.ndarray) -> np.ndarray:
-        """Distance [m] from world points (N, 2) to the static map's occupied cells and its
-        edge, to the cell (0 off the map); inf without a map."""
+        """Distance [m] from world points (N, 2) to the static map's occupied cell squares and
+        its edge (0 off the map; inf without a map): exact (``maps.distance``, as the
+        simulated discs measure it) within ``EXACT_WITHIN`` of the map, the cell's distance
+        beyond."""
         pts = np.asarray(points, float).reshape(-1, 2)
         if self._grid is None:
             return np.full(len(pts), np.inf)
@@ -202,6 +207,9 @@ class ObstacleTracker:
         inside = self._grid.in_bounds(ij)
         out = np.zeros(len(pts))
         out[inside] = self._dist[ij[inside, 1], ij[inside, 0]]
+        near = inside & (out < EXACT_WITHIN)
+        if near.any():
+            out[near] = exact_distance(self._grid, self._occ, pts[near])
         return out
 
     # ------------------------------------------------------------------ the update

@@ -15,11 +15,11 @@ from dataclasses import dataclass
 import math
 from typing import Iterable, Sequence
 
-import numba
 import numpy as np
 from scipy import ndimage
 
 from ..errors import ConfigError
+from ..maps.distance import map_distance
 from ..maps.grid import OCCUPIED, GridMap
 from ..motion import collide_discs
 
@@ -86,43 +86,6 @@ class MovingObstacle:
         _finite('MovingObstacle', x=self.x, y=self.y, r=self.r, vx=self.vx, vy=self.vy)
         if self.r <= 0.0:
             raise ConfigError(f'MovingObstacle.r must be > 0, got {self.r!r}')
-
-
-@numba.njit(cache=True)
-def _grid_distance(occ, res, pts):  # pragma: no cover - compiled
-    """Exact distance [m] from map-frame points (N, 2) to the nearest occupied cell square:
-    rings of cells around each point's cell, outward, until no nearer square can remain."""
-    h, w = occ.shape
-    out = np.full(pts.shape[0], np.inf)
-    if not occ.any():
-        return out
-    half = 0.5 * res
-    for n in range(pts.shape[0]):
-        px, py = pts[n, 0], pts[n, 1]
-        ci, cj = int(math.floor(px / res)), int(math.floor(py / res))
-        best = np.inf
-        k = 0
-        while (k - 1) * res < best:          # a ring-k square is >= (k - 1) * res away
-            for dj in range(-k, k + 1):
-                j = cj + dj
-                if j < 0 or j >= h:
-                    continue
-                edge_row = dj == -k or dj == k
-                di = -k
-                while di <= k:
-                    i = ci + di
-                    if 0 <= i < w and occ[j, i]:
-                        dx = max(abs(px - (i + 0.5) * res) - half, 0.0)
-                        dy = max(abs(py - (j + 0.5) * res) - half, 0.0)
-                        d = math.sqrt(dx * dx + dy * dy)
-                        if d < best:
-                            best = d
-                    di += 1 if (edge_row or k == 0) else 2 * k
-            if ci - k < 0 and ci + k >= w and cj - k < 0 and cj + k >= h:
-                break                        # this ring already enclosed the whole map
-            k += 1
-        out[n] = best
-    return out
 
 
 def circle_distance(points: np.ndarray, circles: np.ndarray) -> np.ndarray:
@@ -220,23 +183,12 @@ class World:
 
     # ----------------------------------------------------------------- distances
     def _to_map(self, points: np.ndarray) -> np.ndarray:
-        ox, oy, yaw = self.grid.origin
-        d = points - (ox, oy)
-        if yaw == 0.0:
-            return d
-        c, s = math.cos(yaw), math.sin(yaw)
-        return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+        return self.grid.to_map_frame(points)
 
     def grid_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance [m] from points (N, 2) to the nearest occupied cell square (and to the
-        map edge when ``bounds_are_walls``; 0 off the map)."""
-        p = self._to_map(np.asarray(points, float).reshape(-1, 2))
-        out = _grid_distance(self._occ, self.grid.resolution, np.ascontiguousarray(p))
-        if self.bounds_are_walls:
-            w, hgt = self.grid.size_m
-            edge = np.minimum(np.minimum(p[:, 0], w - p[:, 0]), np.minimum(p[:, 1], hgt - p[:, 1]))
-            out = np.minimum(out, np.maximum(edge, 0.0))
-        return out
+        map edge when ``bounds_are_walls``; 0 off the map): ``maps.distance.map_distance``."""
+        return map_distance(self.grid, self._occ, points, self.bounds_are_walls)
 
     def static_distance(self, points: np.ndarray) -> np.ndarray:
         """Distance [m] from points (N, 2) to the static grid, unknown circles and boxes."""
