@@ -15,6 +15,7 @@ class TopicQos(NamedTuple):
 
 LATCHED = TopicQos(True, True, 1)          # nodes/qos STATUS_QOS, MAP_QOS
 DEFAULT = TopicQos(True, False, 10)        # nodes/qos DEFAULT_QOS
+ODOM = TopicQos(True, False, 100)          # nodes/qos ODOM_QOS
 SENSOR = TopicQos(False, False, 5)         # the sensor-data profile
 TF = TopicQos(True, False, 100)            # tf2_ros TransformBroadcaster
 TF_STATIC = TopicQos(True, True, 1)        # tf2_ros StaticTransformBroadcaster
@@ -33,7 +34,7 @@ TOPICS = (
     Topic('plan_key_points', 'nav_msgs/msg/Path', LATCHED),
     Topic('local_plan', 'nav_msgs/msg/Path', DEFAULT),
     Topic('scan', 'sensor_msgs/msg/LaserScan', SENSOR),
-    Topic('odom', 'nav_msgs/msg/Odometry', DEFAULT),
+    Topic('odom', 'nav_msgs/msg/Odometry', ODOM),
     Topic('cmd_vel', 'geometry_msgs/msg/Twist', DEFAULT),
     Topic('goal_pose', 'geometry_msgs/msg/PoseStamped', DEFAULT),
     Topic('navigation_status', 'std_msgs/msg/String', LATCHED),

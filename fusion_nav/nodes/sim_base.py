@@ -67,7 +67,7 @@ from fusion_nav.nodes.convert import (
     state_to_odometry,
     xyyaw_to_pose,
 )
-from fusion_nav.nodes.qos import CLOCK_QOS, DEFAULT_QOS, SENSOR_QOS, STATUS_QOS
+from fusion_nav.nodes.qos import CLOCK_QOS, DEFAULT_QOS, ODOM_QOS, SENSOR_QOS, STATUS_QOS
 from fusion_nav.nodes.tf_publish import TfPublisher
 
 NAME = 'sim_base'
@@ -141,7 +141,7 @@ class RobotIO:
         self.cmd_wall = -1e9              # wall time of the last command
         self.planning_since: float | None = None   # wall time the planner began searching
         self._collisions = -1
-        self.pub_odom = node.create_publisher(Odometry, prefix + 'odom', DEFAULT_QOS)
+        self.pub_odom = node.create_publisher(Odometry, prefix + 'odom', ODOM_QOS)
         self.pub_scan = node.create_publisher(LaserScan, prefix + 'scan', SENSOR_QOS)
         self.pub_collisions = node.create_publisher(UInt32, prefix + 'sim/collisions',
                                                     STATUS_QOS)
