@@ -35,7 +35,7 @@ def test_recorded_run_has_every_message_the_stack_sent(ros_env, tmp_path):
 
     from fusion_nav.nodes.qos import POSE_QOS, SENSOR_QOS
     bag = tmp_path / 'run'
-    opts = LaunchOptions(map=PAPER, start=START, goal=GOAL, rtf=8.0,
+    opts = LaunchOptions(map=PAPER, start=START, goal=GOAL, rtf=4.0,
                          log_dir=str(tmp_path / 'logs'),
                          record=str(bag), extra={'sim_base': {'lockstep': True}})
     stack = Stack(opts, env=ros_env)

@@ -39,7 +39,8 @@ PARAMS = {
     'output': ('', 'bag directory to create (rosbag2, MCAP)'),
     'topics': ([''], 'relative topic names to record (empty: every fusion_nav topic)'),
     'queue_size': (100000, 'messages waiting for the writer thread before any is dropped'),
-    'depth': (100, 'history depth of every subscription'),
+    'depth': (1000, 'history depth of every subscription: how far the callbacks may fall '
+              'behind (1000 odometry samples are 2.5 s at 8x real time)'),
     'map_frame': ('map', 'global frame of the derived TF (without tf2_msgs)'),
     'scan_frame': ('base_scan', 'lidar frame of the derived static TF (without tf2_msgs)'),
 }
