@@ -35,11 +35,9 @@ DEFAULT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 POSE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
-# the simulator's odometry: a reliable writer keeps this many samples for a reader that falls
-# behind for a while (a recorder at a high real-time factor: 100 samples are 250 ms at 8x)
-ODOM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+# the simulator's odometry, POSE_QOS's profile: a reliable writer keeps 100 samples for a reader
+# that falls behind for a while (a recorder at a high real-time factor: 250 ms at 8x)
+ODOM_QOS = POSE_QOS
 # /clock: rclpy's time source subscribes best effort, depth 1; a reliable publisher matches it.
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                        reliability=ReliabilityPolicy.RELIABLE,

@@ -182,9 +182,6 @@ class World:
             collide_discs(m, before)
 
     # ----------------------------------------------------------------- distances
-    def _to_map(self, points: np.ndarray) -> np.ndarray:
-        return self.grid.to_map_frame(points)
-
     def grid_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact distance [m] from points (N, 2) to the nearest occupied cell square (and to the
         map edge when ``bounds_are_walls``; 0 off the map): ``maps.distance.map_distance``."""
@@ -237,7 +234,7 @@ class World:
         g = self.grid
         corners = np.array([[box.xmin, box.ymin], [box.xmax, box.ymin], [box.xmin, box.ymax],
                             [box.xmax, box.ymax]])
-        local = self._to_map(corners)
+        local = self.grid.to_map_frame(corners)
         lo, hi = local.min(axis=0), local.max(axis=0)        # the box in the map frame
         gaps = [np.inf]
         occ = np.argwhere(self._occ)[:, ::-1] * g.resolution  # lower-left corners (i, j)
@@ -344,7 +341,7 @@ class PassageCheck:
 
     def _cell(self, xy) -> tuple[int, int] | None:
         """(row, column) of the lattice cell holding the world point ``xy``; None off the map."""
-        p = self.world._to_map(np.asarray(xy, float).reshape(1, 2))[0]
+        p = self.world.grid.to_map_frame(np.asarray(xy, float).reshape(1, 2))[0]
         i, j = (int(math.floor(v / self.h)) + self.pad for v in p)
         if not (0 <= j < self.free.shape[0] and 0 <= i < self.free.shape[1]):
             return None
@@ -357,8 +354,10 @@ class PassageCheck:
 
     def carve(self, free: np.ndarray, box: BoxObstacle) -> None:
         """Mark the lattice cells of ``free`` too close to ``box`` as not free (in place)."""
-        corners = self.world._to_map(np.array([[box.xmin, box.ymin], [box.xmax, box.ymin],
-                                               [box.xmin, box.ymax], [box.xmax, box.ymax]]))
+        corners = self.world.grid.to_map_frame(np.array([[box.xmin, box.ymin],
+                                                         [box.xmax, box.ymin],
+                                                         [box.xmin, box.ymax],
+                                                         [box.xmax, box.ymax]]))
         reach = self.threshold + self.h
         lo = np.floor((corners.min(axis=0) - reach) / self.h).astype(int) + self.pad
         hi = np.ceil((corners.max(axis=0) + reach) / self.h).astype(int) + self.pad
