@@ -86,10 +86,30 @@ def spin_until(executor, cond, child=None, timeout: float = 60.0) -> bool:
     return cond()
 
 
+def call_with_retry(spin, client, request, timeout: float = 60.0, attempt: float = 10.0,
+                    alive=lambda: True):
+    """Call a service once it is up; the response (AssertionError when the service or the
+    answer did not come within ``timeout`` wall seconds). ``spin(seconds, cond)`` spins until
+    ``cond()`` holds or the seconds pass. A request unanswered for ``attempt`` seconds is sent
+    again: rmw_fastrtps drops a response when the client's response reader has not matched the
+    server's writer yet, so a request sent just after ``service_is_ready`` can go unanswered.
+    Only for idempotent requests (a query, or setting a parameter to a value). Gives up at
+    once when ``alive()`` turns false (the server's process ended)."""
+    import time
+    deadline = time.monotonic() + timeout
+    assert spin(timeout, client.service_is_ready), f'{client.srv_name} not ready'
+    while True:
+        left = deadline - time.monotonic()
+        future = client.call_async(request)
+        if spin(min(attempt, max(left, 0.0)), future.done):
+            return future.result()
+        client.remove_pending_request(future)
+        assert alive(), f'the server of {client.srv_name} ended without an answer'
+        assert time.monotonic() < deadline, f'no answer from {client.srv_name} in {timeout:.0f} s'
+
+
 def call_service(executor, client, request, child=None, timeout: float = 60.0):
-    """Call a service once it is up, spinning ``executor``; the response (AssertionError when
-    the service or the answer did not come)."""
-    assert spin_until(executor, client.service_is_ready, child, timeout), 'service not ready'
-    future = client.call_async(request)
-    assert spin_until(executor, future.done, child, timeout), 'no answer'
-    return future.result()
+    """``call_with_retry`` spinning ``executor`` (and giving up when ``child`` exits)."""
+    return call_with_retry(lambda seconds, cond: spin_until(executor, cond, child, seconds),
+                           client, request, timeout,
+                           alive=lambda: child is None or child.proc.poll() is None)

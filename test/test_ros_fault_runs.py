@@ -24,7 +24,7 @@ import signal
 
 import numpy as np
 import pytest
-from ros_fixtures import REPO
+from ros_fixtures import REPO, call_with_retry
 
 pytest.importorskip('rclpy')
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -101,10 +101,7 @@ def _moved(stack, metres: float, wall: float = 120.0) -> None:
 def _call(stack, srv_type, service: str, request):
     client = stack.monitor.create_client(srv_type, service)
     try:
-        assert stack.spin(60.0, client.service_is_ready), f'{service} not up'
-        future = client.call_async(request)
-        assert stack.spin(60.0, future.done), f'no answer from {service}'
-        return future.result()
+        return call_with_retry(stack.spin, client, request)
     finally:
         stack.monitor.destroy_client(client)
 
