@@ -12,6 +12,7 @@ import itertools
 import os
 from pathlib import Path
 import sys
+import time
 
 import pytest
 
@@ -78,7 +79,6 @@ PYTHON = sys.executable
 def spin_until(executor, cond, child=None, timeout: float = 60.0) -> bool:
     """Spin ``executor`` until ``cond()`` holds, ``timeout`` wall seconds pass or ``child`` (a
     started node) exits; returns ``cond()``."""
-    import time
     deadline = time.monotonic() + timeout
     while not cond() and time.monotonic() < deadline and (child is None
                                                           or child.proc.poll() is None):
@@ -88,16 +88,16 @@ def spin_until(executor, cond, child=None, timeout: float = 60.0) -> bool:
 
 def call_with_retry(spin, client, request, timeout: float = 60.0, attempt: float = 10.0,
                     alive=lambda: True):
-    """Call a service once it is up; the response (AssertionError when the service or the
-    answer did not come within ``timeout`` wall seconds). ``spin(seconds, cond)`` spins until
-    ``cond()`` holds or the seconds pass. A request unanswered for ``attempt`` seconds is sent
-    again: rmw_fastrtps drops a response when the client's response reader has not matched the
-    server's writer yet, so a request sent just after ``service_is_ready`` can go unanswered.
-    Only for idempotent requests (a query, or setting a parameter to a value). Gives up at
-    once when ``alive()`` turns false (the server's process ended)."""
-    import time
-    deadline = time.monotonic() + timeout
+    """Call a service once it is up; the response (AssertionError when the service did not
+    come up, or no answer came, within ``timeout`` wall seconds each). ``spin(seconds, cond)``
+    spins until ``cond()`` holds or the seconds pass. A request unanswered for ``attempt``
+    seconds is sent again: rmw_fastrtps drops a response when the client's response reader
+    has not matched the server's writer yet, so a request sent just after
+    ``service_is_ready`` can go unanswered. Only for idempotent requests (a query, or setting
+    a parameter to a value). Gives up at once when ``alive()`` turns false (the server's
+    process ended)."""
     assert spin(timeout, client.service_is_ready), f'{client.srv_name} not ready'
+    deadline = time.monotonic() + timeout
     while True:
         left = deadline - time.monotonic()
         future = client.call_async(request)
