@@ -545,7 +545,7 @@ def format_summary(m: dict) -> str:
 
 
 def build_parser():
-    from fusion_nav.cli.args import MAX_MOVING_SPEED, bounded, count, finite, port, positive, seed
+    from fusion_nav.cli.args import add_moving_speed, count, finite, port, positive, seed
     from fusion_nav.cli.sim_fleet import add_fleet_arguments
     p = StrictParser(prog=PROG, description=(
         'Start the fusion_nav nodes (map_loader, sim_base, global_planner, local_planner) and '
@@ -566,9 +566,7 @@ def build_parser():
     p.add_argument('--obstacles', type=count(0), default=0,
                    help='random unknown obstacles on the path')
     p.add_argument('--moving', type=count(0), default=0, help='random moving obstacles')
-    p.add_argument('--moving-speed', type=bounded(0.0, MAX_MOVING_SPEED, unit='m/s'),
-                   default=0.3, metavar='V',
-                   help='speed of every random moving obstacle [m/s] (default 0.3)')
+    add_moving_speed(p)
     p.add_argument('--seed', type=seed, default=0)
     p.add_argument('--rtf', type=positive(MAX_RTF), default=None,
                    help='real-time factor of the simulation (default 4 with --goal, 1 without)')

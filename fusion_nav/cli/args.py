@@ -108,6 +108,13 @@ port = count(1, MAX_PORT, 'for a TCP port')
 """A TCP port: an integer in [1, 65535]."""
 
 
+def add_moving_speed(parser: argparse.ArgumentParser) -> None:
+    """``--moving-speed V``, the speed of every random moving disc (``fusion_nav sim`` and the
+    launcher): 0 to ``MAX_MOVING_SPEED`` m/s, default 0.3."""
+    parser.add_argument('--moving-speed', type=bounded(0.0, MAX_MOVING_SPEED, unit='m/s'),
+                        default=0.3, metavar='V',
+                        help='speed of every random moving obstacle [m/s] (default 0.3)')
+
 def run_main(prog: str, main: Callable[[], int]) -> int:
     """Run ``main``; a KeyboardInterrupt ends with status 130 and one line, not a traceback."""
     try:

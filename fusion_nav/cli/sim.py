@@ -13,7 +13,7 @@ import json
 import sys
 
 from ..core.errors import ConfigError, FusionNavError, InvalidEndpointError, MapError, NoPathError
-from .args import MAX_MOVING_SPEED, MAX_SIM_TIME, bounded, count, fail, finite, positive, seed
+from .args import MAX_SIM_TIME, add_moving_speed, bounded, count, fail, finite, positive, seed
 from .sim_fleet import add_fleet_arguments, run_fleet_cli, wants_fleet
 
 PROG = 'fusion_nav sim'
@@ -51,9 +51,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help='random unknown obstacles on the path')
     p.add_argument('--moving', type=count(0), default=0,
                    help='random moving obstacles crossing the path')
-    p.add_argument('--moving-speed', type=bounded(0.0, MAX_MOVING_SPEED, unit='m/s'),
-                   default=0.3, metavar='V',
-                   help='speed of every random moving obstacle [m/s] (default 0.3)')
+    add_moving_speed(p)
     p.add_argument('--seed', type=seed, default=0)
     p.add_argument('--passage-margin', type=bounded(0.0, 10.0, unit='m'), default=0.15,
                    metavar='M',
