@@ -36,6 +36,9 @@ from .global_navigator import Plan
 from .tracker import ObstacleTracker
 
 
+OWN_SURFACE = 0.1     # [m] scan points this close to a track's disc are its own surface
+
+
 @dataclass
 class Command:
     """One control period's decision: (v [m/s], w [rad/s]) and the status to publish."""
@@ -288,11 +291,15 @@ class LocalSupervisor:
 
     def _static_distance(self, static: np.ndarray, rows: np.ndarray, horizon: float):
         """Distance function [m] to what the moving obstacles bounce off: the static map
-        and the static scan points within their reach in ``horizon`` [s]."""
+        and the static scan points within their reach in ``horizon`` [s], less those within
+        ``OWN_SURFACE`` of a track's disc. Those are the disc's own surface (a disc beside
+        a wall has some of its returns taken for the wall's), and a prediction that bounced
+        off them would turn the disc round where it goes on."""
         reach = np.hypot(rows[:, 2], rows[:, 3]) * horizon + rows[:, 4] + 0.5
         if static.shape[0]:
             d2 = ((static[:, None, :] - rows[None, :, :2]) ** 2).sum(-1)
-            static = static[(d2 <= reach[None] ** 2).any(axis=1)]
+            own = (d2 <= (rows[None, :, 4] + OWN_SURFACE) ** 2).any(axis=1)
+            static = static[(d2 <= reach[None] ** 2).any(axis=1) & ~own]
         tree = cKDTree(static) if static.shape[0] else None
         tracker = self.tracker
 
