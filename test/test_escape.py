@@ -373,3 +373,48 @@ def test_guard_span_covers_every_prediction_the_guard_reads(hold, horizon):
     span = guard_span(horizon, hold, ROBOT.dt)
     assert max(asked) <= span + 1e-9
     assert max(asked) >= span - 0.25 - 1e-9                 # and it is not far beyond
+
+
+def test_a_disc_beside_a_wall_does_not_bounce_off_its_own_returns():
+    """A disc runs south along a wall, its edge 0.05 m off it. The scan points of its own
+    face nearest the wall were taken for the wall's (within the tracker's static tolerance
+    of its cells), so they are among the static points, here 3 mm outside the disc's
+    estimated edge. Oracle: the simulator's world moving the same disc past the same wall (it
+    never touches it, so it goes straight on). The prediction with ``bounce_distance`` is the
+    world's; one that bounced off those points would turn round at once. A wall point kept
+    among the static points still counts: a disc heading for it bounces as in the world."""
+    from fusion_nav.core.navigation.supervisor import OWN_SURFACE, bounce_distance
+    from fusion_nav.core.navigation.tracker import ObstacleTracker
+    data = np.array(_grid(6.0, 6.0, res=0.05).data)
+    data[:, int(round(2.95 / 0.05)):] = 100                 # the wall: x >= 2.95
+    grid = GridMap(data, 0.05)
+    trk = ObstacleTracker()
+    trk.set_map(grid)
+    x0, y0, v = 2.95 - 0.05 - DISC_R, 4.0, -0.4
+    rows = np.array([[x0, y0, 0.0, v, DISC_R, 0.0, 0.0]])
+    a = np.radians(np.arange(-80.0, -19.0, 5.0))           # its south-east face
+    own = np.column_stack((x0 + (DISC_R + 0.003) * np.cos(a), y0 + (DISC_R + 0.003) * np.sin(a)))
+    assert np.hypot(*(own - (x0, y0)).T).max() < DISC_R + OWN_SURFACE
+    face = np.column_stack((np.full(40, 2.95), np.linspace(0.5, 5.5, 40)))
+    world = World(grid, moving=[MovingObstacle(x0, y0, DISC_R, 0.0, v)])
+    truth = [world.moving[:, :2].copy()]
+    for _ in range(30):
+        world.advance(0.1)
+        truth.append(world.moving[:, :2].copy())
+    truth = np.stack(truth, axis=1)
+    assert truth[0, -1, 1] < y0 - 1.1                      # it goes on south
+    static = np.vstack((own, face))
+    paths, _ = predict_paths(rows, bounce_distance(trk.map_distance, static, rows, 3.0), 0.1, 30)
+    assert np.allclose(paths, truth, atol=1e-9)
+    # the wall's own points still turn a disc that runs into them
+    at_wall = np.array([[2.95 - 0.6, y0, 0.5, 0.0, DISC_R, 0.0, 0.0]])
+    world = World(grid, moving=[MovingObstacle(2.35, y0, DISC_R, 0.5, 0.0)])
+    truth = [world.moving[:, :2].copy()]
+    for _ in range(30):
+        world.advance(0.1)
+        truth.append(world.moving[:, :2].copy())
+    truth = np.stack(truth, axis=1)
+    no_map = lambda p: np.full(len(p), np.inf)              # noqa: E731  the points only
+    paths, _ = predict_paths(at_wall, bounce_distance(no_map, face, at_wall, 3.0), 0.1, 30)
+    assert np.allclose(paths, truth, atol=0.05)
+    assert paths[0, -1, 0] < 2.35                          # turned round at the wall

@@ -35,8 +35,30 @@ from .config import SupervisorConfig, TrackerConfig
 from .global_navigator import Plan
 from .tracker import ObstacleTracker
 
-
 OWN_SURFACE = 0.1     # [m] scan points this close to a track's disc are its own surface
+
+
+def bounce_distance(map_distance, static: np.ndarray, rows: np.ndarray, horizon: float):
+    """Distance function [m] to what the moving discs ``rows`` (K, >= 5: x, y, vx, vy,
+    radius) bounce off in their predictions (``predict_paths``): ``map_distance`` (points
+    (N, 2) -> (N,) [m], the static map) and the static scan points (M, 2) within their reach
+    in ``horizon`` [s], less those within ``OWN_SURFACE`` of a disc. Those are the disc's own
+    surface (a disc beside a wall has some of its returns taken for the wall's), and a
+    prediction that bounced off them would turn the disc round where it goes on."""
+    static = np.asarray(static, float).reshape(-1, 2)
+    reach = np.hypot(rows[:, 2], rows[:, 3]) * horizon + rows[:, 4] + 0.5
+    if static.shape[0]:
+        d2 = ((static[:, None, :] - rows[None, :, :2]) ** 2).sum(-1)
+        own = (d2 <= (rows[None, :, 4] + OWN_SURFACE) ** 2).any(axis=1)
+        static = static[(d2 <= reach[None] ** 2).any(axis=1) & ~own]
+    tree = cKDTree(static) if static.shape[0] else None
+
+    def distance(points: np.ndarray) -> np.ndarray:
+        d = map_distance(points)
+        if tree is not None:
+            d = np.minimum(d, tree.query(points, k=1)[0])
+        return d
+    return distance
 
 
 @dataclass
@@ -270,8 +292,8 @@ class LocalSupervisor:
             if self.ctrl.may_time_passage(t):
                 span = max(span, tcfg.passage_horizon)
             steps = int(math.ceil(span / dt)) + 4
-            paths, spread = predict_paths(rows, self._static_distance(static, rows, steps * dt),
-                                          dt, steps, tcfg.bounce_margin,
+            bounce = bounce_distance(self.tracker.map_distance, static, rows, steps * dt)
+            paths, spread = predict_paths(rows, bounce, dt, steps, tcfg.bounce_margin,
                                           each_other=tcfg.bounce_each_other)
         self.moving = MovingObstacles(rows, pts[mask], ids,
                                       horizon=tcfg.horizon, margin_sigmas=tcfg.margin_sigmas,
@@ -288,27 +310,6 @@ class LocalSupervisor:
                                       passage_delay=tcfg.passage_delay,
                                       plan_sigma_vel=self.tracker.measured_sigma_vel(rows))
         return static
-
-    def _static_distance(self, static: np.ndarray, rows: np.ndarray, horizon: float):
-        """Distance function [m] to what the moving obstacles bounce off: the static map
-        and the static scan points within their reach in ``horizon`` [s], less those within
-        ``OWN_SURFACE`` of a track's disc. Those are the disc's own surface (a disc beside
-        a wall has some of its returns taken for the wall's), and a prediction that bounced
-        off them would turn the disc round where it goes on."""
-        reach = np.hypot(rows[:, 2], rows[:, 3]) * horizon + rows[:, 4] + 0.5
-        if static.shape[0]:
-            d2 = ((static[:, None, :] - rows[None, :, :2]) ** 2).sum(-1)
-            own = (d2 <= (rows[None, :, 4] + OWN_SURFACE) ** 2).any(axis=1)
-            static = static[(d2 <= reach[None] ** 2).any(axis=1) & ~own]
-        tree = cKDTree(static) if static.shape[0] else None
-        tracker = self.tracker
-
-        def distance(points: np.ndarray) -> np.ndarray:
-            d = tracker.map_distance(points)
-            if tree is not None:
-                d = np.minimum(d, tree.query(points, k=1)[0])
-            return d
-        return distance
 
     # ------------------------------------------------------------------ recovery
     def _fail(self, t: float, why: str) -> None:
