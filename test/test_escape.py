@@ -28,6 +28,15 @@ def _grid(width_m: float, height_m: float, res: float = 0.1) -> GridMap:
     return GridMap(data, res)
 
 
+def _world_paths(world: World, steps: int, dt: float = 0.1) -> np.ndarray:
+    """The simulated world's disc centres (K, steps + 1, 2) [m] at times k * dt [s]."""
+    out = [world.moving[:, :2].copy()]
+    for _ in range(steps):
+        world.advance(dt)
+        out.append(world.moving[:, :2].copy())
+    return np.stack(out, axis=1)
+
+
 @pytest.mark.parametrize('hold', [1, 3])
 def test_plans_follow_the_simulated_base(hold):
     """Oracle: the simulator's base (limits, acceleration window, eq. 6 in sub-steps) given
@@ -96,11 +105,7 @@ def test_predicted_paths_bounce_like_the_simulated_discs():
              MovingObstacle(4.5, 1.0, DISC_R, 0.6, -0.4)]
     world = World(grid, moving=specs)
     rows = np.array([[m.x, m.y, m.vx, m.vy, m.r, 0.0, 0.0] for m in specs])
-    truth = [world.moving[:, :2].copy()]
-    for _ in range(60):
-        world.advance(0.1)
-        truth.append(world.moving[:, :2].copy())
-    truth = np.stack(truth, axis=1)
+    truth = _world_paths(world, 60)
     paths, spread = predict_paths(rows, world.static_distance, 0.1, 60, bounce_margin=0.1)
     assert np.allclose(paths, truth, atol=1e-12)
     assert (spread[:, -1] == 0.1).all() and (spread[:, 0] == 0.0).all()
@@ -132,11 +137,7 @@ def test_predicted_discs_bounce_off_each_other_as_solid_discs():
     assert (spread[2] == 0.0).all()
     world = World(_grid(40.0, 40.0, 0.5), moving=[MovingObstacle(x + 10.0, y + 10.0, r, vx, vy)
                                                     for x, y, vx, vy, r, *_ in rows])
-    truth = [world.moving[:, :2].copy()]
-    for _ in range(steps):
-        world.advance(dt)
-        truth.append(world.moving[:, :2].copy())
-    assert np.allclose(paths + 10.0, np.stack(truth, axis=1), atol=1e-9)
+    assert np.allclose(paths + 10.0, _world_paths(world, steps, dt), atol=1e-9)
     through, _ = predict_paths(rows, None, dt, steps)
     assert through[0, -1, 0] == pytest.approx(2.0)          # straight on through the other
 
@@ -397,11 +398,7 @@ def test_a_disc_beside_a_wall_does_not_bounce_off_its_own_returns():
     assert np.hypot(*(own - (x0, y0)).T).max() < DISC_R + OWN_SURFACE
     face = np.column_stack((np.full(40, 2.95), np.linspace(0.5, 5.5, 40)))
     world = World(grid, moving=[MovingObstacle(x0, y0, DISC_R, 0.0, v)])
-    truth = [world.moving[:, :2].copy()]
-    for _ in range(30):
-        world.advance(0.1)
-        truth.append(world.moving[:, :2].copy())
-    truth = np.stack(truth, axis=1)
+    truth = _world_paths(world, 30)
     assert truth[0, -1, 1] < y0 - 1.1                      # it goes on south
     static = np.vstack((own, face))
     paths, _ = predict_paths(rows, bounce_distance(trk.map_distance, static, rows, 3.0), 0.1, 30)
@@ -409,11 +406,7 @@ def test_a_disc_beside_a_wall_does_not_bounce_off_its_own_returns():
     # the wall's own points still turn a disc that runs into them
     at_wall = np.array([[2.95 - 0.6, y0, 0.5, 0.0, DISC_R, 0.0, 0.0]])
     world = World(grid, moving=[MovingObstacle(2.35, y0, DISC_R, 0.5, 0.0)])
-    truth = [world.moving[:, :2].copy()]
-    for _ in range(30):
-        world.advance(0.1)
-        truth.append(world.moving[:, :2].copy())
-    truth = np.stack(truth, axis=1)
+    truth = _world_paths(world, 30)
     no_map = lambda p: np.full(len(p), np.inf)              # noqa: E731  the points only
     paths, _ = predict_paths(at_wall, bounce_distance(no_map, face, at_wall, 3.0), 0.1, 30)
     assert np.allclose(paths, truth, atol=0.05)
