@@ -19,6 +19,7 @@ so that the DWA checks them at their future positions.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 import math
 
@@ -38,7 +39,11 @@ from .tracker import ObstacleTracker
 OWN_SURFACE = 0.1     # [m] scan points this close to a track's disc are its own surface
 
 
-def bounce_distance(map_distance, static: np.ndarray, rows: np.ndarray, horizon: float):
+Distance = Callable[[np.ndarray], np.ndarray]
+
+
+def bounce_distance(map_distance: Distance, static: np.ndarray, rows: np.ndarray,
+                    horizon: float) -> Distance:
     """Distance function [m] to what the moving discs ``rows`` (K, >= 5: x, y, vx, vy,
     radius) bounce off in their predictions (``predict_paths``): ``map_distance`` (points
     (N, 2) -> (N,) [m], the static map) and the static scan points (M, 2) within their reach
