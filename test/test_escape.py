@@ -312,7 +312,6 @@ def test_escape_choice_prefers_clearance_then_the_command_then_no_turning():
     assert checked >= 10 and turned_down >= 1
 
 
-
 def _end_pose_gap(commands, disc_x: float, speed: float) -> float:
     """Ground truth: a robot at the origin at 0.2 m/s drives ``commands`` (one (v, w) per
     control period, 4 s) while a disc comes up behind it at ``speed``; then it stands where it
@@ -405,9 +404,10 @@ def test_a_disc_beside_a_wall_does_not_bounce_off_its_own_returns():
     assert np.allclose(paths, truth, atol=1e-9)
     # the wall's own points still turn a disc that runs into them
     at_wall = np.array([[2.95 - 0.6, y0, 0.5, 0.0, DISC_R, 0.0, 0.0]])
-    world = World(grid, moving=[MovingObstacle(2.35, y0, DISC_R, 0.5, 0.0)])
+    x, y, vx, vy, r = at_wall[0, :5]
+    world = World(grid, moving=[MovingObstacle(x, y, r, vx, vy)])
     truth = _world_paths(world, 30)
     no_map = lambda p: np.full(len(p), np.inf)              # noqa: E731  the points only
     paths, _ = predict_paths(at_wall, bounce_distance(no_map, face, at_wall, 3.0), 0.1, 30)
     assert np.allclose(paths, truth, atol=0.05)
-    assert paths[0, -1, 0] < 2.35                          # turned round at the wall
+    assert paths[0, -1, 0] < x                             # turned round at the wall
