@@ -20,6 +20,7 @@ FIELDS = ('raw_path', 'key_points', 'path', 'expanded', 'search_time_s', 'raw_le
           'length_m', 'turning_angle_deg', 'turning_points', 'raw_turning_angle_deg',
           'raw_turning_points')
 
+
 def plan(*args, timeout: float = 120.0, process: bool = False) -> subprocess.CompletedProcess:
     """The command's exit status, stdout and stderr: as a process (``process``), else through
     its ``main`` in this process (the same code from the parsed arguments on; no interpreter

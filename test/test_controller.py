@@ -252,7 +252,6 @@ def test_corner_key_point_is_not_skipped_before_the_robot_gets_there():
     assert out.local_goal == pytest.approx([0.0, 1.0])
 
 
-
 def test_passed_key_point_advances_when_the_next_one_is_covered():
     # The robot went round a box that covers the next key point (2, 0) and is past (1, 0)
     # along the path: it aims on along the path (3, 0), not back at (1, 0) (a loop).
@@ -261,6 +260,7 @@ def test_passed_key_point_advances_when_the_next_one_is_covered():
     ctrl.set_path(kp, kp)
     out = ctrl.update(0.0, [1.6, -0.9, 0.3], [1.0, 0.0], box(2.0, 0.0, 0.5, 0.5))
     assert out.local_goal == pytest.approx([3.0, 0.0])
+
 
 # A corridor (2 cells wide) running east that turns north through a 3-cell opening and
 # jogs one cell west around a 1 m gap before it goes on north (1 m cells, top row first).

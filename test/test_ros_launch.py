@@ -438,7 +438,6 @@ def test_sim_base_stops_without_commands_and_publishes_clock(children, rclpy_con
         node.destroy_node()
 
 
-
 def test_global_planner_rejects_bad_goals_and_keeps_answering(children, rclpy_context):
     import json as _json
 

@@ -115,6 +115,7 @@ def add_moving_speed(parser: argparse.ArgumentParser) -> None:
                         default=0.3, metavar='V',
                         help='speed of every random moving obstacle [m/s] (default 0.3)')
 
+
 def run_main(prog: str, main: Callable[[], int]) -> int:
     """Run ``main``; a KeyboardInterrupt ends with status 130 and one line, not a traceback."""
     try:

@@ -24,6 +24,7 @@ def scenes():
                 obs = np.stack([pose[0] + dist * np.cos(ang), pose[1] + dist * np.sin(ang)], 1)
                 yield preset, method, pose, vel, goal, obs.tolist()
 
+
 out = []
 for preset, method, pose, vel, goal, obs in scenes():
     robot, cfg = load_preset(preset)
