@@ -18,11 +18,13 @@ $(STAMP): setup.py setup.cfg requirements.txt requirements-dev.txt
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
-# the suite on PYTEST_JOBS processes (pytest-xdist; each ROS test holds its own ROS_DOMAIN_ID)
+# the suite on PYTEST_JOBS processes (pytest-xdist; each ROS test holds its own ROS_DOMAIN_ID),
+# then the tests marked serial alone
 PYTEST_JOBS ?= 2
 
 test: venv lint
-	$(BIN)/python -m pytest -n $(PYTEST_JOBS) --dist worksteal
+	$(BIN)/python -m pytest -n $(PYTEST_JOBS) --dist worksteal -m 'not serial'
+	$(BIN)/python -m pytest -m serial
 
 # ament's flake8 conventions (line length 99, single quotes, sorted imports), with ruff
 lint: venv

@@ -15,7 +15,9 @@ import pytest
 from ros_fixtures import REPO
 
 pytest.importorskip('rclpy')
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+# serial: the stack's replans arrive when the global planner's wall time allows, and beside a
+# second test process a replan round the unknown box can land elsewhere and change the route
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.serial]
 
 from fusion_nav.core import load_map, run_navigation  # noqa: E402
 from fusion_nav.launcher import LaunchOptions, Stack  # noqa: E402
