@@ -101,3 +101,24 @@ def test_bad_input_exits_2_with_one_line(tmp_path, args, message):
                        capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert p.returncode == 2
     assert message in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_main_adds_the_ideal_fields_and_prints_the_summary(tmp_path, capsys):
+    """A campaign JSON of one counted run with discs and one skipped run: the counted row gets
+    the ideal robot's figures (those of ideal_of_row on the same row), the skipped one is
+    left out, and the summary names the run count."""
+    info = campaign.prepare_map(PAPER, ROBOT.radius + campaign.EXTRA_CLEARANCE)
+    sc = campaign.make_scenario(10, 3, [info], [0], [2], ROBOT.v_max)
+    row = dict(campaign._base_row('sim', sc), outcome='success', reached=True, collisions=0,
+               travel_time_s=40.0, baseline_travel_time_s=30.0)
+    skipped = dict(row, outcome='skipped', index=11)
+    src, out = tmp_path / 'c.json', tmp_path / 'ideal.json'
+    src.write_text(json.dumps({'settings': {}, 'runs': [row, skipped]}))
+    assert campaign_ideal.main([str(src), '--workers', '1', '--margin', '0.1',
+                                '--json', str(out)]) == 0
+    text = capsys.readouterr().out
+    assert 'discs widened by 0.1 m), 1 run(s) with discs' in text
+    (got,) = json.loads(out.read_text())['runs']
+    assert got['index'] == row['index']
+    assert {k: got[k] for k in got if k.startswith('ideal_')} == \
+        campaign_ideal.ideal_of_row(row, 'xq5', 0.1)
