@@ -10,7 +10,7 @@ import pytest
 from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.maps.grid import GridMap
 from fusion_nav.core.sim.oracle import ideal_run
-from fusion_nav.core.sim.world import MovingObstacle, World
+from fusion_nav.core.sim.world import CircleObstacle, MovingObstacle, World
 
 V, R, RES = 0.4, 0.25, 0.05
 DT = RES / V
@@ -34,6 +34,28 @@ def test_free_space_arrival_is_distance_over_speed(start, goal, octagon):
     run = ideal_run(_world(6.0, 6.0), start, goal, R, V, 60.0)
     assert run.trapped_s is None
     assert run.arrival_s == pytest.approx(d / (V * octagon), abs=1.5 * DT)
+
+
+def test_a_rotated_map_gives_the_same_times():
+    """The same 6 m x 4 m room with its origin turned by 90 degrees (map_server allows a yaw):
+    the arrival between the same two points of the room is the same, within a step."""
+    data = np.zeros((40, 60), np.int8)
+    flat = World(GridMap(data, 0.1, (0.0, 0.0, 0.0)))
+    turned = World(GridMap(data, 0.1, (0.0, 0.0, math.pi / 2)))   # x' = -y, y' = x
+    a = ideal_run(flat, (1.0, 2.0), (5.0, 2.0), R, V, 60.0)
+    b = ideal_run(turned, (-2.0, 1.0), (-2.0, 5.0), R, V, 60.0)
+    assert a.arrival_s == pytest.approx(b.arrival_s, abs=1.5 * DT)
+    assert a.arrival_s == pytest.approx(3.75 / V, abs=1.5 * DT)
+
+
+def test_a_start_just_clear_of_an_obstacle_is_not_trapped():
+    """The start 0.251 m from a round obstacle's edge (the robot's radius 0.25 m), in the half
+    of its 5 cm cell away from it: the cell's centre, 1.775 m, is 0.235 m from the edge, but
+    the robot itself is clear and drives off."""
+    world = World(_world(6.0, 4.0).grid, circles=[CircleObstacle(1.0, 2.0, 0.54)])
+    run = ideal_run(world, (1.791, 2.0), (4.0, 2.0), R, V, 30.0)
+    assert run.trapped_s is None
+    assert run.arrival_s == pytest.approx((4.0 - 1.791 - 0.25) / V, abs=1.5 * DT)
 
 
 def test_a_disc_that_fills_a_dead_end_traps_the_robot_when_it_gets_there():

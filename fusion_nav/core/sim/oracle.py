@@ -81,9 +81,14 @@ def ideal_run(world: World, start_xy, goal_xy, radius: float, v_max: float, time
 
     world = copy.deepcopy(world)
     g = world.grid
-    ox, oy = float(g.origin[0]), float(g.origin[1])
-    nx = max(1, int(math.ceil(g.width * g.resolution / resolution)))
-    ny = max(1, int(math.ceil(g.height * g.resolution / resolution)))
+    # the cells cover the map's bounding box in the world frame (a rotated map's corners)
+    ox, oy, yaw = (float(v) for v in g.origin)
+    w, h = g.width * g.resolution, g.height * g.resolution
+    c, s = math.cos(yaw), math.sin(yaw)
+    corners = np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]) @ np.array([[c, s], [-s, c]])
+    ox, oy = ox + float(corners[:, 0].min()), oy + float(corners[:, 1].min())
+    nx = max(1, int(math.ceil(float(np.ptp(corners[:, 0])) / resolution - 1e-9)))
+    ny = max(1, int(math.ceil(float(np.ptp(corners[:, 1])) / resolution - 1e-9)))
     xs = ox + (np.arange(nx) + 0.5) * resolution
     ys = oy + (np.arange(ny) + 0.5) * resolution
     free_static = np.zeros((ny, nx), bool)
@@ -117,8 +122,11 @@ def ideal_run(world: World, start_xy, goal_xy, radius: float, v_max: float, time
 
     # the reachable set grows by at most one cell a step: only its bounding box, one cell
     # wider, is swept
+    # the start itself, not its cell's centre, decides whether the robot is clear at t = 0
     reach = np.zeros((ny, nx), bool)
-    reach[i, j] = clear((slice(i, i + 1), slice(j, j + 1)))[0, 0]
+    d = [float(world.static_distance(start[None])[0]) - radius]
+    d += [math.dist(start, m[:2]) - m[2] - radius - margin for m in world.moving]
+    reach[i, j] = min(d) >= 0.0
     box = [i, i + 1, j, j + 1]
     t, k = 0.0, 0
     while True:
