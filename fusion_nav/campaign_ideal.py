@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 from concurrent.futures import ProcessPoolExecutor
+import functools
 import json
 from pathlib import Path
 import sys
@@ -24,6 +25,13 @@ import numpy as np
 from fusion_nav.cli.args import StrictParser, bounded, count, fail, run_main
 
 PROG = 'campaign_ideal'
+
+
+@functools.lru_cache(maxsize=None)
+def _robot(preset: str):
+    """The preset's RobotConfig, read once per process."""
+    from fusion_nav.core.control.presets import load_preset
+    return load_preset(preset)[0]
 
 
 def row_world(row: dict, radius: float, with_discs: bool = True):
@@ -40,9 +48,8 @@ def row_world(row: dict, radius: float, with_discs: bool = True):
 def ideal_of_row(row: dict, preset: str, margin: float) -> dict:
     """``ideal_travel_time_s`` (None: cannot arrive), ``ideal_trapped_s`` (None: never
     caught) and ``ideal_baseline_s`` (without discs) of one campaign row."""
-    from fusion_nav.core.control.presets import load_preset
     from fusion_nav.core.sim.oracle import ideal_run
-    robot, _ = load_preset(preset)
+    robot = _robot(preset)
     out = {}
     for with_discs in (True, False):
         out[with_discs] = ideal_run(row_world(row, robot.radius, with_discs), row['start'],
@@ -62,14 +69,19 @@ def _ratio_of_medians(a: list[float], b: list[float]) -> float | None:
     return float(np.median(a) / np.median(b)) if a and b else None
 
 
+def _robot_ratio(rows: Sequence[dict]) -> float | None:
+    """The robot's ratio of medians with and without discs, as the campaign reports it
+    (``campaign.baseline_summary``)."""
+    from fusion_nav.campaign import baseline_summary
+    return baseline_summary(rows)['ratio_of_medians']
+
+
 def ideal_summary(rows: Sequence[dict]) -> dict:
     """Counts over the rows with ``ideal_*`` fields (see the module docstring)."""
     rows = [r for r in rows if 'ideal_travel_time_s' in r]
     blocked = [r for r in rows if r['ideal_travel_time_s'] is None]
     passable = [r for r in rows if r['ideal_travel_time_s'] is not None]
     both = [r for r in passable if r['ideal_baseline_s']]
-    ours = [r for r in rows if r['reached'] and r.get('baseline_travel_time_s')]
-    ours_passable = [r for r in ours if r['ideal_travel_time_s'] is not None]
 
     def group(items: list[dict]) -> dict:
         return {'runs': len(items), 'contact': sum(1 for r in items if r['collisions']),
@@ -89,11 +101,8 @@ def ideal_summary(rows: Sequence[dict]) -> dict:
         'ideal_ratio_of_medians': _ratio_of_medians(
             [r['ideal_travel_time_s'] for r in both], [r['ideal_baseline_s'] for r in both]),
         'ideal_compared': len(both),
-        'ratio_of_medians': _ratio_of_medians(
-            [r['travel_time_s'] for r in ours], [r['baseline_travel_time_s'] for r in ours]),
-        'ratio_of_medians_passable': _ratio_of_medians(
-            [r['travel_time_s'] for r in ours_passable],
-            [r['baseline_travel_time_s'] for r in ours_passable]),
+        'ratio_of_medians': _robot_ratio(rows),
+        'ratio_of_medians_passable': _robot_ratio(passable),
         'by_map': by_map,
     }
 

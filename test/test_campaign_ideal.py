@@ -62,7 +62,8 @@ def test_the_rows_world_is_the_one_its_run_drove_in():
 def _row(name, ideal, base, trapped=None, reached=True, contact=0, t=None, t0=None):
     return {'mode': 'sim', 'moving': 2, 'outcome': 'success' if reached else 'timeout',
             'map_name': name, 'reached': reached, 'collisions': contact,
-            'travel_time_s': t, 'baseline_travel_time_s': t0, 'ideal_margin_m': 0.05,
+            'travel_time_s': t, 'baseline_outcome': 'success', 'baseline_travel_time_s': t0,
+            'ideal_margin_m': 0.05,
             'ideal_travel_time_s': ideal, 'ideal_baseline_s': base, 'ideal_trapped_s': trapped}
 
 

@@ -120,13 +120,13 @@ def ideal_run(world: World, start_xy, goal_xy, radius: float, v_max: float, time
                 free[i0:i1, j0:j1] &= dx[None, :] ** 2 + dy[:, None] ** 2 >= reach * reach
         return free
 
-    # the reachable set grows by at most one cell a step: only its bounding box, one cell
-    # wider, is swept
     # the start itself, not its cell's centre, decides whether the robot is clear at t = 0
     reach = np.zeros((ny, nx), bool)
     d = [float(world.static_distance(start[None])[0]) - radius]
     d += [math.dist(start, m[:2]) - m[2] - radius - margin for m in world.moving]
     reach[i, j] = min(d) >= 0.0
+    # the reachable set grows by at most one cell a step: only its bounding box, one cell
+    # wider, is swept
     box = [i, i + 1, j, j + 1]
     t, k = 0.0, 0
     while True:
