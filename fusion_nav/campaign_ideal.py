@@ -164,13 +164,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             rows += [dict(r) for r in data['runs']]
         except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
             return fail(PROG, f'{path}: not a campaign JSON with "runs" ({exc})')
+    from fusion_nav.core.errors import FusionNavError
     todo = counted(rows)
     jobs = [(r, args.preset, args.margin) for r in todo]
-    if args.workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(args.workers) as ex:
-            found = list(ex.map(_one, jobs, chunksize=4))
-    else:
-        found = [_one(j) for j in jobs]
+    try:
+        if args.workers > 1 and len(jobs) > 1:
+            with ProcessPoolExecutor(args.workers) as ex:
+                found = list(ex.map(_one, jobs, chunksize=4))
+        else:
+            found = [_one(j) for j in jobs]
+    except FusionNavError as exc:       # a row's map gone, a world that cannot be built
+        return fail(PROG, exc)
+    except KeyError as exc:
+        return fail(PROG, f'a campaign row lacks the field {exc}')
     for r, extra in zip(todo, found):
         r.update(extra)
     print('\n'.join(format_ideal(ideal_summary(todo))))

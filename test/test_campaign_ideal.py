@@ -123,3 +123,25 @@ def test_main_adds_the_ideal_fields_and_prints_the_summary(tmp_path, capsys):
     assert got['index'] == row['index']
     assert {k: got[k] for k in got if k.startswith('ideal_')} == \
         campaign_ideal.ideal_of_row(row, 'xq5', 0.1)
+
+
+@pytest.mark.parametrize('change, message', [
+    ({'map_path': 'gone/nowhere.yaml'}, 'nowhere.yaml'),
+    ({'timeout_s': None, 'start': None}, 'lacks the field'),
+])
+def test_a_row_that_cannot_be_rebuilt_exits_2_with_one_line(tmp_path, change, message):
+    """A counted row whose map file is gone, or without a field the world needs: one line
+    naming it, exit 2, no traceback."""
+    info = campaign.prepare_map(PAPER, ROBOT.radius + campaign.EXTRA_CLEARANCE)
+    sc = campaign.make_scenario(10, 3, [info], [0], [2], ROBOT.v_max)
+    row = dict(campaign._base_row('sim', sc), outcome='success', reached=True, collisions=0)
+    row.update(change)
+    for key in [k for k, v in change.items() if v is None]:
+        del row[key]
+    src = tmp_path / 'c.json'
+    src.write_text(json.dumps({'runs': [row]}))
+    p = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'campaign_ideal.py'), str(src),
+                        '--workers', '1'], capture_output=True, text=True, timeout=120,
+                       cwd=tmp_path)
+    assert p.returncode == 2, p.stderr
+    assert message in p.stderr and len(p.stderr.strip().splitlines()) == 1
