@@ -261,8 +261,9 @@ def test_escape_choice_prefers_clearance_then_the_command_then_no_turning():
     """Oracle: the documented choice among the safe escape targets, computed here from the
     plans and their contacts: for each target its best safe continuation by clearance on the
     way (up to 0.3 m) plus clearance of its end pose from the disc over 3 s more (straight
-    lines here, up to 0.3 m), minus 0.05 per unit of normalised distance from the command,
-    minus 0.1 per w_max of turning."""
+    lines here, up to 0.3 m), plus that end clearance of the target held on (within
+    +-0.3 m; -0.3 m when holding it meets the disc), minus 0.05 per unit of normalised
+    distance from the command, minus 0.1 per w_max of turning."""
     from fusion_nav.core.control.escape import _limit, escape_plans, escape_targets
     rng = np.random.default_rng(11)
     r_sum = ROBOT.radius + DWA.obstacle_radius
@@ -270,15 +271,22 @@ def test_escape_choice_prefers_clearance_then_the_command_then_no_turning():
     targets = escape_targets(ROBOT)
     manoeuvres = escape_plans(ROBOT)
     checked = turned_down = 0
-    for _ in range(300):
-        ang = rng.uniform(-math.pi, math.pi)
-        d = rng.uniform(0.9, 2.0)
-        x, y = d * math.cos(ang), d * math.sin(ang)
-        head = math.atan2(-y, -x) + rng.normal(0.0, 0.4)
-        spd = rng.uniform(0.3, 0.6)
+    for k in range(400):
+        if k % 2:           # anywhere around, coming at the robot driving on
+            ang = rng.uniform(-math.pi, math.pi)
+            d = rng.uniform(0.9, 2.0)
+            x, y = d * math.cos(ang), d * math.sin(ang)
+            head = math.atan2(-y, -x) + rng.normal(0.0, 0.4)
+            spd = rng.uniform(0.3, 0.6)
+            vel = np.array([rng.uniform(0.0, 0.4), rng.uniform(-0.3, 0.3)])
+            cmd = (0.4, float(rng.uniform(-0.5, 0.5)))
+        else:               # ahead, coming on along the heading of a robot backing away
+            x, y = rng.uniform(0.9, 1.6), rng.uniform(-0.15, 0.15)
+            head = math.pi + rng.normal(0.0, 0.1)
+            spd = rng.uniform(0.3, 0.45)
+            vel = np.array([-rng.uniform(0.0, 0.4), 0.0])
+            cmd = (0.0, 0.0)
         moving = _disc(x, y, spd * math.cos(head), spd * math.sin(head))
-        vel = np.array([rng.uniform(0.0, 0.4), rng.uniform(-0.3, 0.3)])
-        cmd = (0.4, float(rng.uniform(-0.5, 0.5)))
         dec = guard(ROBOT, np.zeros(3), vel, cmd, moving, none, r_sum)
         if not dec.replaced or 'first contact' in dec.reason:
             continue
@@ -296,7 +304,9 @@ def test_escape_choice_prefers_clearance_then_the_command_then_no_turning():
         value = np.minimum(least, 0.3) + np.minimum(gap, 0.3)
         safe = np.isinf(t_hit[1:]).any(axis=1)
         clear = np.where(np.isinf(t_hit[1:]), value[1:], -np.inf).max(axis=1)
-        score = clear - 0.05 * np.hypot(
+        j = np.arange(len(targets))             # target j held on: plan (1 + j, j)
+        own = np.where(np.isinf(t_hit[1 + j, j]), np.clip(gap[1 + j, j], -0.3, 0.3), -0.3)
+        score = clear + own - 0.05 * np.hypot(
             (targets[:, 0] - cmd[0]) / ROBOT.v_max, (targets[:, 1] - cmd[1]) / ROBOT.w_max) \
             - 0.1 * np.abs(targets[:, 1]) / ROBOT.w_max
         score[~safe] = -np.inf
@@ -305,7 +315,7 @@ def test_escape_choice_prefers_clearance_then_the_command_then_no_turning():
                       ROBOT.dt)
         assert (dec.v, dec.w) == pytest.approx((float(want[0][0]), float(want[1][0])))
         checked += 1
-        plain = clear - 0.05 * np.hypot(
+        plain = clear + own - 0.05 * np.hypot(
             (targets[:, 0] - cmd[0]) / ROBOT.v_max, (targets[:, 1] - cmd[1]) / ROBOT.w_max)
         plain[~safe] = -np.inf
         turned_down += int(targets[int(np.argmax(plain)), 1] != targets[i, 1])
@@ -350,6 +360,34 @@ def test_guard_escapes_out_of_the_line_of_a_faster_disc_from_behind():
     k = 3 + int(round(TURN_TIME / ROBOT.dt))
     side = [(ROBOT.v_max, turn)] * k + [(ROBOT.v_max, 0.0)] * (n - k)
     assert _end_pose_gap(side, -1.2, 0.5) > 0.0
+
+
+def test_guard_leaves_the_line_of_a_disc_it_backs_away_from():
+    """Open ground; the robot, backing away at full speed, has a disc 0.7 m in front of it
+    coming on along its heading at 0.39 m/s, just slower than the robot's top speed, and the
+    controller asks to stop each period. Backing straight on stays safe period after period
+    and never ends the chase; the guard must turn out of the disc's line instead. Ground
+    truth from the simulator, each period's guard fed the disc's true state: within 6 s the
+    robot's centre is the two radii off the disc's line, with no contact and less than 2.5 m
+    backed along the line."""
+    r_sum = ROBOT.radius + DWA.obstacle_radius
+    x0, y0, speed = 20.0, 20.0, 0.39
+    world = World(_grid(40.0, 40.0), moving=[MovingObstacle(
+        x0, y0 + 0.7 + DISC_R + ROBOT.radius, DISC_R, 0.0, -speed)])
+    sim = Simulator(world, ROBOT, LidarConfig(beams=8), initial_pose=(x0, y0, math.pi / 2))
+    sim._vel = np.array([-ROBOT.v_max, 0.0])
+    out_at = None
+    for k in range(int(round(10.0 / ROBOT.dt))):
+        d = world.moving[0]
+        moving = _disc(d[0], d[1], d[3], d[4], guard_hold=0.9)
+        dec = guard(ROBOT, sim.pose, sim.velocity, (0.0, 0.0), moving, np.zeros((0, 2)), r_sum)
+        sim.step(dec.v, dec.w, ROBOT.dt)
+        assert sim.collisions == 0, k
+        if out_at is None and abs(sim.pose[0] - x0) >= DISC_R + ROBOT.radius:
+            out_at = (k + 1) * ROBOT.dt
+            backed = y0 - sim.pose[1]
+    assert out_at is not None and out_at <= 6.0
+    assert backed < 2.5
 
 
 @pytest.mark.parametrize('hold, horizon', [(0.9, 4.0), (0.0, 4.0), (6.0, 4.0), (0.9, 2.5)])

@@ -23,9 +23,12 @@ acc * dt, then held for the period, eq. 6 in sub-steps of ``sub_dt``).
 safe DWA sample (slowing down or swerving before the disc's line), else the safe escape target
 whose best manoeuvre has most clearance on the way (up to 0.3 m) plus most clearance at its
 end, from a robot standing there 3 s more (``end_gaps``, up to 0.3 m: out of the disc's way,
-not running ahead of it), less 0.05 m per unit of distance from the command and 0.1 m per
-w_max of turning (so that the robot stays on its path's heading), and when none is safe the
-one whose first contact comes last (then the shallowest). The disc margin is
+not running ahead of it), plus that end clearance of the target itself held on (within
++-0.3 m, -0.3 m when holding it is not safe: a command that only puts the way out off, such
+as backing straight away from a disc that follows, loses to the way out), less 0.05 m per
+unit of distance from the command and 0.1 m per w_max of turning (so that the robot stays on
+its path's heading), and when none is safe the one whose first contact comes last (then the
+shallowest). The disc margin is
 ``guard_margin`` plus ``guard_sigmas`` standard deviations of the predicted position (at most
 ``max_margin``) plus the bounce spread of the prediction. Static points count as contact at
 the robot radius + obstacle radius (when the robot is already closer, only going closer
@@ -243,7 +246,14 @@ def guard(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, command: tuple[
         why = f'yielding to {who}'
     elif safe[1 + n_alt:].any():
         idx = 1 + n_alt + np.flatnonzero(safe[1 + n_alt:])
-        score = np.minimum(c_best[idx], 0.3) + np.minimum(g_best[idx], 0.3) - 0.05 * np.hypot(
+        # the escape target held on (plans[i, i - 1 - n_alt]): where it leads counts too, or
+        # a command that only postpones the way out (backing straight away from a disc
+        # that follows) scores as well as the way out itself
+        own = idx - 1 - n_alt
+        own_gap = end_gaps(plans[idx, own, -1, :2], moving, t_end, robot.radius)
+        own_gap = np.where(np.isinf(t_hit[idx, own]), np.clip(own_gap, -0.3, 0.3), -0.3)
+        score = np.minimum(c_best[idx], 0.3) + np.minimum(g_best[idx], 0.3) + own_gap \
+            - 0.05 * np.hypot(
             (first[idx, 0] - v_c) / robot.v_max, (first[idx, 1] - w_c) / robot.w_max) \
             - 0.1 * np.abs(first[idx, 1]) / robot.w_max
         i = int(idx[int(np.argmax(score))])
