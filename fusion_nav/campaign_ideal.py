@@ -7,8 +7,11 @@ same ``build_world`` call as the run), with and without the discs, and handed to
 ``--margin`` [m]. The summary says which runs an ideal robot that knows the discs' future
 cannot pass at all within the timeout, where it would be caught whatever it did, and how much
 of the travel-time increase is unavoidable: the ratio of the ideal robot's median times with
-and without discs, against the campaign's own ratio (``--baseline``). The robot's runs are
-not repeated; the rows gain ``ideal_*`` fields (``--json``).
+and without discs, against the campaign's own ratio (``--baseline``), and, run by run, by how
+much the robot's delay (with discs against without) exceeds the ideal robot's (``excess``:
+quantiles, total, the maps with most of it), and whether any run of the robot is faster than
+the ideal robot. The robot's runs are not repeated; the rows gain ``ideal_*`` fields
+(``--json``).
 """
 from __future__ import annotations
 
@@ -76,6 +79,29 @@ def _robot_ratio(rows: Sequence[dict]) -> float | None:
     return baseline_summary(rows)['ratio_of_medians']
 
 
+def excess_s(row: dict) -> float | None:
+    """By how much [s] the robot's delay from the discs (travel time with them less without)
+    exceeds the ideal robot's in the same scenario; None unless both robots arrived both ways."""
+    if not (row.get('reached') and row.get('baseline_travel_time_s')
+            and row.get('ideal_travel_time_s') is not None and row.get('ideal_baseline_s')):
+        return None
+    return ((row['travel_time_s'] - row['baseline_travel_time_s'])
+            - (row['ideal_travel_time_s'] - row['ideal_baseline_s']))
+
+
+def _excess(rows: Sequence[dict]) -> dict:
+    """Quantiles and total [s] of ``excess_s`` over the rows that have it, and per map."""
+    pairs = [(r['map_name'], e) for r in rows if (e := excess_s(r)) is not None]
+    values = np.array([e for _, e in pairs])
+    by_map: dict[str, float] = {}
+    for name, e in pairs:
+        by_map[name] = by_map.get(name, 0.0) + e
+    q = np.percentile(values, [25, 50, 75, 90]) if len(values) else [None] * 4
+    q = [None if v is None else float(v) for v in q]
+    return {'runs': len(values), 'p25': q[0], 'median': q[1], 'p75': q[2], 'p90': q[3],
+            'total': float(values.sum()), 'by_map': by_map}
+
+
 def ideal_summary(rows: Sequence[dict]) -> dict:
     """Counts over the rows with ``ideal_*`` fields (see the module docstring)."""
     rows = [r for r in rows if 'ideal_travel_time_s' in r]
@@ -104,6 +130,10 @@ def ideal_summary(rows: Sequence[dict]) -> dict:
         'ratio_of_medians': _robot_ratio(rows),
         'ratio_of_medians_passable': _robot_ratio(passable),
         'by_map': by_map,
+        'excess': _excess(rows),
+        'clean': sum(1 for r in passable if r['reached'] and not r['collisions']),
+        'faster_than_ideal': sum(1 for r in passable if r['reached'] and not r['collisions']
+                                 and r['travel_time_s'] < r['ideal_travel_time_s'] - 1e-9),
     }
 
 
@@ -131,6 +161,15 @@ def format_ideal(s: dict) -> list[str]:
              f'{_plus(s["ideal_ratio_of_medians"])} over {s["ideal_compared"]} run(s); the robot '
              f'{_plus(s["ratio_of_medians"])}, {_plus(s["ratio_of_medians_passable"])} in the '
              'runs the ideal robot passes']
+    e = s['excess']
+    if e['runs']:
+        top = sorted(e['by_map'].items(), key=lambda kv: -kv[1])[:3]
+        lines.append(f'  the robot\'s delay beyond the ideal robot\'s, per run ({e["runs"]} '
+                     f'run(s) both reached both ways): p25 {e["p25"]:.1f} s, median '
+                     f'{e["median"]:.1f} s, p75 {e["p75"]:.1f} s, p90 {e["p90"]:.1f} s; total '
+                     f'{e["total"]:.0f} s, most on ' + ', '.join(f'{n} {v:.0f} s' for n, v in top))
+    lines.append(f'  runs of the robot faster than the ideal robot: {s["faster_than_ideal"]} of '
+                 f'{s["clean"]} reached without contact')
     for name, m in sorted(s['by_map'].items()):
         if m['ideal_blocked']:
             lines.append(f'  {name}: {_pct(m["ideal_blocked"], m["runs"])} cannot be passed')

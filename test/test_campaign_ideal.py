@@ -89,6 +89,32 @@ def test_summary_against_hand_counts():
     assert campaign_ideal.counted([skipped, dict(rows[0], moving=0), rows[0]]) == [rows[0]]
 
 
+def test_excess_over_the_ideal_delay_and_faster_runs_against_hand_counts():
+    """Per run, (robot with - robot without) - (ideal with - ideal without), only where both
+    robots arrived both ways; quantiles by linear interpolation (hand-computed: -2, 1, 3 give
+    p25 -0.5, median 1, p75 2, p90 2.6), totals per map; a run of the robot without contact
+    faster than the ideal robot is counted (it would mean a broken oracle)."""
+    rows = [_row('a', 10.0, 10.0, t=12.0, t0=11.0),              # 1 - 0 = 1
+            _row('a', 12.0, 10.0, t=15.0, t0=10.0),              # 5 - 2 = 3
+            _row('b', None, 9.0, t=30.0, t0=10.0),               # the ideal robot blocked
+            _row('b', 20.0, 10.0, t=20.0, t0=12.0),              # 8 - 10 = -2
+            _row('b', 20.0, 10.0, reached=False, t=None, t0=12.0),
+            _row('c', 20.0, None, t=25.0, t0=12.0)]              # no ideal time without discs
+    e = campaign_ideal.ideal_summary(rows)['excess']
+    assert e['runs'] == 3
+    assert (e['p25'], e['median'], e['p75'], e['p90']) == pytest.approx((-0.5, 1.0, 2.0, 2.6))
+    assert e['total'] == pytest.approx(2.0)
+    assert e['by_map'] == pytest.approx({'a': 4.0, 'b': -2.0})
+    text = '\n'.join(campaign_ideal.format_ideal(campaign_ideal.ideal_summary(rows)))
+    assert 'p25 -0.5 s, median 1.0 s, p75 2.0 s, p90 2.6 s; total 2 s, most on a 4 s' in text
+    fast = [_row('a', 10.0, 8.0, t=9.5, t0=9.0), _row('a', 10.0, 8.0, t=9.5, t0=9.0, contact=1),
+            _row('a', 10.0, 8.0, t=10.0, t0=9.0)]
+    s = campaign_ideal.ideal_summary(fast)
+    assert (s['faster_than_ideal'], s['clean']) == (1, 2)
+    assert 'faster than the ideal robot: 1 of 2 reached without contact' in \
+        '\n'.join(campaign_ideal.format_ideal(s))
+
+
 @pytest.mark.parametrize('args, message', [
     (['missing.json'], 'not a campaign JSON'),
     (['{bad}', '--margin', '-1'], '--margin'),
