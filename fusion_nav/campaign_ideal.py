@@ -96,8 +96,8 @@ def _excess(rows: Sequence[dict]) -> dict:
     by_map: dict[str, float] = {}
     for name, e in pairs:
         by_map[name] = by_map.get(name, 0.0) + e
-    q = np.percentile(values, [25, 50, 75, 90]) if len(values) else [None] * 4
-    q = [None if v is None else float(v) for v in q]
+    q = [float(v) for v in np.percentile(values, [25, 50, 75, 90])] if len(values) \
+        else [None] * 4
     return {'runs': len(values), 'p25': q[0], 'median': q[1], 'p75': q[2], 'p90': q[3],
             'total': float(values.sum()), 'by_map': by_map}
 
@@ -108,6 +108,7 @@ def ideal_summary(rows: Sequence[dict]) -> dict:
     blocked = [r for r in rows if r['ideal_travel_time_s'] is None]
     passable = [r for r in rows if r['ideal_travel_time_s'] is not None]
     both = [r for r in passable if r['ideal_baseline_s']]
+    clean = [r for r in passable if r['reached'] and not r['collisions']]
 
     def group(items: list[dict]) -> dict:
         return {'runs': len(items), 'contact': sum(1 for r in items if r['collisions']),
@@ -131,9 +132,9 @@ def ideal_summary(rows: Sequence[dict]) -> dict:
         'ratio_of_medians_passable': _robot_ratio(passable),
         'by_map': by_map,
         'excess': _excess(rows),
-        'clean': sum(1 for r in passable if r['reached'] and not r['collisions']),
-        'faster_than_ideal': sum(1 for r in passable if r['reached'] and not r['collisions']
-                                 and r['travel_time_s'] < r['ideal_travel_time_s'] - 1e-9),
+        'clean': len(clean),
+        'faster_than_ideal': sum(1 for r in clean
+                                 if r['travel_time_s'] < r['ideal_travel_time_s'] - 1e-9),
     }
 
 

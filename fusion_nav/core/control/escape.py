@@ -221,21 +221,22 @@ def guard(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, command: tuple[
     t_hit, least = first_contacts(plans, h, moving, near, robot.radius, r_sum)
     t_end = (plans.shape[2] - 1) * h
 
-    def best(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def best(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per first command of ``rows``: the safe escape with most clearance on the way (up
         to 0.3 m) and out of the discs' way at its end (up to 0.3 m), else the one whose
-        contact comes last; its contact time, clearance and end clearance."""
+        contact comes last; its contact time, clearance and end clearance, and the end
+        clearance of every escape (len(rows), E)."""
         gap = end_gaps(plans[rows, :, -1, :2], moving, t_end, robot.radius)
         t, c = t_hit[rows], least[rows]
         key = np.where(np.isinf(t), 1e9 + np.minimum(c, 0.3) + np.minimum(gap, 0.3),
                        t + 1e-3 * np.tanh(c))
         e = key.argmax(axis=1)
         r = np.arange(len(rows))
-        return t[r, e], c[r, e], gap[r, e]
+        return t[r, e], c[r, e], gap[r, e], gap
 
     if np.isinf(t_hit[0]).any():          # the command is safe: only its own escapes matter
         return GuardDecision(v_c, w_c, False, '', math.inf, float(best(np.array([0]))[1][0]))
-    t_best, c_best, g_best = best(np.arange(len(first)))
+    t_best, c_best, g_best, gaps = best(np.arange(len(first)))
     safe = np.isinf(t_best)
     k = len(moving)
     rel_d = np.hypot(*rel.T) - moving.rows[:, 4]
@@ -250,12 +251,10 @@ def guard(robot: RobotConfig, pose: np.ndarray, vel: np.ndarray, command: tuple[
         # a command that only postpones the way out (backing straight away from a disc
         # that follows) scores as well as the way out itself
         own = idx - 1 - n_alt
-        own_gap = end_gaps(plans[idx, own, -1, :2], moving, t_end, robot.radius)
-        own_gap = np.where(np.isinf(t_hit[idx, own]), np.clip(own_gap, -0.3, 0.3), -0.3)
+        own_gap = np.where(np.isinf(t_hit[idx, own]), np.clip(gaps[idx, own], -0.3, 0.3), -0.3)
+        moved = np.hypot((first[idx, 0] - v_c) / robot.v_max, (first[idx, 1] - w_c) / robot.w_max)
         score = np.minimum(c_best[idx], 0.3) + np.minimum(g_best[idx], 0.3) + own_gap \
-            - 0.05 * np.hypot(
-            (first[idx, 0] - v_c) / robot.v_max, (first[idx, 1] - w_c) / robot.w_max) \
-            - 0.1 * np.abs(first[idx, 1]) / robot.w_max
+            - 0.05 * moved - 0.1 * np.abs(first[idx, 1]) / robot.w_max
         i = int(idx[int(np.argmax(score))])
         why = f'escaping from {who}'
     else:
