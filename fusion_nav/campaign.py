@@ -355,7 +355,8 @@ def run_sim(sc: Scenario, preset: str, v_max: float, predictive: bool = True) ->
                             if res.steps else None),
                wall_time_s=float(res.wall_time_s),
                track_velocity_error_mps=res.to_dict()['track_velocity_error_mps'],
-               emergencies=sum(1 for e in res.events if e[2].startswith('emergency')))
+               emergencies=sum(1 for e in res.events if e[2].startswith('emergency')),
+               reason_time_s=reason_times(res.events, res.travel_time_s))
     if outcome != 'success':          # what the sheet draws
         mt = np.asarray(res.moving_track)
         row.update(track=np.asarray(res.track)[:, :2].round(3).tolist(),
@@ -539,6 +540,35 @@ def reason_class(text: str) -> str:
     return re.sub(r'\s+', ' ', _NUMBER.sub('#', text or '')).strip()
 
 
+def reason_times(events: Sequence, end_s: float) -> dict[str, float]:
+    """Seconds [s] spent under each reason (``reason_class``) of a run's ``events``
+    ((t [s], status, reason) at every change, in time order) up to ``end_s`` [s], rounded to
+    0.01 s; the last reason lasts until ``end_s``."""
+    out: dict[str, float] = {}
+    for k, (t0, _status, why) in enumerate(events):
+        t1 = events[k + 1][0] if k + 1 < len(events) else end_s
+        key = reason_class(why)
+        out[key] = out.get(key, 0.0) + max(float(t1) - float(t0), 0.0)
+    return {k: round(v, 2) for k, v in sorted(out.items(), key=lambda kv: -kv[1])}
+
+
+def extra_time_by_reason(rows: Sequence[dict], top: int = 6) -> list[tuple[str, float]]:
+    """Over the runs reached with and without their discs (``--baseline``) that carry
+    ``reason_time_s`` both ways: the seconds [s] each reason gained with the discs, summed
+    over those runs, largest first (``top`` of them)."""
+    total: dict[str, float] = {}
+    for r in rows:
+        if not (r.get('reached') and r.get('baseline_travel_time_s')):
+            continue
+        with_d, without = r.get('reason_time_s'), r.get('baseline_reason_time_s')
+        if with_d is None or without is None:
+            continue
+        for key in set(with_d) | set(without):
+            total[key] = total.get(key, 0.0) + with_d.get(key, 0.0) - without.get(key, 0.0)
+    ranked = sorted(total.items(), key=lambda kv: -kv[1])
+    return [(k, round(v, 1)) for k, v in ranked[:top]]
+
+
 def _stat(values: Iterable[float | None], fn: Callable) -> float | None:
     vals = [float(v) for v in values if v is not None]
     return float(fn(np.asarray(vals))) if vals else None
@@ -626,7 +656,8 @@ def baseline_summary(rows: Sequence[dict]) -> dict:
             'ratio_of_medians': med / base_med if med is not None and base_med else None,
             'per_run_ratio_median': _stat(ratios, np.median),
             'per_run_ratio_mean': _stat(ratios, np.mean),
-            'baseline_failed': sum(1 for r in based if r['baseline_travel_time_s'] is None)}
+            'baseline_failed': sum(1 for r in based if r['baseline_travel_time_s'] is None),
+            'extra_time_by_reason_s': extra_time_by_reason(both)}
 
 
 def format_baseline(b: dict) -> list[str]:
@@ -642,6 +673,10 @@ def format_baseline(b: dict) -> list[str]:
     if b['baseline_failed']:
         lines.append(f'  {b["baseline_failed"]} of {b["runs"]} run(s) without discs did not '
                      'reach')
+    extra = b.get('extra_time_by_reason_s')
+    if extra:
+        lines.append('  time the discs added, by reason (summed over those runs): '
+                     + ', '.join(f'{k} {v:+.1f} s' for k, v in extra))
     return lines
 
 
@@ -945,7 +980,8 @@ def attach_baseline(row: dict, base: dict) -> dict:
     """``row`` with the outcome and travel time (None unless reached) of its run without
     moving discs, ``base``."""
     row.update(baseline_outcome=base['outcome'], baseline_reason=base.get('reason', ''),
-               baseline_travel_time_s=(base['travel_time_s'] if base['reached'] else None))
+               baseline_travel_time_s=(base['travel_time_s'] if base['reached'] else None),
+               baseline_reason_time_s=base.get('reason_time_s'))
     return row
 
 

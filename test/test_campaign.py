@@ -181,6 +181,38 @@ def test_baseline_summary_against_hand_computation():
         [True, True, True, False, False, False]
 
 
+def test_time_by_reason_against_hand_counts():
+    events = [(0.0, 'following', 'following path'),
+              (2.5, 'following', 'emergency: escaping from moving obstacle 3'),
+              (3.1, 'following', 'emergency: escaping from moving obstacle 7'),
+              (4.0, 'following', 'following path'),
+              (9.0, 'following', 'turning in place toward the path')]
+    got = campaign.reason_times(events, 10.5)
+    # by hand: following 2.5 + 5.0, escaping (any obstacle) 0.6 + 0.9, turning 1.5
+    assert got == {'following path': 7.5, 'emergency: escaping from moving obstacle #': 1.5,
+                   'turning in place toward the path': 1.5}
+    assert list(got)[0] == 'following path'                  # largest first
+    assert campaign.reason_times([], 3.0) == {}
+
+    def based(with_d, without, reached=True, base=20.0):
+        r = row(travel=30.0 if reached else None)
+        r.update(reached=reached, moving=2, baseline_outcome='success',
+                 baseline_travel_time_s=base, reason_time_s=with_d,
+                 baseline_reason_time_s=without)
+        return r
+
+    rows = [based({'a': 10.0, 'b': 4.0}, {'a': 12.0}),
+            based({'a': 5.0, 'c': 3.5}, {'a': 5.0, 'b': 1.0}),
+            based({'c': 50.0}, {'a': 1.0}, reached=False),           # not reached: left out
+            based({'c': 50.0}, {'a': 1.0}, base=None),               # no baseline arrival
+            based({'c': 50.0}, None)]                                # no baseline reasons
+    # by hand over the first two: a -2 + 0, b +4 - 1, c +3.5
+    assert campaign.extra_time_by_reason(rows) == [('c', 3.5), ('b', 3.0), ('a', -2.0)]
+    assert campaign.extra_time_by_reason(rows, top=1) == [('c', 3.5)]
+    b = campaign.baseline_summary(rows[:2])
+    assert 'c +3.5 s, b +3.0 s, a -2.0 s' in campaign.format_baseline(b)[-1]
+
+
 def script(*args, timeout=300):
     return subprocess.run([sys.executable, str(ROOT / 'scripts' / 'campaign.py'), *args],
                           cwd=ROOT, env=os.environ.copy(), capture_output=True, text=True,
