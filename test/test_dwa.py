@@ -408,9 +408,9 @@ def test_track_clearance_reference_agrees_with_the_kernel():
     assert np.allclose(res['grid'].clearance, res['kdtree'].clearance, atol=1e-9)
 
 
-def test_plan_sigma_vel_sets_the_dwa_margin_and_leaves_the_guards():
+def test_plan_sigma_vel_sets_the_dwa_margin_and_not_the_rows_margin():
     """Oracle: the margin formula written out, min(sigmas sqrt(sp^2 + (tau sv)^2), cap), with
-    the DWA's sv from plan_sigma_vel and the guard's from the rows."""
+    the DWA's sv from plan_sigma_vel and ``margins(plan=False)`` from the rows."""
     from fusion_nav.core.control.predictive import track_points
     rows = np.array([[1.0, 0.0, 0.2, 0.0, 0.3, 0.04, 0.2], [np.nan] * 7,
                      [-1.0, 1.0, 0.0, -0.3, 0.25, 0.02, 0.15]])

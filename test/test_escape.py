@@ -95,6 +95,27 @@ def test_first_contact_is_the_first_pose_within_reach():
             assert least[c, e] == pytest.approx(min(clear.min(), ds.min()), abs=0.02)
 
 
+@pytest.mark.parametrize('measured', [True, False])
+def test_guard_margin_takes_the_measured_velocity_sigma(measured):
+    """Oracle: a robot standing 0.2 m outside a still disc's reach (radius + robot radius +
+    guard margin). Its margin sqrt(sp^2 + (tau sv)^2) reaches 0.2 m at tau = sqrt(0.2^2 -
+    sp^2) / sv: with the Kalman sv 0.3 m/s after 0.666 s (the pose at 0.7 s is the first
+    within reach), with the measured 0.04 m/s never within the 4 s (0.16 m at most)."""
+    sp, sv_kalman, sv_fit, margin = 0.01, 0.3, 0.04, 0.05
+    rows = np.array([[1.0, 0.0, 0.0, 0.0, DISC_R, sp, sv_kalman]])
+    gap = DISC_R + ROBOT.radius + margin + 0.2
+    moving = MovingObstacles(rows + [[gap - 1.0, 0, 0, 0, 0, 0, 0]], guard_margin=margin,
+                             guard_sigmas=1.0, max_margin=0.4, plan_sigma_vel=[sv_fit],
+                             guard_measured=measured)
+    plans = np.zeros((1, 1, 41, 3))                      # standing at the origin for 4 s
+    t_hit, _ = first_contacts(plans, 0.1, moving, np.zeros((0, 2)), ROBOT.radius, 0.3)
+    tau = math.sqrt(0.2 ** 2 - sp ** 2) / sv_kalman
+    want = math.inf if measured else math.ceil(tau / 0.1) * 0.1
+    assert t_hit[0, 0] == pytest.approx(want)
+    with pytest.raises(Exception, match='guard_measured'):
+        MovingObstacles(rows, guard_measured='yes')
+
+
 def test_predicted_paths_bounce_like_the_simulated_discs():
     """Oracle: the simulator's world moving its discs; the prediction is exact with the
     world's own static distance and with the tracker's map distance (the same exact distance

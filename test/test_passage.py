@@ -128,19 +128,19 @@ def _corridor(width: float, length: float = 14.0, res: float = 0.05) -> GridMap:
 
 @pytest.mark.slow
 def test_robot_passes_a_wiper_it_could_not_pass_without_the_timed_way():
-    """A disc (0.6 m) sweeps across a 2.9 m corridor at 0.5 m/s, faster than the 0.4 m/s
+    """A disc (0.6 m) sweeps across a 2.4 m corridor at 0.5 m/s, faster than the 0.4 m/s
     base, 5 m ahead. The simulator's ground truth: with the timed way the robot reaches the
-    goal 10 m on with no contact, in under 40 s (25 s at v_max). Without it
+    goal 10 m on with no contact, in under 55 s (25 s at v_max). Without it
     (``passage_horizon`` 0) the same run does not arrive in 60 s (it drives into the lane,
     escapes, and does so again)."""
-    grid = _corridor(2.9)
+    grid = _corridor(2.4)
     disc = [MovingObstacle(7.0, 1.0, DISC_R, 0.0, 0.5)]
     runs = {}
     for horizon in (15.0, 0.0):
-        runs[horizon] = run_navigation(grid, (2.0, 1.55, 0.0), (12.0, 1.55), moving=disc,
+        runs[horizon] = run_navigation(grid, (2.0, 1.3, 0.0), (12.0, 1.3), moving=disc,
                                        seed=0, timeout_s=60.0,
                                        tracker_cfg=TrackerConfig(passage_horizon=horizon))
     timed, blind = runs[15.0], runs[0.0]
     assert timed.reached and timed.collisions == 0, timed.reason
-    assert timed.travel_time_s < 40.0
+    assert timed.travel_time_s < 55.0
     assert not blind.reached

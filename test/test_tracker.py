@@ -239,15 +239,17 @@ def test_predictive_dwa_avoids_a_crossing_disc_the_static_dwa_hits(disc):
     assert runs[False].tracks == ()
 
 
-def test_supervisor_hands_moving_tracks_to_the_controller_not_their_points():
+@pytest.mark.parametrize('measured', [True, False])
+def test_supervisor_hands_moving_tracks_to_the_controller_not_their_points(measured):
     """Two scans of a disc in open space, then a confirmed moving track: its points are not
-    in the static points the DWA gets, but in ``moving.points``."""
+    in the static points the DWA gets, but in ``moving.points``; the guard's margin takes
+    the sigma that ``TrackerConfig.guard_measured`` says."""
     from fusion_nav.core.control.presets import load_preset
     from fusion_nav.core.navigation.global_navigator import Plan
     from fusion_nav.core.navigation.supervisor import LocalSupervisor
 
     robot, dwa = load_preset('xq5')
-    sup = LocalSupervisor(robot, dwa)
+    sup = LocalSupervisor(robot, dwa, tracker_cfg=TrackerConfig(guard_measured=measured))
     path = np.array([[0.0, 0.0], [6.0, 0.0]])
     sup.on_plan(0.0, Plan(1, 1, 0.0, (6.0, 0.0), None, path, path, path, 'test', (0, 0, 0)))
     for k in range(8):
@@ -259,6 +261,7 @@ def test_supervisor_hands_moving_tracks_to_the_controller_not_their_points():
     assert sup.moving.points.shape[0] == len(sup.scan[1])
     assert abs(sup.moving.rows[0, 3] - 0.5) < 0.05
     assert cmd.status == 'following'
+    assert sup.moving.guard_measured is measured
 
 
 def test_walls_of_a_coarse_map_are_not_tracked():

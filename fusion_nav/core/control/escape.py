@@ -28,9 +28,10 @@ not running ahead of it), plus that end clearance of the target itself held on (
 as backing straight away from a disc that follows, loses to the way out), less 0.05 m per
 unit of distance from the command and 0.1 m per w_max of turning (so that the robot stays on
 its path's heading), and when none is safe the one whose first contact comes last (then the
-shallowest). The disc margin is
-``guard_margin`` plus ``guard_sigmas`` standard deviations of the predicted position (at most
-``max_margin``) plus the bounce spread of the prediction. Static points count as contact at
+shallowest). The disc margin is ``guard_margin`` plus ``guard_sigmas`` standard deviations of
+the predicted position (at most ``max_margin``; with ``MovingObstacles.guard_measured`` from
+the velocity uncertainty the track's own centres show, as the DWA's margin) plus the bounce
+spread of the prediction. Static points count as contact at
 the robot radius + obstacle radius (when the robot is already closer, only going closer
 counts). ``first_contacts`` is the check for any set of (first command, escape) plans.
 """
@@ -149,7 +150,8 @@ def first_contacts(plans: np.ndarray, h: float, moving: MovingObstacles, static:
     if len(moving):
         centres, spread = moving.centres(tau)
         reach = (moving.rows[:, 4:5] + robot_radius + moving.guard_margin + spread
-                 + moving.margins(tau, moving.guard_sigmas, moving.max_margin))
+                 + moving.margins(tau, moving.guard_sigmas, moving.max_margin,
+                                  plan=moving.guard_measured))
         for cen, rc in zip(centres, reach):
             d = np.hypot(xy[..., 0] - cen[None, :, 0], xy[..., 1] - cen[None, :, 1]) - rc[None]
             np.minimum(clear, d, out=clear)

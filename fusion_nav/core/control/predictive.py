@@ -7,9 +7,9 @@ arc (time k * dt ahead) against each disc at its predicted position at that time
 grows by ``margin_sigmas`` standard deviations of the predicted position,
 sqrt(sigma_pos^2 + (tau * sigma_vel)^2), at most ``max_margin``, up to ``horizon`` [s]
 ahead (the DWA takes sigma_vel from ``plan_sigma_vel`` when given, the tracker's measured
-one; the escape guard always from the rows). The disc's own points are left out of the
-static points (they would be a still wall in the obstacle's past position) but still count
-for the clearance of the start pose.
+one; so does the escape guard with ``guard_measured``, else from the rows). The disc's own
+points are left out of the static points (they would be a still wall in the obstacle's past
+position) but still count for the clearance of the start pose.
 
 The predicted centres are straight lines unless ``paths`` is given: centres (K, N, 2) at
 times j * ``path_dt`` [s] (``predict_paths``: a disc keeps its velocity and bounces off the
@@ -52,6 +52,7 @@ class MovingObstacles:
     guard_margin: float = 0.05
     guard_sigmas: float = 1.0
     guard_hold: float = 0.0
+    guard_measured: bool = True
     passage_horizon: float = 0.0
     passage_ahead: float = 4.0
     passage_lead: float = 1.0
@@ -90,6 +91,9 @@ class MovingObstacles:
                 and self.path_dt > 0.0):
             raise ConfigError(f'MovingObstacles.path_dt must be a finite number > 0, '
                               f'got {self.path_dt!r}')
+        if not isinstance(self.guard_measured, (bool, np.bool_)):
+            raise ConfigError(f'MovingObstacles.guard_measured must be true or false, '
+                              f'got {self.guard_measured!r}')
         pts = np.asarray(self.points, float).reshape(-1, 2)
         object.__setattr__(self, 'rows', np.ascontiguousarray(rows))
         object.__setattr__(self, 'points', np.ascontiguousarray(pts[np.isfinite(pts).all(axis=1)]))

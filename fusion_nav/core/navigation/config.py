@@ -256,6 +256,9 @@ class TrackerConfig:
     guard_margin: float = doc(0.05, "the escape guard's margin around a moving obstacle [m]")
     guard_sigmas: float = doc(1.0, 'plus this many standard deviations of its predicted '
                                    'position')
+    guard_measured: bool = doc(True, "those deviations from the velocity uncertainty the "
+                                     "track's own centres show (fit_window, as the DWA's); "
+                                     "False: from the Kalman filter's")
     guard_hold: float = doc(0.9, 'the escape guard judges a command as if it were held this '
                                  'long before the escape (whole control periods, at least '
                                  'one): it turns away that much before the last moment [s]')
@@ -273,7 +276,7 @@ class TrackerConfig:
     free_points: int = doc(3, 'at least this many such points')
 
     def __post_init__(self) -> None:
-        check_fields(self, flags=('enabled', 'bounces', 'bounce_each_other'),
+        check_fields(self, flags=('enabled', 'bounces', 'bounce_each_other', 'guard_measured'),
                      integers=('min_points', 'confirm_hits', 'fit_window', 'free_points'),
                      positive=('max_range', 'cluster_gap', 'max_extent', 'split_extent',
                                'split_depth', 'meas_std',

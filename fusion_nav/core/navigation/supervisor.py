@@ -308,6 +308,7 @@ class LocalSupervisor:
                                       path_dt=dt, guard_horizon=tcfg.guard_horizon,
                                       guard_margin=tcfg.guard_margin,
                                       guard_sigmas=tcfg.guard_sigmas,
+                                      guard_measured=tcfg.guard_measured,
                                       guard_hold=tcfg.guard_hold,
                                       passage_horizon=tcfg.passage_horizon,
                                       passage_ahead=tcfg.passage_ahead,
