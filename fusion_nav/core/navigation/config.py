@@ -238,7 +238,7 @@ class TrackerConfig:
                              'judges its velocity by a straight-line fit through them')
     fit_sigma_floor: float = doc(0.05, 'the velocity standard deviation from that fit is at '
                                        'least this [m/s]')
-    margin_sigmas: float = doc(2.0, 'the DWA keeps this many standard deviations of the '
+    margin_sigmas: float = doc(1.0, 'the DWA keeps this many standard deviations of the '
                                     'predicted position as an extra margin')
     max_margin: float = doc(0.4, 'at most this extra margin [m]')
     horizon: float = doc(2.0, 'predicted positions are checked this far ahead [s]')
