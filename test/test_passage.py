@@ -130,7 +130,7 @@ def _corridor(width: float, length: float = 14.0, res: float = 0.05) -> GridMap:
 def test_robot_passes_a_wiper_it_could_not_pass_without_the_timed_way():
     """A disc (0.6 m) sweeps across a 2.4 m corridor at 0.5 m/s, faster than the 0.4 m/s
     base, 5 m ahead. The simulator's ground truth: with the timed way the robot reaches the
-    goal 10 m on with no contact, in under 55 s (25 s at v_max). Without it
+    goal 10 m on with no contact, in under 55 s (40 s measured, 25 s at v_max). Without it
     (``passage_horizon`` 0) the same run does not arrive in 60 s (it drives into the lane,
     escapes, and does so again)."""
     grid = _corridor(2.4)
