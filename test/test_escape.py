@@ -10,6 +10,7 @@ import pytest
 from fusion_nav.core.control.escape import first_contacts, guard, guard_span, rollout_plans
 from fusion_nav.core.control.predictive import MovingObstacles, predict_paths
 from fusion_nav.core.control.presets import load_preset
+from fusion_nav.core.errors import ConfigError
 from fusion_nav.core.maps.grid import GridMap
 from fusion_nav.core.navigation.config import TrackerConfig
 from fusion_nav.core.sim.lidar import LidarConfig
@@ -112,7 +113,7 @@ def test_guard_margin_takes_the_measured_velocity_sigma(measured):
     tau = math.sqrt(0.2 ** 2 - sp ** 2) / sv_kalman
     want = math.inf if measured else math.ceil(tau / 0.1) * 0.1
     assert t_hit[0, 0] == pytest.approx(want)
-    with pytest.raises(Exception, match='guard_measured'):
+    with pytest.raises(ConfigError, match='guard_measured'):
         MovingObstacles(rows, guard_measured='yes')
 
 

@@ -31,9 +31,9 @@ its path's heading), and when none is safe the one whose first contact comes las
 shallowest). The disc margin is ``guard_margin`` plus ``guard_sigmas`` standard deviations of
 the predicted position (at most ``max_margin``; with ``MovingObstacles.guard_measured`` from
 the velocity uncertainty the track's own centres show, as the DWA's margin) plus the bounce
-spread of the prediction. Static points count as contact at
-the robot radius + obstacle radius (when the robot is already closer, only going closer
-counts). ``first_contacts`` is the check for any set of (first command, escape) plans.
+spread of the prediction. Static points count as contact at the robot radius + obstacle
+radius (when the robot is already closer, only going closer counts). ``first_contacts`` is the
+check for any set of (first command, escape) plans.
 """
 from __future__ import annotations
 
