@@ -125,12 +125,16 @@ class FleetStack(Stack):
             self.monitors.append(m)
 
     def close(self) -> None:
-        if self.monitors and self.executor is not None:
-            self.executor.shutdown(timeout_sec=1.0)
-        for m in self.monitors:
-            m.destroy_node()
-        self.monitors = []
-        super().close()
+        """Every child first (as ``Stack.close``), then the monitors and the context."""
+        try:
+            self.children.stop_all()
+        finally:
+            if self.monitors and self.executor is not None:
+                self.executor.shutdown(timeout_sec=1.0)
+            for m in self.monitors:
+                m.destroy_node()
+            self.monitors = []
+            super().close()
 
     def send_goals(self) -> None:
         for m, g in zip(self.monitors, self.fleet.goals):

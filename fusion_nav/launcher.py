@@ -156,27 +156,42 @@ class ChildProcesses:
                 except (ProcessLookupError, PermissionError):
                     pass
 
-    def _wait_all(self, timeout: float) -> bool:
+    def _wait_all(self, timeout: float) -> list[Child]:
+        """Reap the children that end within ``timeout``; the ones still running."""
         deadline = time.monotonic() + timeout
+        running = []
         for child in self.children:
             try:
                 child.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                return False
-        return True
+                running.append(child)
+        return running
 
-    def stop_all(self, int_timeout: float = 5.0, term_timeout: float = 3.0) -> None:
-        """SIGINT every group, then SIGTERM, then SIGKILL; reap every child. Idempotent."""
+    def stop_all(self, int_timeout: float = 5.0, term_timeout: float = 3.0,
+                 kill_timeout: float = 30.0) -> None:
+        """SIGINT every group, then SIGTERM, then SIGKILL (one line on stderr naming the
+        nodes each escalation is for); reap every child. Idempotent."""
         if not self.children:
             return
         for child in self.children:
             child.expected_exit = True
         self._signal_all(signal.SIGINT)
-        if not self._wait_all(int_timeout):
-            self._signal_all(signal.SIGTERM)
-            if not self._wait_all(term_timeout):
-                self._signal_all(signal.SIGKILL)
-                self._wait_all(5.0)
+        steps = ((signal.SIGTERM, int_timeout, 'SIGINT'),
+                 (signal.SIGKILL, term_timeout, 'SIGTERM'))
+        for sig, timeout, sent in steps:
+            running = self._wait_all(timeout)
+            if not running:
+                break
+            print(f'{PROG}: {", ".join(c.name for c in running)} still running {timeout:g} s '
+                  f'after {sent}, sending {signal.Signals(sig).name}', file=sys.stderr,
+                  flush=True)
+            self._signal_all(sig)
+        else:
+            running = self._wait_all(kill_timeout)
+            if running:
+                print(f'{PROG}: {", ".join(f"{c.name} (pid {c.proc.pid})" for c in running)} '
+                      f'still running {kill_timeout:g} s after SIGKILL', file=sys.stderr,
+                      flush=True)
         self.children.clear()
 
     def __enter__(self) -> 'ChildProcesses':
@@ -438,15 +453,19 @@ class Stack:
             raise LaunchError(f'the stack did not come up within {timeout:g} s: {m.missing()}')
 
     def close(self) -> None:
+        """End every child, then the monitor and its context: the nodes are gone even when
+        the monitor's teardown fails or takes the process down."""
         import rclpy
-        if self.monitor is not None:
-            self.executor.shutdown(timeout_sec=1.0)
-            self.monitor.destroy_node()
-            self.monitor = None
-        if self.context is not None:
-            rclpy.try_shutdown(context=self.context)
-            self.context = None
-        self.children.stop_all()
+        try:
+            self.children.stop_all()
+        finally:
+            if self.monitor is not None:
+                self.executor.shutdown(timeout_sec=1.0)
+                self.monitor.destroy_node()
+                self.monitor = None
+            if self.context is not None:
+                rclpy.try_shutdown(context=self.context)
+                self.context = None
 
     def __enter__(self) -> 'Stack':
         return self

@@ -195,6 +195,16 @@ def _alive(pid: int) -> bool:
         return False
 
 
+def _status(pid: int) -> str:
+    """The name, state and parent lines of /proc/PID/status (what a failure report needs)."""
+    try:
+        with open(f'/proc/{pid}/status') as f:
+            keep = ('Name', 'State', 'PPid', 'SigBlk', 'SigIgn', 'SigCgt')
+            return '; '.join(ln.strip() for ln in f if ln.split(':')[0] in keep)
+    except OSError:
+        return 'gone'
+
+
 def _cmdline(pid: int) -> str:
     try:
         with open(f'/proc/{pid}/cmdline', 'rb') as f:
@@ -234,7 +244,8 @@ def test_launcher_ends_every_node(ros_env, tmp_path, how):
             os.kill(sim, signal.SIGKILL)
         out, _ = proc.communicate(timeout=60)
         time.sleep(0.5)
-        assert not [k for k in kids if _alive(k)]
+        alive = {k: _status(k) for k in kids if _alive(k)}
+        assert not alive, f'launcher status {proc.returncode}, output:\n{out}'
         if how == 'child_crash':
             assert proc.returncode == 3, out
             assert 'sim_base exited' in out
