@@ -11,10 +11,11 @@ group, with the caller's environment passed on whole (the wheels need LD_LIBRARY
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` when it is unset (export another value, e.g.
 SUBNET, to let RViz on another machine see the stack) and the caller's ``ROS_DOMAIN_ID``.
 Children die with the launcher: Ctrl-C, SIGTERM, a crashed child or the end of the run stop
-every group (SIGINT, then SIGTERM, then SIGKILL), an atexit hook does it on any other exit,
-and on Linux every child also gets PR_SET_PDEATHSIG so even a SIGKILLed launcher leaves no
-orphan. With ``--respawn N`` a node that dies (not sim_base: a new simulator would reset the
-world) is instead restarted with the same argv, at most N times, one line each time.
+every group (SIGINT, then SIGTERM, then SIGKILL, one stderr line naming the nodes each
+escalation is for) before the launcher's own ROS teardown, an atexit hook does it on any
+other exit, and on Linux every child also gets PR_SET_PDEATHSIG so even a SIGKILLed launcher
+leaves no orphan. With ``--respawn N`` a node that dies (not sim_base: a new simulator would
+reset the world) is instead restarted with the same argv, at most N times, one line each time.
 """
 from __future__ import annotations
 
