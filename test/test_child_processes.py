@@ -10,6 +10,8 @@ import os
 import sys
 import time
 
+from processes import alive as _running
+
 from fusion_nav.launcher import ChildProcesses
 
 READY = 'ready'
@@ -22,15 +24,6 @@ for name in sys.argv[1:]:
 print('ready', flush=True)
 time.sleep(120)
 """
-
-
-def _running(pid: int) -> bool:
-    """True while ``pid`` exists and is not a zombie."""
-    try:
-        with open(f'/proc/{pid}/stat') as f:
-            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
 
 
 def _start(procs: ChildProcesses, name: str, ignored: list[str], log_dir) -> int:

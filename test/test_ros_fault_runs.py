@@ -23,6 +23,7 @@ from pathlib import Path
 import signal
 
 import numpy as np
+from processes import alive as _alive
 import pytest
 from ros_fixtures import REPO, call_with_retry
 
@@ -65,14 +66,6 @@ def make_stack(ros_env, tmp_path):
             for proc in stack.procs:
                 assert proc.returncode is not None, proc.args
                 assert not _alive(proc.pid), proc.args
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f'/proc/{pid}/stat') as f:
-            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
 
 
 def _logs(stack) -> str:

@@ -15,6 +15,8 @@ import sys
 import time
 
 import numpy as np
+from processes import alive as _alive
+from processes import status as _status
 import pytest
 from ros_fixtures import REPO, call_service, spin_until
 
@@ -185,24 +187,6 @@ def _descendants(pid: int) -> set[int]:
             if int(fields[1]) == pid:
                 out.add(int(entry))
     return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f'/proc/{pid}/stat') as f:
-            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
-
-
-def _status(pid: int) -> str:
-    """The name, state and parent lines of /proc/PID/status (what a failure report needs)."""
-    try:
-        with open(f'/proc/{pid}/status') as f:
-            keep = ('Name', 'State', 'PPid', 'SigBlk', 'SigIgn', 'SigCgt')
-            return '; '.join(ln.strip() for ln in f if ln.split(':')[0] in keep)
-    except OSError:
-        return 'gone'
 
 
 def _cmdline(pid: int) -> str:
