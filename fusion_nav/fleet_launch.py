@@ -124,17 +124,13 @@ class FleetStack(Stack):
             self.executor.add_node(m)
             self.monitors.append(m)
 
-    def close(self) -> None:
-        """Every child first (as ``Stack.close``), then the monitors and the context."""
-        try:
-            self.children.stop_all()
-        finally:
-            if self.monitors and self.executor is not None:
-                self.executor.shutdown(timeout_sec=1.0)
-            for m in self.monitors:
-                m.destroy_node()
-            self.monitors = []
-            super().close()
+    def _destroy_monitors(self) -> None:
+        if self.monitors and self.executor is not None:
+            self.executor.shutdown(timeout_sec=1.0)
+        for m in self.monitors:
+            m.destroy_node()
+        self.monitors = []
+        super()._destroy_monitors()
 
     def send_goals(self) -> None:
         for m, g in zip(self.monitors, self.fleet.goals):

@@ -454,19 +454,22 @@ class Stack:
             raise LaunchError(f'the stack did not come up within {timeout:g} s: {m.missing()}')
 
     def close(self) -> None:
-        """End every child, then the monitor and its context: the nodes are gone even when
-        the monitor's teardown fails or takes the process down."""
+        """End every child, then the monitor(s) and the context: the nodes are gone even
+        when the monitors' teardown fails or takes the process down."""
         import rclpy
         try:
             self.children.stop_all()
         finally:
-            if self.monitor is not None:
-                self.executor.shutdown(timeout_sec=1.0)
-                self.monitor.destroy_node()
-                self.monitor = None
+            self._destroy_monitors()
             if self.context is not None:
                 rclpy.try_shutdown(context=self.context)
                 self.context = None
+
+    def _destroy_monitors(self) -> None:
+        if self.monitor is not None:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.monitor.destroy_node()
+            self.monitor = None
 
     def __enter__(self) -> 'Stack':
         return self

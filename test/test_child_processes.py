@@ -7,6 +7,7 @@ launcher's own bookkeeping.
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 
@@ -57,7 +58,7 @@ def test_stop_all_escalates_until_every_child_is_gone(tmp_path, capsys):
     finally:
         for pid in pids.values():
             if _running(pid):
-                os.kill(pid, 9)
+                os.kill(pid, signal.SIGKILL)
 
 
 def test_stop_all_says_nothing_when_sigint_is_enough(tmp_path, capsys):

@@ -229,7 +229,8 @@ def test_launcher_ends_every_node(ros_env, tmp_path, how):
         out, _ = proc.communicate(timeout=60)
         time.sleep(0.5)
         alive = {k: _status(k) for k in kids if _alive(k)}
-        assert not alive, f'launcher status {proc.returncode}, output:\n{out}'
+        assert not alive, (f'still running: {alive}; launcher status {proc.returncode}, '
+                           f'output:\n{out}')
         if how == 'child_crash':
             assert proc.returncode == 3, out
             assert 'sim_base exited' in out

@@ -238,6 +238,8 @@ class SimBase(Node):
         self._silent = False
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
+        # absolute: every node's time source reads /clock, whatever its namespace (one
+        # clock for the whole world)
         self.pub_clock = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
                           if p['publish_clock'] else None)
         self.pub_markers = self.create_publisher(MarkerArray, 'sim/obstacles', DEFAULT_QOS)
