@@ -251,7 +251,7 @@ class TrackerConfig:
     bounce_margin: float = doc(0.1, 'extra margin from a predicted bounce on [m]')
     bounce_each_other: bool = doc(True, 'the predicted moving obstacles bounce off each other '
                                         'too (as solid discs)')
-    guard_horizon: float = doc(4.0, 'the escape guard keeps a way out of every predicted '
+    guard_horizon: float = doc(5.0, 'the escape guard keeps a way out of every predicted '
                                     'moving obstacle this long [s]')
     guard_margin: float = doc(0.05, "the escape guard's margin around a moving obstacle [m]")
     guard_sigmas: float = doc(1.0, 'plus this many standard deviations of its predicted '
