@@ -250,6 +250,7 @@ def predictive_section(by: dict, seeds: int, out: Path) -> list[str]:
                          f'{np.mean([r["collisions"] for r in rs]):.2f}',
                          f'{np.median(errs):.3f}' if errs else '-',
                          sum(1 for r in rs if r.get('emergencies'))])
+    from fusion_nav.core.navigation.config import TrackerConfig
     parts = ['## 5. Static vs predictive DWA with moving discs (paper map)', '',
              f'Fusion (adaptive A* + improved DWA, theta 2), {seeds} seeds per row, the same '
              'world per seed for both. static: every scan point is a still wall (the DWA of '
@@ -258,7 +259,8 @@ def predictive_section(by: dict, seeds: int, out: Path) -> list[str]:
              "the DWA checks each arc pose by pose against the discs' predicted positions at "
              "the same time (margin growing with the prediction's uncertainty, bounces off the "
              'walls predicted); an escape guard keeps a command only if some escape manoeuvre '
-             'stays clear of the predicted discs for 4 s after it, else it yields or escapes.',
+             f'stays clear of the predicted discs for {TrackerConfig().guard_horizon:g} s '
+             'after it, else it yields or escapes.',
              '', md_table(['discs', 'speed (m/s)', 'DWA', 'reached', 'travel time median (s)',
                            'runs with contact', 'contacts (mean)',
                            'tracking velocity error median (m/s)', 'runs with an emergency'],
