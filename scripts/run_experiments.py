@@ -70,15 +70,16 @@ def job(spec: dict) -> dict:
     from dataclasses import replace
 
     from fusion_nav.core.control.presets import load_preset
-    from fusion_nav.core.navigation.config import TrackerConfig
+    from fusion_nav.core.navigation.config import NavigatorConfig, TrackerConfig
     from fusion_nav.core.sim.run import run_navigation
     robot, dwa = load_preset('paper')
     dwa = replace(dwa, **spec.get('weights', {}), theta=spec['theta'])
     start, goal = spec['start'], spec['goal']
     g = grid(spec['map'])
     kwargs = {}
-    if spec.get('straight'):
+    if spec.get('straight'):                     # the DWA alone: no planner, no replans
         kwargs['global_path'] = np.array([start[:2], goal], float)
+        kwargs['navigator_cfg'] = NavigatorConfig(replan_period=0.0)
     res = run_navigation(g, start, goal, planner=spec.get('planner', 'adaptive'),
                          preset=(robot, dwa), obstacles=spec.get('boxes', ()),
                          moving=spec.get('moving', ()), seed=spec.get('seed', 0),
