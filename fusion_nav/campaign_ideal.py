@@ -197,13 +197,12 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
-    rows = []
-    for path in args.campaign:
-        try:
-            data = json.loads(path.read_text())
-            rows += [dict(r) for r in data['runs']]
-        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
-            return fail(PROG, f'{path}: not a campaign JSON with "runs" ({exc})')
+    from fusion_nav.campaign import CampaignError
+    from fusion_nav.campaign_pool import read_runs
+    try:
+        rows = read_runs(args.campaign)
+    except CampaignError as exc:
+        return fail(PROG, exc)
     from fusion_nav.core.errors import FusionNavError
     todo = counted(rows)
     jobs = [(r, args.preset, args.margin) for r in todo]
