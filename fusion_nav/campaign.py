@@ -639,14 +639,31 @@ def agreement(sim_rows: Sequence[dict], ros_rows: Sequence[dict]) -> dict:
             'travel_time_ratio_max': _stat(ratios, np.max)}
 
 
+def reached_both_ways(row: dict) -> bool:
+    """A ``--baseline`` row whose run reached the goal with its moving discs and without."""
+    return bool(row['reached'] and row['travel_time_s'] and row.get('baseline_travel_time_s'))
+
+
+def read_runs(paths: Sequence[str | Path]) -> list[dict]:
+    """The rows ('runs') of every campaign JSON in ``paths`` (as ``--json`` writes them);
+    CampaignError names the file that cannot be read or is not a campaign JSON."""
+    rows: list[dict] = []
+    for path in paths:
+        try:
+            data = json.loads(Path(path).read_text())
+            rows += [dict(r) for r in data['runs']]
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+            raise CampaignError(f'{path}: not a campaign JSON with "runs" ({exc})') from None
+    return rows
+
+
 def baseline_summary(rows: Sequence[dict]) -> dict:
     """Travel times of the sim runs with moving discs against the same scenarios without
     them (``--baseline``), over the runs reached in both: the ratio of the two medians and
     the median and mean of the per-run ratios; ``baseline_failed`` counts the runs without
     discs that did not reach."""
     based = [r for r in rows if 'baseline_outcome' in r]
-    both = [r for r in based if r['reached'] and r['travel_time_s']
-            and r['baseline_travel_time_s']]
+    both = [r for r in based if reached_both_ways(r)]
     with_discs = [float(r['travel_time_s']) for r in both]
     without = [float(r['baseline_travel_time_s']) for r in both]
     ratios = [a / b for a, b in zip(with_discs, without)]

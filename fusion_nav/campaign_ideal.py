@@ -197,8 +197,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
-    from fusion_nav.campaign import CampaignError
-    from fusion_nav.campaign_pool import read_runs
+    from fusion_nav.campaign import CampaignError, read_runs
     try:
         rows = read_runs(args.campaign)
     except CampaignError as exc:

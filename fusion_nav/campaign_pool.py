@@ -11,7 +11,6 @@ campaign of ``--campaign-runs`` runs drawn from them lands above ``--ratio-targe
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Sequence
 
@@ -22,6 +21,8 @@ from fusion_nav.campaign import (
     baseline_summary,
     format_baseline,
     format_summary,
+    reached_both_ways,
+    read_runs,
     summarise,
 )
 from fusion_nav.cli.args import StrictParser, bounded, count, fail
@@ -29,27 +30,14 @@ from fusion_nav.cli.args import StrictParser, bounded, count, fail
 PROG = 'campaign_pool'
 
 
-def read_runs(paths: Sequence[Path]) -> list[dict]:
-    """The rows ('runs') of every campaign JSON in ``paths``; CampaignError names the file
-    that cannot be read or is not a campaign JSON."""
-    rows: list[dict] = []
-    for path in paths:
-        try:
-            data = json.loads(Path(path).read_text())
-            rows += [dict(r) for r in data['runs']]
-        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
-            raise CampaignError(f'{path}: not a campaign JSON with "runs" ({exc})') from None
-    return rows
-
-
 def paired_times(rows: Sequence[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per counted row: travel time with discs, without them, and whether both are known
-    (the run reached both ways), as arrays for resampling."""
-    with_d = np.array([float(r['travel_time_s'] or np.nan) if r['reached'] else np.nan
-                       for r in rows])
-    without = np.array([np.nan if r.get('baseline_travel_time_s') is None
-                        else float(r['baseline_travel_time_s']) for r in rows])
-    return with_d, without, np.isfinite(with_d) & np.isfinite(without)
+    """Per counted row: travel time with discs, without them (NaN unless the run reached
+    both ways, ``campaign.reached_both_ways``) and that mask, as arrays for resampling."""
+    both = np.array([reached_both_ways(r) for r in rows], dtype=bool)
+    with_d = np.array([float(r['travel_time_s']) if b else np.nan for r, b in zip(rows, both)])
+    without = np.array([float(r['baseline_travel_time_s']) if b else np.nan
+                        for r, b in zip(rows, both)])
+    return with_d, without, both
 
 
 def resample(rows: Sequence[dict], draws: int, seed: int, size: int | None = None) -> dict:
