@@ -64,6 +64,10 @@ def _logs(stack) -> str:
                      for c in stack.children.children)
 
 
+# serial: whether the box is in the first plan or a replan depends on when the scans reach
+# the global planner against the robot's motion; under a loaded machine the robot can pass
+# the box before a deferred replan is due, and then no replan is needed
+@pytest.mark.serial
 def test_unknown_obstacle_on_the_path_is_avoided(stack_factory):
     goal = (12.0, 9.0)                      # a box on its path with seed 2 (30 s simulated)
     stack = stack_factory(goal=goal, obstacles=1, seed=2)
