@@ -48,7 +48,7 @@ class FakeTracker:
         self.updates.append((t, np.array(pose, float), pts))
         return np.full(len(pts), -1, dtype=np.int64)
 
-    def predicted(self, t):
+    def predicted(self, t, hidden=True):
         self.predicted_at.append(t)
         return self.rows.copy()
 
@@ -494,3 +494,29 @@ def test_a_crossing_disc_leaves_no_marks_with_the_filter_a_still_box_does():
     # a reset forgets the marks and the tracks
     on.reset()
     assert not on.marked.any() and on.tracker.predicted(2.0).shape == (0, 7)
+
+
+def test_a_disc_hidden_behind_a_box_clears_no_mark_in_its_shadow():
+    """A disc crosses at 0.6 m/s behind a box (both unknown to the map); the tracker predicts
+    it on while no beam reaches it (``TrackerConfig.occluded_time``). A mark in the box's
+    shadow on the disc's way, which no beam can clear, stays: the layer forgets marks under
+    the discs the scan saw, not under hidden ones."""
+    grid = GridMap(np.zeros((120, 140), np.int8), 0.05, (-1.0, -3.0, 0.0))
+    layer = ObstacleLayer(grid, ObstacleLayerConfig(decay_time=60.0))
+    angles = -math.pi + np.arange(720) * 2.0 * math.pi / 720
+    box, pose = (2.0, -0.45, 2.3, 0.45), (0.0, 0.0, 0.0)     # hides it while |y| < 0.66
+    mark = (4.0, 0.0)
+    i, j = (int(v) for v in grid.world_to_cell(np.array([mark]))[0])
+    hidden_over_mark = 0
+    for k in range(61):
+        t = 0.1 * k
+        disc = (4.0, -1.8 + 0.6 * t, 0.3)
+        if k == 1:
+            layer.marked[j, i], layer.seen[j, i] = True, t      # an earlier mark, in shadow
+        ranges = exact_ranges(pose[:2], angles, [disc], [box])
+        layer.update(t, pose, ranges, angles, 0.05, 8.0)
+        for tr in layer.tracker.moving():
+            if tr.last_seen < t and math.hypot(tr.x[0] - mark[0], tr.x[1] - mark[1]) < 0.2:
+                hidden_over_mark += 1
+    assert hidden_over_mark >= 3                 # the hidden disc was predicted over the mark
+    assert layer.marked[j, i]

@@ -228,6 +228,9 @@ class TrackerConfig:
                                 '(a jump starts a new track) [m/s]')
     confirm_hits: int = doc(3, 'associations before a track is confirmed')
     max_missed_time: float = doc(1.0, 'a track not seen for this long is dropped [s]')
+    occluded_time: float = doc(3.0, 'a track hidden behind something nearer is kept (and a '
+                                    'moving one handed on) for up to this long since it was '
+                                    'last seen [s]; 0: hidden counts as unseen')
     coast_time: float = doc(0.4, 'a moving track not seen for this long is no longer handed '
                                  'to the DWA (it is kept for re-association) [s]')
     moving_speed: float = doc(0.15, 'a confirmed track faster than this is moving [m/s]')
@@ -284,7 +287,7 @@ class TrackerConfig:
                                'max_missed_time', 'min_radius', 'horizon', 'guard_horizon',
                                'passage_ahead', 'passage_lead'),
                      non_negative=('static_tolerance', 'moving_speed', 'moving_hold',
-                                   'coast_time',
+                                   'coast_time', 'occluded_time',
                                    'margin_sigmas', 'max_margin', 'slow_distance', 'slow_speed',
                                    'bounce_margin', 'guard_margin', 'guard_sigmas',
                                    'guard_hold', 'passage_horizon', 'passage_delay',

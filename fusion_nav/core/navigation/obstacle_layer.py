@@ -150,8 +150,8 @@ class ObstacleLayer:
         # the robot stands in its footprint: never keep a mark there (a Nav2 costmap clears
         # the footprint), or a return beside the robot blocks the start of every replan
         self._clear_footprint(x, y)
-        if skip:
-            for row in self.tracker.predicted(t):
+        if skip:                # the discs this scan saw (a hidden one left no marks)
+            for row in self.tracker.predicted(t, hidden=False):
                 self._clear_disc(row[0], row[1], row[4] + cfg.moving_margin)
         flat = flat[self.marked.ravel()[flat]]
         self.decay(t)
@@ -166,7 +166,7 @@ class ObstacleLayer:
         pts = np.stack([pose[0] + c[idx] * r[idx], pose[1] + s[idx] * r[idx]], axis=-1)
         self.tracker.update(t, pose, pts)
         out = np.zeros(len(r), bool)
-        rows = self.tracker.predicted(t)
+        rows = self.tracker.predicted(t, hidden=False)
         if not len(rows):
             return out
         near = np.hypot(pts[:, None, 0] - rows[None, :, 0], pts[:, None, 1] - rows[None, :, 1]) \

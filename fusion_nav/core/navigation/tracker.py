@@ -14,7 +14,9 @@
 3. each cluster gives a centre and a radius: an algebraic circle fit (Kasa) when it has at
    least four points, a plausible radius, a residual below meas_std / 2 and a centre beyond
    the points as seen from the robot (the lidar sees the near side of a disc), else the
-   centroid and half the extent, the centroid's covariance widened by the points' spread;
+   centroid and half the extent, the centroid's covariance widened by the points' spread,
+   and by (max_extent / 2)^2 when something nearer cuts the cluster off on a side (``cut_off``:
+   the centroid of the part of a disc that shows beside an occluder is not its centre);
 4. the centres are associated with the tracks' predicted positions by the Hungarian
    algorithm over Mahalanobis distances, gated at ``gate`` standard deviations and at
    ``max_speed``; what is left is matched again by distance, a confirmed track to a centre
@@ -23,7 +25,11 @@
    centre starts a tentative track;
 5. each track is a constant-velocity Kalman filter (x, y, vx, vy) with white-acceleration
    process noise ``accel_std``; it is confirmed after ``confirm_hits`` associations and
-   dropped after ``max_missed_time`` unseen.
+   dropped after ``max_missed_time`` unseen. A track unseen because something nearer stands
+   on its bearing (``occluded``: a disc behind another disc or behind a wall corner) is
+   not missed: it is predicted on, and a moving one is still handed on, for up to
+   ``occluded_time`` [s] since it was last seen; a scan whose beams pass where it should be
+   is what counts as unseen.
 
 A confirmed track faster than ``moving_speed`` whose points have entered space a scan saw free
 (``free_lag`` earlier; ``swept_free``) is *moving*: a static box whose visible faces change as
@@ -70,6 +76,7 @@ class Track:
     moving_speed: float = 0.0               # [m/s] its speed then
     fit: list = field(default_factory=list)  # (t, x, y) measured since the last manoeuvre
     swept: bool = False                     # some scan put its points into space seen free
+    explained: float = 0.0                  # [s] last scan that saw it or had it occluded
 
     @property
     def speed(self) -> float:
@@ -242,10 +249,12 @@ class ObstacleTracker:
             keep &= on_map
         return keep
 
-    def _measure(self, pose: np.ndarray, pts: np.ndarray) -> tuple | None:
+    def _measure(self, pose: np.ndarray, pts: np.ndarray, partial: bool = False) -> tuple | None:
         """Centre, radius and the centre's covariance of one cluster, or None when it is not
         trackable. A circle fit's centre has the covariance meas_std^2 I; a centroid's adds the
-        points' own spread (a wall segment seen from a moving robot slides along itself)."""
+        points' own spread (a wall segment seen from a moving robot slides along itself), and
+        (max_extent / 2)^2 I when the cluster is ``partial`` (cut off by something nearer);
+        its radius is then None (half the extent of a part says nothing of the whole)."""
         cfg = self.cfg
         extent = float(np.hypot(*(pts.max(axis=0) - pts.min(axis=0))))
         if len(pts) < cfg.min_points or extent > cfg.max_extent:
@@ -261,6 +270,8 @@ class ObstacleTracker:
                     return c, max(r, cfg.min_radius), np.eye(2) * cfg.meas_std ** 2
         spread = np.cov(pts.T) if len(pts) > 1 else np.zeros((2, 2))
         R = np.eye(2) * cfg.meas_std ** 2 + spread
+        if partial:
+            return centroid, None, R + np.eye(2) * (0.5 * cfg.max_extent) ** 2
         return centroid, max(0.5 * extent, cfg.min_radius), R
 
     def update(self, t: float, pose, points) -> np.ndarray:
@@ -285,11 +296,12 @@ class ObstacleTracker:
             for piece in split_cluster(kept[c], pose[:2], cfg.split_extent, cfg.split_depth,
                                        cfg.min_points):
                 g = c[piece]
-                m = self._measure(pose, pts[keep[g]])
+                m = self._measure(pose, pts[keep[g]], cut_off(pose[:2], pts, keep[g]))
                 if m is not None:
                     groups.append(keep[g])
                     meas.append(m)
         assigned = self._associate(meas)
+        self._explain_unseen(t, pose, pts, set(assigned.values()))
         for j, (c, r, R) in enumerate(meas):
             k = assigned.get(j)
             if k is None:
@@ -301,11 +313,34 @@ class ObstacleTracker:
             if not tr.swept and cfg.free_lag > 0.0:
                 tr.swept = swept_free(self._earlier(t), pts[groups[j]], cfg.free_margin,
                                       cfg.free_points)
-        self.tracks = [tr for tr in self.tracks if t - tr.last_seen <= cfg.max_missed_time]
+        self.tracks = [tr for tr in self.tracks if self._kept(tr, t, cfg.max_missed_time)]
         self._remember(t, pose, pts)
         self.t = t
         self.labels = labels
         return labels
+
+    def _kept(self, tr: Track, t: float, unseen: float) -> bool:
+        """Whether ``tr`` counts at time ``t`` [s] when ``unseen`` [s] without a scan that saw
+        it or had it occluded is allowed: seen or occluded that recently, and seen within
+        ``occluded_time`` (at least ``unseen``)."""
+        last = max(tr.last_seen, tr.explained)
+        return t - last <= unseen + 1e-9 \
+            and t - tr.last_seen <= max(unseen, self.cfg.occluded_time) + 1e-9
+
+    def _explain_unseen(self, t: float, pose: np.ndarray, pts: np.ndarray,
+                        seen: set) -> None:
+        """Mark the confirmed tracks not associated in this scan (indices not in ``seen``)
+        that it could not see (``occluded``) as explained at ``t``."""
+        cfg = self.cfg
+        if cfg.occluded_time <= 0.0:
+            return
+        hidden = [tr for k, tr in enumerate(self.tracks) if k not in seen and tr.confirmed]
+        if not hidden:
+            return
+        finite = pts[np.isfinite(pts).all(axis=1)]
+        for tr in hidden:
+            if occluded(pose[:2], finite, tr.x[:2], tr.radius, cfg.max_range):
+                tr.explained = t
 
     def _predict_all(self, t: float) -> None:
         for tr in self.tracks:
@@ -386,7 +421,9 @@ class ObstacleTracker:
         P = np.zeros((4, 4))
         P[:2, :2] = R
         P[2, 2] = P[3, 3] = v0 ** 2
+        r = cfg.min_radius if r is None else r
         tr = Track(self._next_id, np.array([c[0], c[1], 0.0, 0.0]), P, t, r, last_seen=t,
+                   explained=t,
                    confirmed=cfg.confirm_hits <= 1, history=[np.array(c, float)],
                    fit=[(t, float(c[0]), float(c[1]))])
         self._next_id += 1
@@ -405,7 +442,8 @@ class ObstacleTracker:
         tr.x = tr.x + K @ (c - tr.x[:2])
         tr.P = (np.eye(4) - K[:, :2] @ np.eye(2, 4)) @ tr.P
         tr.P = 0.5 * (tr.P + tr.P.T)
-        tr.radius = 0.8 * tr.radius + 0.2 * r
+        if r is not None:
+            tr.radius = 0.8 * tr.radius + 0.2 * r
         tr.hits += 1
         tr.last_seen = t
         tr.history = (tr.history + [np.array(c, float)])[-10:]
@@ -437,22 +475,28 @@ class ObstacleTracker:
         obstacle still moves)."""
         if not tr.confirmed or not (tr.swept or self.cfg.free_lag <= 0.0):
             return False
+        if tr.last_seen < tr.t and tr.explained >= tr.t and tr.moving_at is not None \
+                and tr.moving_at >= tr.last_seen - 1e-9:
+            return True             # occluded since it was last seen moving: still moving
         sv = math.sqrt(max(0.5 * (tr.P[2, 2] + tr.P[3, 3]), 0.0))
         if tr.speed > self.cfg.moving_speed and tr.speed > 2.0 * sv:
             tr.moving_at, tr.moving_speed = tr.t, tr.speed
             return True
         return tr.moving_at is not None and tr.t - tr.moving_at <= self.cfg.moving_hold
 
-    def moving(self) -> list[Track]:
-        """The moving tracks seen within coast_time of the last scan."""
+    def moving(self, hidden: bool = True) -> list[Track]:
+        """The moving tracks seen (or, with ``hidden``, occluded: see ``occluded_time``)
+        within coast_time of the last scan."""
         t = self.t if self.t is not None else -math.inf
-        return [tr for tr in self.tracks
-                if self.is_moving(tr) and t - tr.last_seen <= self.cfg.coast_time + 1e-9]
+        coast = self.cfg.coast_time
+        return [tr for tr in self.tracks if self.is_moving(tr) and (
+            self._kept(tr, t, coast) if hidden else t - tr.last_seen <= coast + 1e-9)]
 
-    def predicted(self, t: float) -> np.ndarray:
-        """Moving tracks predicted to time ``t`` [s]: (K, 7) rows of TRACK_COLUMNS."""
+    def predicted(self, t: float, hidden: bool = True) -> np.ndarray:
+        """Moving tracks (``moving(hidden)``) predicted to time ``t`` [s]: (K, 7) rows of
+        TRACK_COLUMNS."""
         out = []
-        for tr in self.moving():
+        for tr in self.moving(hidden):
             dt = max(t - tr.t, 0.0)
             F, Q = cv_matrices(dt, self.cfg.accel_std)
             x, P = F @ tr.x, F @ tr.P @ F.T + Q
@@ -488,6 +532,60 @@ class ObstacleTracker:
         """Per point of the last scan: True where it belongs to a moving track."""
         ids = np.array([tr.id for tr in self.moving()], dtype=np.int64)
         return np.isin(self.labels, ids) if ids.size else np.zeros(len(self.labels), bool)
+
+
+def cut_off(origin: np.ndarray, points: np.ndarray, members: np.ndarray,
+            depth: float = 0.15) -> bool:
+    """Whether the cluster of scan points ``points[members]`` (``points``: the whole scan in
+    beam order, (N, 2) [m]) is cut off by something nearer on a side: the return just before
+    its first point or just after its last (within 1.5 beam spacings in bearing) is more
+    than ``depth`` [m] nearer ``origin`` than that end point."""
+    finite = np.isfinite(points).all(axis=1)
+    if len(members) == 0 or finite.sum() < 3:
+        return False
+    rel = np.where(finite[:, None], points - origin, np.nan)
+    bearing = np.arctan2(rel[:, 1], rel[:, 0])
+    rng = np.hypot(rel[:, 0], rel[:, 1])
+    spacing = float(np.median(np.abs(np.angle(np.exp(1j * np.diff(bearing[finite]))))))
+    n = len(points)
+    for end, step in ((int(members[0]), -1), (int(members[-1]), 1)):
+        k = (end + step) % n
+        while not finite[k] and k != end:
+            k = (k + step) % n
+        if k == end or k in members:
+            continue
+        gap = abs(float(np.angle(np.exp(1j * (bearing[k] - bearing[end])))))
+        if gap <= 1.5 * spacing and rng[k] < rng[end] - depth:
+            return True
+    return False
+
+
+def occluded(origin: np.ndarray, points: np.ndarray, centre: np.ndarray, radius: float,
+             max_range: float, separation: float = 0.3) -> bool:
+    """Whether a scan from ``origin`` (2,) with returns ``points`` (N, 2) [m] could not see a
+    disc of ``radius`` [m] at ``centre`` (2,): the return of the beam through its centre (the
+    return nearest in bearing, within a beam spacing and the disc's angular half-width) lies
+    nearer than the disc's near side and more than ``radius + separation`` [m] from its centre
+    (something else stands in front of it, not the disc itself). A disc beyond ``max_range``,
+    one the beam through its centre passes (no return there), or one whose own side is there,
+    is not occluded."""
+    rel_c = np.asarray(centre, float) - origin
+    d = float(np.hypot(*rel_c))
+    if d <= radius or d > max_range or not len(points):
+        return False
+    b = math.atan2(rel_c[1], rel_c[0])
+    half = math.asin(min(1.0, radius / d))
+    rel = np.asarray(points, float) - origin
+    bearings = np.arctan2(rel[:, 1], rel[:, 0])
+    gap = np.abs(np.angle(np.exp(1j * (bearings - b))))
+    spacing = float(np.median(np.diff(np.sort(bearings)))) if len(points) > 1 else math.pi
+    inside = np.flatnonzero(gap <= min(half, spacing))
+    if not inside.size:
+        return False
+    k = inside[int(np.argmin(gap[inside]))]
+    nearer = float(np.hypot(*rel[k])) < d - radius
+    apart = float(np.hypot(*(points[k] - centre))) > radius + separation
+    return nearer and apart
 
 
 def swept_free(scan, points: np.ndarray, margin: float, need: int) -> bool:
