@@ -290,13 +290,15 @@ class ObstacleTracker:
             return labels
         self._predict_all(t)
         keep = np.flatnonzero(self._candidates(pose, pts))
+        polar = scan_polar(pose[:2], pts)
         groups, meas = [], []
         kept = pts[keep]
         for c in cluster_scan(kept, cfg.cluster_gap):
             for piece in split_cluster(kept[c], pose[:2], cfg.split_extent, cfg.split_depth,
                                        cfg.min_points):
                 g = c[piece]
-                m = self._measure(pose, pts[keep[g]], cut_off(pose[:2], pts, keep[g]))
+                m = self._measure(pose, pts[keep[g]],
+                                  cut_off(pose[:2], pts, keep[g], polar=polar))
                 if m is not None:
                     groups.append(keep[g])
                     meas.append(m)
@@ -337,9 +339,12 @@ class ObstacleTracker:
         hidden = [tr for k, tr in enumerate(self.tracks) if k not in seen and tr.confirmed]
         if not hidden:
             return
-        finite = pts[np.isfinite(pts).all(axis=1)]
+        fin = np.isfinite(pts).all(axis=1)
+        finite = pts[fin]
+        bearings = np.arctan2(finite[:, 1] - pose[1], finite[:, 0] - pose[0])
         for tr in hidden:
-            if occluded(pose[:2], finite, tr.x[:2], tr.radius, cfg.max_range):
+            if occluded(pose[:2], finite, tr.x[:2], tr.radius, cfg.max_range,
+                        bearings=bearings):
                 tr.explained = t
 
     def _predict_all(self, t: float) -> None:
@@ -534,19 +539,29 @@ class ObstacleTracker:
         return np.isin(self.labels, ids) if ids.size else np.zeros(len(self.labels), bool)
 
 
-def cut_off(origin: np.ndarray, points: np.ndarray, members: np.ndarray,
-            depth: float = 0.15) -> bool:
-    """Whether the cluster of scan points ``points[members]`` (``points``: the whole scan in
-    beam order, (N, 2) [m]) is cut off by something nearer on a side: the return just before
-    its first point or just after its last (within 1.5 beam spacings in bearing) is more
-    than ``depth`` [m] nearer ``origin`` than that end point."""
+def scan_polar(origin: np.ndarray, points: np.ndarray) -> tuple:
+    """The scan ``points`` (N, 2) [m] in beam order seen from ``origin``: which are finite,
+    their bearings and ranges (NaN where not finite) and the median beam spacing [rad]
+    between neighbouring finite returns (``cut_off``'s input, computed once per scan)."""
     finite = np.isfinite(points).all(axis=1)
-    if len(members) == 0 or finite.sum() < 3:
-        return False
     rel = np.where(finite[:, None], points - origin, np.nan)
     bearing = np.arctan2(rel[:, 1], rel[:, 0])
     rng = np.hypot(rel[:, 0], rel[:, 1])
-    spacing = float(np.median(np.abs(np.angle(np.exp(1j * np.diff(bearing[finite]))))))
+    spacing = float(np.median(np.abs(np.angle(np.exp(1j * np.diff(bearing[finite])))))) \
+        if finite.sum() > 1 else math.pi
+    return finite, bearing, rng, spacing
+
+
+def cut_off(origin: np.ndarray, points: np.ndarray, members: np.ndarray,
+            depth: float = 0.15, polar: tuple | None = None) -> bool:
+    """Whether the cluster of scan points ``points[members]`` (``points``: the whole scan in
+    beam order, (N, 2) [m]) is cut off by something nearer on a side: the return just before
+    its first point or just after its last (within 1.5 beam spacings in bearing) is more
+    than ``depth`` [m] nearer ``origin`` than that end point. ``polar``: ``scan_polar`` of
+    the same scan, when already at hand."""
+    finite, bearing, rng, spacing = scan_polar(origin, points) if polar is None else polar
+    if len(members) == 0 or finite.sum() < 3:
+        return False
     n = len(points)
     for end, step in ((int(members[0]), -1), (int(members[-1]), 1)):
         k = (end + step) % n
@@ -561,14 +576,15 @@ def cut_off(origin: np.ndarray, points: np.ndarray, members: np.ndarray,
 
 
 def occluded(origin: np.ndarray, points: np.ndarray, centre: np.ndarray, radius: float,
-             max_range: float, separation: float = 0.3) -> bool:
+             max_range: float, separation: float = 0.3,
+             bearings: np.ndarray | None = None) -> bool:
     """Whether a scan from ``origin`` (2,) with returns ``points`` (N, 2) [m] could not see a
     disc of ``radius`` [m] at ``centre`` (2,): the return of the beam through its centre (the
     return nearest in bearing, within a beam spacing and the disc's angular half-width) lies
     nearer than the disc's near side and more than ``radius + separation`` [m] from its centre
     (something else stands in front of it, not the disc itself). A disc beyond ``max_range``,
     one the beam through its centre passes (no return there), or one whose own side is there,
-    is not occluded."""
+    is not occluded. ``bearings``: those of ``points`` from ``origin``, when at hand."""
     rel_c = np.asarray(centre, float) - origin
     d = float(np.hypot(*rel_c))
     if d <= radius or d > max_range or not len(points):
@@ -576,7 +592,8 @@ def occluded(origin: np.ndarray, points: np.ndarray, centre: np.ndarray, radius:
     b = math.atan2(rel_c[1], rel_c[0])
     half = math.asin(min(1.0, radius / d))
     rel = np.asarray(points, float) - origin
-    bearings = np.arctan2(rel[:, 1], rel[:, 0])
+    if bearings is None:
+        bearings = np.arctan2(rel[:, 1], rel[:, 0])
     gap = np.abs(np.angle(np.exp(1j * (bearings - b))))
     spacing = float(np.median(np.diff(np.sort(bearings)))) if len(points) > 1 else math.pi
     inside = np.flatnonzero(gap <= min(half, spacing))
