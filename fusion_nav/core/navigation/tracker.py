@@ -303,7 +303,7 @@ class ObstacleTracker:
                     groups.append(keep[g])
                     meas.append(m)
         assigned = self._associate(meas)
-        self._explain_unseen(t, pose, pts, set(assigned.values()))
+        self._explain_unseen(t, pose, pts, set(assigned.values()), polar)
         for j, (c, r, R) in enumerate(meas):
             k = assigned.get(j)
             if k is None:
@@ -330,21 +330,22 @@ class ObstacleTracker:
             and t - tr.last_seen <= max(unseen, self.cfg.occluded_time) + 1e-9
 
     def _explain_unseen(self, t: float, pose: np.ndarray, pts: np.ndarray,
-                        seen: set) -> None:
+                        seen: set, polar: tuple) -> None:
         """Mark the confirmed tracks not associated in this scan (indices not in ``seen``)
-        that it could not see (``occluded``) as explained at ``t``."""
+        that it could not see (``occluded``) as explained at ``t``; ``polar``: the scan's
+        ``scan_polar``."""
         cfg = self.cfg
         if cfg.occluded_time <= 0.0:
             return
         hidden = [tr for k, tr in enumerate(self.tracks) if k not in seen and tr.confirmed]
         if not hidden:
             return
-        fin = np.isfinite(pts).all(axis=1)
-        finite = pts[fin]
-        bearings = np.arctan2(finite[:, 1] - pose[1], finite[:, 0] - pose[0])
+        fin, bearing, _, _ = polar
+        finite, bearings = pts[fin], bearing[fin]
+        spacing = float(np.median(np.diff(np.sort(bearings)))) if len(finite) > 1 else math.pi
         for tr in hidden:
             if occluded(pose[:2], finite, tr.x[:2], tr.radius, cfg.max_range,
-                        bearings=bearings):
+                        bearings=bearings, spacing=spacing):
                 tr.explained = t
 
     def _predict_all(self, t: float) -> None:
@@ -577,14 +578,15 @@ def cut_off(origin: np.ndarray, points: np.ndarray, members: np.ndarray,
 
 def occluded(origin: np.ndarray, points: np.ndarray, centre: np.ndarray, radius: float,
              max_range: float, separation: float = 0.3,
-             bearings: np.ndarray | None = None) -> bool:
+             bearings: np.ndarray | None = None, spacing: float | None = None) -> bool:
     """Whether a scan from ``origin`` (2,) with returns ``points`` (N, 2) [m] could not see a
     disc of ``radius`` [m] at ``centre`` (2,): the return of the beam through its centre (the
     return nearest in bearing, within a beam spacing and the disc's angular half-width) lies
     nearer than the disc's near side and more than ``radius + separation`` [m] from its centre
     (something else stands in front of it, not the disc itself). A disc beyond ``max_range``,
     one the beam through its centre passes (no return there), or one whose own side is there,
-    is not occluded. ``bearings``: those of ``points`` from ``origin``, when at hand."""
+    is not occluded. ``bearings``: those of ``points`` from ``origin``, and ``spacing``: the
+    median difference of the sorted bearings, when at hand (once per scan)."""
     rel_c = np.asarray(centre, float) - origin
     d = float(np.hypot(*rel_c))
     if d <= radius or d > max_range or not len(points):
@@ -595,7 +597,8 @@ def occluded(origin: np.ndarray, points: np.ndarray, centre: np.ndarray, radius:
     if bearings is None:
         bearings = np.arctan2(rel[:, 1], rel[:, 0])
     gap = np.abs(np.angle(np.exp(1j * (bearings - b))))
-    spacing = float(np.median(np.diff(np.sort(bearings)))) if len(points) > 1 else math.pi
+    if spacing is None:
+        spacing = float(np.median(np.diff(np.sort(bearings)))) if len(points) > 1 else math.pi
     inside = np.flatnonzero(gap <= min(half, spacing))
     if not inside.size:
         return False
